@@ -139,8 +139,41 @@ pub fn motion_criteria(
         check_weights(weights, n_channels)?;
     }
     let counts = criteria_counts(backend, block, n_reps, queries, n_queries, n_channels, len, eps)?;
+    let per_repetition = criteria_from_counts(&counts, n_channels, len, weights)?;
+    let best = per_repetition
+        .chunks_exact(n_reps)
+        .map(|row| {
+            row.iter().enumerate().fold((0, row[0]), |best, (r, &value)| if value > best.1 { (r, value) } else { best })
+        })
+        .collect();
+    Ok(MotionCriteria { per_repetition, best })
+}
+
+/// The criteria in percent from per-channel counts laid out `[…][channel]` (as [`criteria_counts`] returns
+/// them, or any kernel with the same layout): `Σ_c w_c · 100 · count_c / len / Σ_c w_c`, summed in channel order
+/// in f64; without weights the plain mean.
+///
+/// # Errors
+/// [`Error::Shape`] when `counts.len()` is not a multiple of `n_channels` or `weights` does not have
+/// `n_channels` entries; [`Error::InvalidInput`] for `n_channels` or `len` of 0 and for negative, non-finite or
+/// all-zero weights.
+pub fn criteria_from_counts(
+    counts: &[u32],
+    n_channels: usize,
+    len: usize,
+    weights: Option<&[f64]>,
+) -> Result<Vec<f64>> {
+    if n_channels == 0 || len == 0 {
+        return Err(Error::invalid("criteria: shape", "n_channels and len must be at least 1"));
+    }
+    if counts.len() % n_channels != 0 {
+        return Err(Error::shape("criteria: counts length", format!("a multiple of {n_channels}"), counts.len()));
+    }
+    if let Some(weights) = weights {
+        check_weights(weights, n_channels)?;
+    }
     let weight_sum = weights.map_or(n_channels as f64, |w| w.iter().sum());
-    let per_repetition: Vec<f64> = counts
+    Ok(counts
         .chunks_exact(n_channels)
         .map(|counts| {
             let weighted: f64 = match weights {
@@ -151,14 +184,7 @@ pub fn motion_criteria(
             };
             weighted / weight_sum
         })
-        .collect();
-    let best = per_repetition
-        .chunks_exact(n_reps)
-        .map(|row| {
-            row.iter().enumerate().fold((0, row[0]), |best, (r, &value)| if value > best.1 { (r, value) } else { best })
-        })
-        .collect();
-    Ok(MotionCriteria { per_repetition, best })
+        .collect())
 }
 
 /// Shapes, ε and the queries' values; returns the shape for the CPU twin.

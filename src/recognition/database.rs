@@ -13,6 +13,9 @@
 //!   a motion have that motion's common (resampled) length, and the recognition kernel streams one contiguous
 //!   block per motion. The channel count is fixed for the whole database (6 for one plate, 12 for two, 1 for a
 //!   vertical-force-only plate, IMU channels, …).
+//! - optionally, per motion, the raw recording of its reference repetition (before re-cutting, resampling and
+//!   normalisation, at its own sample rate), named `reference/<k>`, dtype `F32`, shape `[n_channels, n_samples]`:
+//!   queries are re-cut against it exactly as the repetitions were.
 //! - the safetensors `__metadata__` (string → string) holds exactly one key, `dynid`, whose value is a JSON
 //!   document:
 //!
@@ -31,6 +34,7 @@
 //!     { "series": "S1", "motion": "squat", "tensor": "motion/0", "length": 250, "n_repetitions": 3,
 //!       "mean_duration_s": 2.48,                                  // optional: mean original duration
 //!       "reference_repetition": 0,
+//!       "reference": { "tensor": "reference/0", "n_samples": 262, "sample_rate_hz": 100.0 },  // optional
 //!       "repetitions": [
 //!         { "subject": "P01", "repetition": 1, "source": "P01/squat_1.csv",
 //!           "duration_s": 2.5,                                    // optional: original duration, seconds
@@ -50,7 +54,8 @@
 //! # Checksum
 //!
 //! `checksum.value` is the XXH64 hash (seed 0, written as 16 lower-case hex digits) of the bytes of every
-//! motion tensor concatenated in motion order (`motion/0`, `motion/1`, …), whatever their order in the file.
+//! motion's tensors concatenated in motion order — `motion/0`, then `reference/0` when present, `motion/1`,
+//! `reference/1`, … — whatever their order in the file.
 //! XXH64 is a published, stable algorithm (unlike `std`'s `DefaultHasher`), runs at memory speed, and is
 //! available in Python as `xxhash.xxh64`. It guards the tensor data only; the metadata is guarded by its JSON
 //! parse and the shape checks. [`Database::open`] verifies it; [`Database::open_with`] with
@@ -219,6 +224,27 @@ struct BuilderMotion {
     repetitions: Vec<RepetitionMeta>,
     /// `[repetition][channel][sample]`.
     data: Vec<f32>,
+    reference: Option<ReferenceRecording>,
+}
+
+/// The raw (not re-cut, not resampled, not normalised) recording of a motion's reference repetition, which
+/// queries are re-cut against. `data` is `[channel][sample]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceRecording {
+    /// Sample rate of the recording, Hz.
+    pub sample_rate_hz: f64,
+    /// Samples per channel.
+    pub n_samples: usize,
+    /// `[channel][sample]`, `n_channels × n_samples` values.
+    pub data: Vec<f32>,
+}
+
+impl ReferenceRecording {
+    /// The recording as `samples × channels` f64 (the layout of [`crate::recognition::preprocess`]).
+    pub fn to_matrix(&self) -> nalgebra::DMatrix<f64> {
+        let nch = self.data.len() / self.n_samples.max(1);
+        nalgebra::DMatrix::from_fn(self.n_samples, nch, |s, c| f64::from(self.data[c * self.n_samples + s]))
+    }
 }
 
 /// Collects motions and their repetitions, then writes the database file atomically.
@@ -296,6 +322,7 @@ impl DatabaseBuilder {
             reference_repetition: 0,
             repetitions: Vec::new(),
             data: Vec::new(),
+            reference: None,
         });
         Ok(MotionId(self.motions.len() - 1))
     }
@@ -304,6 +331,36 @@ impl DatabaseBuilder {
     /// set. Checked when the database is written.
     pub fn reference_repetition(&mut self, motion: MotionId, index: usize) -> Result<()> {
         self.motion_mut(motion)?.reference_repetition = index;
+        Ok(())
+    }
+
+    /// Stores the raw recording of `motion`'s reference repetition (`samples × channels`, at `sample_rate_hz`), so
+    /// that queries can be re-cut against it (report 4.1.2). Written as tensor `reference/<k>`, f32
+    /// `[channel][sample]`.
+    pub fn reference_recording(
+        &mut self,
+        motion: MotionId,
+        recording: &nalgebra::DMatrix<f64>,
+        sample_rate_hz: f64,
+    ) -> Result<()> {
+        let nch = self.channels.len();
+        let m = self.motion_mut(motion)?;
+        let what = format!("motion {} (series {}): reference recording", m.motion, m.series);
+        if recording.ncols() != nch {
+            return Err(Error::shape(format!("{what}: channels"), nch, recording.ncols()));
+        }
+        if recording.nrows() < 2 {
+            return Err(Error::invalid(what, format!("has {} samples, at least 2 are needed", recording.nrows())));
+        }
+        if !(sample_rate_hz > 0.0 && sample_rate_hz.is_finite()) {
+            return Err(Error::invalid(what, format!("sample rate {sample_rate_hz} Hz must be finite and > 0")));
+        }
+        if let Some(i) = recording.iter().position(|v| !(v.is_finite() && v.abs() <= f64::from(f32::MAX))) {
+            return Err(Error::invalid(what, format!("value {} at flat index {i} is not a finite f32", recording[i])));
+        }
+        let n = recording.nrows();
+        let data = (0..nch).flat_map(|c| (0..n).map(move |s| recording[(s, c)] as f32)).collect();
+        m.reference = Some(ReferenceRecording { sample_rate_hz, n_samples: n, data });
         Ok(())
     }
 
@@ -416,8 +473,18 @@ impl DatabaseBuilder {
             }
             mo.insert("reference_repetition".into(), json!(m.reference_repetition));
             mo.insert("repetitions".into(), Value::Array(m.repetitions.iter().map(RepetitionMeta::to_json).collect()));
-            motions_json.push(Value::Object(mo));
             tensors.push((name, F32Block { shape: vec![m.repetitions.len(), nch, m.length], bytes }));
+            if let Some(r) = &m.reference {
+                let bytes = f32_to_le_bytes(&r.data);
+                hasher.update(&bytes);
+                let name = reference_tensor_name(k);
+                mo.insert(
+                    "reference".into(),
+                    json!({ "tensor": name, "n_samples": r.n_samples, "sample_rate_hz": r.sample_rate_hz }),
+                );
+                tensors.push((name, F32Block { shape: vec![nch, r.n_samples], bytes }));
+            }
+            motions_json.push(Value::Object(mo));
         }
         let doc = json!({
             "format": FORMAT,
@@ -439,6 +506,10 @@ impl DatabaseBuilder {
 
 fn tensor_name(k: usize) -> String {
     format!("motion/{k}")
+}
+
+fn reference_tensor_name(k: usize) -> String {
+    format!("reference/{k}")
 }
 
 fn f32_to_le_bytes(data: &[f32]) -> Cow<'_, [u8]> {
@@ -504,6 +575,8 @@ struct StoredMotion {
     reference_repetition: usize,
     repetitions: Vec<RepetitionMeta>,
     block: Block,
+    /// The raw reference recording, copied at open (small: one repetition).
+    reference: Option<ReferenceRecording>,
 }
 
 /// One motion of an open [`Database`].
@@ -529,6 +602,9 @@ pub struct MotionView<'a> {
     pub repetitions: &'a [RepetitionMeta],
     /// `true` when `data` points into the file mapping (no copy was made).
     pub zero_copy: bool,
+    /// The raw recording of the reference repetition, when the database stores it (queries are re-cut against
+    /// it).
+    pub reference: Option<&'a ReferenceRecording>,
 }
 
 impl<'a> MotionView<'a> {
@@ -740,6 +816,46 @@ impl Database {
                     bytes.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect(),
                 )
             };
+            let reference = match mj.get("reference").filter(|v| !v.is_null()) {
+                None => None,
+                Some(rj) => {
+                    let c = format!("{ctx}reference.");
+                    let tensor = doc.str_at(rj, "tensor", &c)?.to_owned();
+                    let n_samples = doc.usize_at(rj, "n_samples", &c)?;
+                    let sample_rate_hz = doc.f64_at(rj, "sample_rate_hz", &c)?;
+                    if !(sample_rate_hz > 0.0) || n_samples < 2 {
+                        return Err(bad(format!(
+                            "{what}: reference has {n_samples} samples at {sample_rate_hz} Hz (at least 2 samples \
+                             at a positive rate are required)"
+                        )));
+                    }
+                    let info = st_meta
+                        .info(&tensor)
+                        .ok_or_else(|| bad(format!("{what}: reference tensor `{tensor}` is missing from the file")))?;
+                    if !described.insert(tensor.clone()) {
+                        return Err(bad(format!("{what}: tensor `{tensor}` is described twice")));
+                    }
+                    if info.dtype != Dtype::F32 || info.shape != [nch, n_samples] {
+                        return Err(bad(format!(
+                            "{what}: reference tensor `{tensor}` is {:?} {:?}, the metadata says F32 {:?} \
+                             ([channels, samples])",
+                            info.dtype,
+                            info.shape,
+                            [nch, n_samples]
+                        )));
+                    }
+                    let bytes = &map[data_start + info.data_offsets.0..data_start + info.data_offsets.1];
+                    if options.verify_checksum {
+                        hasher.update(bytes);
+                    }
+                    let data: Vec<f32> =
+                        bytes.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
+                    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+                        return Err(bad(format!("{what}: reference value {i} is {} (must be finite)", data[i])));
+                    }
+                    Some(ReferenceRecording { sample_rate_hz, n_samples, data })
+                }
+            };
             motions.push(StoredMotion {
                 series,
                 motion,
@@ -748,6 +864,7 @@ impl Database {
                 reference_repetition,
                 repetitions,
                 block,
+                reference,
             });
         }
         if let Some(extra) = st_meta.offset_keys().into_iter().find(|n| !described.contains(n)) {
@@ -828,6 +945,7 @@ impl Database {
             data,
             repetitions: &m.repetitions,
             zero_copy,
+            reference: m.reference.as_ref(),
         }
     }
 

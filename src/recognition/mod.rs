@@ -1,5 +1,11 @@
 //! Motion recognition from force plates (report 3.1.1, 4.1.2–4.1.4): a database of preprocessed repetitions,
-//! the preprocessing shared by the database and the queries, and the ε-criterion of Algorithm 1.
+//! the preprocessing shared by the database and the queries, the ε-criterion of Algorithm 1 and its elastic
+//! variant, recognition and its evaluation.
 
+pub mod build;
 pub mod database;
+pub mod elastic;
 pub mod preprocess;
+pub mod recognize;
+
+pub use recognize::{Matching, MotionScore, Query, Recognition, RecognizeOptions, recognize};

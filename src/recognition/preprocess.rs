@@ -209,3 +209,72 @@ pub fn prepare_query(
     let cut = recut(reference, query, &options.recut_channels)?;
     finish(query.clone(), cut, length, options.normalize)
 }
+
+impl PreprocessOptions {
+    /// The options as the JSON object stored in a database's `preprocessing` field:
+    /// `{"recut": "xcorr", "recut_channels": "all" | {"one": c} | {"weights": [..]}, "resample": "fft",
+    /// "normalize": true}`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let channels = match &self.recut_channels {
+            ChannelSelection::All => serde_json::json!("all"),
+            ChannelSelection::One(c) => serde_json::json!({ "one": c }),
+            ChannelSelection::Weights(w) => serde_json::json!({ "weights": w }),
+        };
+        serde_json::json!({
+            "recut": "xcorr",
+            "recut_channels": channels,
+            "resample": "fft",
+            "normalize": self.normalize,
+        })
+    }
+
+    /// Reads [`to_json`](Self::to_json)'s object back; `what` names the source in errors. Unknown `recut` or
+    /// `resample` methods are errors (a database prepared in a way dynid does not know cannot be queried).
+    pub fn from_json(value: &serde_json::Value, what: &str) -> Result<Self> {
+        let bad = |m: String| Error::invalid(format!("{what}: preprocessing"), m);
+        for (key, expected) in [("recut", "xcorr"), ("resample", "fft")] {
+            match value.get(key).and_then(|v| v.as_str()) {
+                Some(v) if v == expected => {}
+                other => return Err(bad(format!("`{key}` is {other:?}; this build only knows \"{expected}\""))),
+            }
+        }
+        let normalize =
+            value.get("normalize").and_then(|v| v.as_bool()).ok_or_else(|| bad("`normalize` is not a bool".into()))?;
+        let ch = value.get("recut_channels").ok_or_else(|| bad("no `recut_channels`".into()))?;
+        let recut_channels = if ch.as_str() == Some("all") {
+            ChannelSelection::All
+        } else if let Some(c) = ch.get("one").and_then(|v| v.as_u64()) {
+            ChannelSelection::One(c as usize)
+        } else if let Some(w) = ch.get("weights").and_then(|v| v.as_array()) {
+            ChannelSelection::Weights(
+                w.iter()
+                    .map(|x| x.as_f64().ok_or_else(|| bad("`recut_channels.weights` holds a non-number".into())))
+                    .collect::<Result<_>>()?,
+            )
+        } else {
+            return Err(bad(format!(
+                "`recut_channels` is {ch}; expected \"all\", {{\"one\": c}} or {{\"weights\": [..]}}"
+            )));
+        };
+        Ok(PreprocessOptions { recut_channels, normalize })
+    }
+}
+
+/// Resamples a `samples × channels` recording from `from_hz` to `to_hz` by the Fourier method (the length
+/// becomes `round(n · to_hz / from_hz)`); returns it unchanged when the rates agree to 1e-9 relative.
+pub fn convert_rate(data: &DMatrix<f64>, from_hz: f64, to_hz: f64) -> Result<DMatrix<f64>> {
+    if !(from_hz > 0.0 && to_hz > 0.0 && from_hz.is_finite() && to_hz.is_finite()) {
+        return Err(Error::invalid("sample rate conversion", format!("rates {from_hz} Hz → {to_hz} Hz must be > 0")));
+    }
+    if ((from_hz - to_hz) / to_hz).abs() < 1e-9 {
+        return Ok(data.clone());
+    }
+    let n = ((data.nrows() as f64) * to_hz / from_hz).round() as usize;
+    if n < 2 {
+        return Err(Error::invalid(
+            "sample rate conversion",
+            format!("{} samples at {from_hz} Hz become {n} at {to_hz} Hz; at least 2 are needed", data.nrows()),
+        ));
+    }
+    resample_columns(data, n)
+}

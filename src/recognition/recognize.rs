@@ -1,0 +1,326 @@
+//! Motion recognition (report 3.1.1, Algorithm 1, as intended): a query's force-plate recording is compared with
+//! every repetition of every motion of a [`Database`], and the motion whose best repetition scores highest is
+//! the recognised one.
+//!
+//! # The algorithm
+//!
+//! The report's pseudo-code nests the "maximum over repetitions" and "maximum over motions" steps inside the
+//! loop over repetitions, where they would run before all criteria exist. What it means, and what is
+//! implemented:
+//!
+//! 1. for every motion `i` of the database: prepare the query as the repetitions were prepared (re-cut by
+//!    cross-correlation against the motion's raw reference repetition, resampled by FFT to the motion's length,
+//!    each channel divided by its maximum |value|; [`prepare_query`]); a query recorded at another rate is first
+//!    resampled to the reference's rate;
+//! 2. for every repetition `j` of motion `i` and every channel `c`: `c_ij,c = 100 · #{s : |Q_c(s) − R_ij,c(s)| <
+//!    ε} / length_i` (the [`compute::criteria_counts`] kernel, on the chosen [`Backend`]);
+//! 3. `c_ij` = the mean of `c_ij,c` over channels (or a weighted mean: the report found Fz dominant);
+//! 4. `m_i = max_j c_ij` (the best repetition of motion `i`); the recognised motion is `argmax_i m_i`. Ties go to
+//!    the lower index, for repetitions and for motions.
+//!
+//! [`Matching::Elastic`] replaces step 2 by its time-warped version (see [`super::elastic`]).
+//!
+//! Queries are prepared once ([`prepare_queries`]) and can then be scored at several ε ([`score`]); all queries
+//! of a batch are scored against one motion's block in a single kernel call, so the database is streamed once
+//! per batch.
+
+use super::database::Database;
+use super::elastic::elastic_counts;
+use super::preprocess::{Prepared, PreprocessOptions, convert_rate, prepare_query};
+use crate::compute::{self, Backend};
+use crate::{Error, Result};
+use nalgebra::DMatrix;
+
+/// One recording to recognise.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Query {
+    /// Where it came from (a file name); used in errors and reports.
+    pub source: String,
+    /// `samples × channels`, in the database's channel order.
+    pub data: DMatrix<f64>,
+    /// Samples per second.
+    pub sample_rate_hz: f64,
+    /// A repetition of the database that must not be a candidate for this query, `(motion, repetition)`:
+    /// leave-one-out evaluation of a database's own recordings.
+    pub exclude: Option<(usize, usize)>,
+}
+
+/// How a prepared query is compared with a repetition.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Matching {
+    /// The report's criterion: sample `s` of the query against sample `s` of the repetition.
+    Plain,
+    /// The same ε-matching with time warping inside a band of `±band_fraction · length` samples (the
+    /// longest common subsequence of Vlachos et al. 2002); `band_fraction = 0` is [`Matching::Plain`]. Runs on
+    /// the CPU whatever the backend.
+    Elastic { band_fraction: f64 },
+}
+
+/// Options of [`score`] and [`recognize`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecognizeOptions {
+    /// The threshold on |query − repetition| of normalised samples (the report's ε; 0.05 by default).
+    pub eps: f32,
+    /// Channel weights of the mean (step 3); `None` is the plain mean.
+    pub weights: Option<Vec<f64>>,
+    /// Plain or elastic matching.
+    pub matching: Matching,
+}
+
+impl Default for RecognizeOptions {
+    fn default() -> Self {
+        RecognizeOptions { eps: 0.05, weights: None, matching: Matching::Plain }
+    }
+}
+
+/// The queries of a batch prepared against the candidate motions (re-cut, resampled, normalised).
+#[derive(Clone, Debug)]
+pub struct PreparedQueries {
+    /// Database indices of the candidate motions.
+    pub motions: Vec<usize>,
+    /// Per candidate motion: `[query][channel][sample]` f32, `n_queries × n_channels × length`.
+    pub blocks: Vec<Vec<f32>>,
+    /// Per candidate motion, per query: where the query was cut, seconds from its first sample (start, end).
+    pub windows_s: Vec<Vec<(f64, f64)>>,
+    /// Per query: the excluded repetition.
+    pub excludes: Vec<Option<(usize, usize)>>,
+    /// Per query: its source.
+    pub sources: Vec<String>,
+}
+
+/// The score of one motion for one query.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionScore {
+    /// Database index of the motion.
+    pub motion: usize,
+    /// Its series and name.
+    pub series: String,
+    pub name: String,
+    /// Index (in the database block) of its best repetition.
+    pub best_repetition: usize,
+    /// That repetition's criterion, percent.
+    pub criterion: f64,
+    /// Every repetition's criterion, percent; `NaN` for an excluded repetition.
+    pub per_repetition: Vec<f64>,
+    /// The part of the query compared with this motion, seconds from the query's first sample.
+    pub query_window_s: (f64, f64),
+}
+
+/// The answer for one query: every candidate motion, best first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recognition {
+    /// The query's source.
+    pub query: String,
+    /// Candidate motions sorted by decreasing criterion (ties: lower motion index first). Motions with no
+    /// candidate repetition left (a one-repetition motion whose repetition is excluded) are omitted.
+    pub ranking: Vec<MotionScore>,
+}
+
+impl Recognition {
+    /// The recognised motion (the first of the ranking), or `None` when no motion had a candidate.
+    pub fn best(&self) -> Option<&MotionScore> {
+        self.ranking.first()
+    }
+}
+
+/// The preprocessing options a database was built with.
+pub fn database_preprocessing(db: &Database) -> Result<PreprocessOptions> {
+    PreprocessOptions::from_json(db.preprocessing(), &format!("motion database {}", db.path().display()))
+}
+
+/// Prepares `queries` against the motions of `db` (all of them, or those of `series`).
+///
+/// # Errors
+/// [`Error::InvalidInput`] for an empty batch, an unknown series, a database without reference recordings, a
+/// query with non-finite values or too few samples; [`Error::Shape`] for a query whose channel count differs
+/// from the database's. Every message names the query's source.
+pub fn prepare_queries(db: &Database, queries: &[Query], series: Option<&str>) -> Result<PreparedQueries> {
+    if queries.is_empty() {
+        return Err(Error::invalid("recognition", "no queries"));
+    }
+    let nch = db.channels().len();
+    for q in queries {
+        if q.data.ncols() != nch {
+            return Err(Error::shape(
+                format!("query {}: channels (the database has {})", q.source, db.channels().join(", ")),
+                nch,
+                q.data.ncols(),
+            ));
+        }
+        if q.data.nrows() < 2 {
+            return Err(Error::invalid(format!("query {}", q.source), "needs at least two samples"));
+        }
+        if let Some(i) = q.data.iter().position(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                format!("query {}", q.source),
+                format!("sample {} of channel {} is not finite", i % q.data.nrows(), db.channels()[i / q.data.nrows()]),
+            ));
+        }
+        if !(q.sample_rate_hz > 0.0 && q.sample_rate_hz.is_finite()) {
+            return Err(Error::invalid(format!("query {}", q.source), "the sample rate must be finite and > 0"));
+        }
+    }
+    let options = database_preprocessing(db)?;
+    let motions: Vec<usize> =
+        (0..db.n_motions()).filter(|&k| series.is_none_or(|s| db.motion(k).series == s)).collect();
+    if motions.is_empty() {
+        let mut known: Vec<&str> = db.motions().map(|m| m.series).collect();
+        known.dedup();
+        return Err(Error::invalid(
+            "recognition: series",
+            format!("`{}` is not in the database (series: {})", series.unwrap_or(""), known.join(", ")),
+        ));
+    }
+    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let mut blocks = Vec::with_capacity(motions.len());
+    let mut windows_s = Vec::with_capacity(motions.len());
+    for &k in &motions {
+        let m = db.motion(k);
+        let reference = m.reference.ok_or_else(|| {
+            Error::invalid(
+                format!("motion database {}", db.path().display()),
+                format!(
+                    "motion {} ({}) stores no reference recording, so queries cannot be re-cut; rebuild the database \
+                     with `dynid db build`",
+                    m.motion, m.series
+                ),
+            )
+        })?;
+        let ref_matrix = reference.to_matrix();
+        let (len, fs) = (m.length, reference.sample_rate_hz);
+        let prepare_one = |q: &Query| -> Result<(Prepared, f64)> {
+            let data = convert_rate(&q.data, q.sample_rate_hz, fs)?;
+            let p = prepare_query(&data, &ref_matrix, len, &options).map_err(|e| match e {
+                Error::InvalidInput { what, message } => Error::InvalidInput {
+                    what: format!("query {} against motion {}: {what}", q.source, m.motion),
+                    message,
+                },
+                other => other,
+            })?;
+            Ok((p, fs))
+        };
+        let chunk = queries.len().div_ceil(threads);
+        let prepared: Vec<Result<(Prepared, f64)>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = queries
+                .chunks(chunk)
+                .map(|c| scope.spawn(move || c.iter().map(prepare_one).collect::<Vec<_>>()))
+                .collect();
+            handles.into_iter().flat_map(|h| h.join().expect("query preparation thread panicked")).collect()
+        });
+        let mut block = vec![0f32; queries.len() * nch * len];
+        let mut windows = Vec::with_capacity(queries.len());
+        for (qi, p) in prepared.into_iter().enumerate() {
+            let (p, fs) = p?;
+            let dst = &mut block[qi * nch * len..(qi + 1) * nch * len];
+            for c in 0..nch {
+                for s in 0..len {
+                    dst[c * len + s] = p.data[(s, c)] as f32;
+                }
+            }
+            windows.push((p.recut.start as f64 / fs, p.recut.end as f64 / fs));
+        }
+        blocks.push(block);
+        windows_s.push(windows);
+    }
+    Ok(PreparedQueries {
+        motions,
+        blocks,
+        windows_s,
+        excludes: queries.iter().map(|q| q.exclude).collect(),
+        sources: queries.iter().map(|q| q.source.clone()).collect(),
+    })
+}
+
+/// Scores prepared queries against their candidate motions: one [`Recognition`] per query, in order.
+///
+/// # Errors
+/// Those of [`compute::motion_criteria`] (ε, weights, the backend).
+pub fn score(
+    db: &Database,
+    backend: &Backend,
+    prepared: &PreparedQueries,
+    options: &RecognizeOptions,
+) -> Result<Vec<Recognition>> {
+    let nch = db.channels().len();
+    let nq = prepared.sources.len();
+    let mut rankings: Vec<Vec<MotionScore>> = vec![Vec::with_capacity(prepared.motions.len()); nq];
+    for (i, &k) in prepared.motions.iter().enumerate() {
+        let m = db.motion(k);
+        let per_repetition: Vec<f64> = match options.matching {
+            Matching::Plain => {
+                compute::motion_criteria(
+                    backend,
+                    m.data,
+                    m.n_repetitions,
+                    &prepared.blocks[i],
+                    nq,
+                    nch,
+                    m.length,
+                    options.eps,
+                    options.weights.as_deref(),
+                )?
+                .per_repetition
+            }
+            Matching::Elastic { band_fraction } => {
+                if !(band_fraction >= 0.0 && band_fraction <= 1.0) {
+                    return Err(Error::invalid(
+                        "recognition: elastic band",
+                        format!("{band_fraction} must lie in [0, 1] (a fraction of the motion's length)"),
+                    ));
+                }
+                let band = (band_fraction * m.length as f64).round() as usize;
+                let counts =
+                    elastic_counts(m.data, m.n_repetitions, &prepared.blocks[i], nq, nch, m.length, options.eps, band)?;
+                compute::criteria_from_counts(&counts, nch, m.length, options.weights.as_deref())?
+            }
+        };
+        for q in 0..nq {
+            let mut row = per_repetition[q * m.n_repetitions..(q + 1) * m.n_repetitions].to_vec();
+            if let Some((ek, er)) = prepared.excludes[q]
+                && ek == k
+                && er < row.len()
+            {
+                row[er] = f64::NAN;
+            }
+            let best = row.iter().enumerate().filter(|(_, v)| !v.is_nan()).fold(
+                None,
+                |best: Option<(usize, f64)>, (r, &v)| match best {
+                    Some((_, b)) if b >= v => best,
+                    _ => Some((r, v)),
+                },
+            );
+            if let Some((best_repetition, criterion)) = best {
+                rankings[q].push(MotionScore {
+                    motion: k,
+                    series: m.series.to_string(),
+                    name: m.motion.to_string(),
+                    best_repetition,
+                    criterion,
+                    per_repetition: row,
+                    query_window_s: prepared.windows_s[i][q],
+                });
+            }
+        }
+    }
+    Ok(rankings
+        .into_iter()
+        .zip(&prepared.sources)
+        .map(|(mut ranking, source)| {
+            // Stable sort: equal criteria keep the lower motion index first.
+            ranking.sort_by(|a, b| b.criterion.total_cmp(&a.criterion));
+            Recognition { query: source.clone(), ranking }
+        })
+        .collect())
+}
+
+/// [`prepare_queries`] then [`score`].
+pub fn recognize(
+    db: &Database,
+    backend: &Backend,
+    queries: &[Query],
+    series: Option<&str>,
+    options: &RecognizeOptions,
+) -> Result<Vec<Recognition>> {
+    let prepared = prepare_queries(db, queries, series)?;
+    score(db, backend, &prepared, options)
+}
