@@ -7,6 +7,8 @@ use dynid::model::{self, Model, ReferenceFrame, UrdfOptions, Workspace};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod cli;
+
 #[derive(Parser)]
 #[command(
     name = "dynid",
@@ -57,6 +59,17 @@ enum Command {
     /// The synthetic laboratory: subjects, motion series, force plates, motion capture and IMUs with ground truth.
     #[command(subcommand)]
     Sim(SimCommand),
+    /// Motion databases: build one from a manifest of recordings, describe one.
+    #[command(subcommand)]
+    Db(cli::recognition::DbCommand),
+    /// Recognise the motion of force-plate recordings against a database (and identify the subject).
+    #[command(
+        after_help = "Examples:\n  dynid recognize --db s1.db --query new_trial.csv --eps 0.05 --top 5\n  dynid recognize --db s1.db --queries lab_s2/manifest.csv --json\n  dynid recognize --db s1.db --query lab_s2/S2/taisou1/rep01/M3 --identify --wrench lab_s2/S2/taisou1/rep01/M3/wrench.csv --model lab_s1/S1.urdf --floating-base --out id.json"
+    )]
+    Recognize(cli::recognition::RecognizeArgs),
+    /// Evaluations that reproduce the report's tables.
+    #[command(subcommand)]
+    Eval(cli::recognition::EvalCommand),
     /// Show which compute backend dynid would use, and optionally check it against the CPU.
     #[command(after_help = "Examples:\n  dynid backend\n  DYNID_BACKEND=gpu dynid backend --check")]
     Backend {
@@ -575,6 +588,9 @@ fn run(cli: Cli) -> Result<()> {
             );
         }
         Command::Identify(args) => identify_command(&args)?,
+        Command::Db(cmd) => cli::recognition::db_command(cmd)?,
+        Command::Recognize(args) => cli::recognition::recognize_command(&args)?,
+        Command::Eval(cmd) => cli::recognition::eval_command(cmd)?,
         Command::Reconstruct { model, params, trajectory, read, out } => {
             reconstruct_command(&model, &params, &trajectory, &read, &out)?
         }

@@ -166,7 +166,7 @@ pub fn criteria_from_counts(
     if n_channels == 0 || len == 0 {
         return Err(Error::invalid("criteria: shape", "n_channels and len must be at least 1"));
     }
-    if counts.len() % n_channels != 0 {
+    if !counts.len().is_multiple_of(n_channels) {
         return Err(Error::shape("criteria: counts length", format!("a multiple of {n_channels}"), counts.len()));
     }
     if let Some(weights) = weights {

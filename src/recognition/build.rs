@@ -187,7 +187,7 @@ pub fn build_database(
     let threads = std::thread::available_parallelism().map_or(1, usize::from).min(entries.len());
     let chunk = entries.len().div_ceil(threads);
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let recordings: Vec<Result<(DMatrix<f64>, f64)>> = std::thread::scope(|scope| {
+    let recordings: Vec<Result<(DMatrix<f64>, f64, f64)>> = std::thread::scope(|scope| {
         let handles: Vec<_> = entries
             .chunks(chunk)
             .map(|part| {
@@ -197,7 +197,7 @@ pub fn build_database(
                         .map(|e| {
                             let r = read_entry(e, Some(channels), &options.lab_file).and_then(|rec| {
                                 let duration = rec.time[rec.time.len() - 1] - rec.time[0];
-                                Ok((at_rate(&rec, rate)?, duration))
+                                Ok((at_rate(&rec, rate)?, duration, rec.time[0]))
                             });
                             progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, entries.len());
                             r
@@ -208,7 +208,7 @@ pub fn build_database(
             .collect();
         handles.into_iter().flat_map(|h| h.join().expect("recording reader thread panicked")).collect()
     });
-    let recordings: Vec<(DMatrix<f64>, f64)> = recordings.into_iter().collect::<Result<_>>()?;
+    let recordings: Vec<(DMatrix<f64>, f64, f64)> = recordings.into_iter().collect::<Result<_>>()?;
 
     // Group by (series, motion) in order of first appearance.
     let mut groups: Vec<((String, String), Vec<usize>)> = Vec::new();
@@ -250,6 +250,7 @@ pub fn build_database(
             let mut meta =
                 RepetitionMeta::new(e.subject.clone(), e.repetition.unwrap_or(rank as u32 + 1), e.path_text.clone());
             meta.duration_s = Some(recordings[i].1);
+            meta.start_time_s = Some(recordings[i].2);
             meta.recut = Some(Recut { lag: p.recut.lag as i64, start: p.recut.start as u64, end: p.recut.end as u64 });
             meta.scale = Some(p.scale.iter().map(|&s| if s == 0.0 { 1.0 } else { s }).collect());
             meta.trajectory = match &e.trajectory {

@@ -38,6 +38,7 @@
 //!       "repetitions": [
 //!         { "subject": "P01", "repetition": 1, "source": "P01/squat_1.csv",
 //!           "duration_s": 2.5,                                    // optional: original duration, seconds
+//!           "start_time_s": 12.3,                                 // optional: time of the first sample, s
 //!           "trajectory": "traj/P01_squat_1.csv",                 // optional, relative to the database file
 //!           "recut": { "lag": -12, "start": 40, "end": 290 },     // optional, samples of the original recording
 //!           "scale": [1.0, 1.0, 700.0, 1.0, 1.0, 1.0] }           // optional, per-channel divisors
@@ -143,6 +144,9 @@ pub struct RepetitionMeta {
     pub source: String,
     /// Original duration of the repetition, seconds (before resampling).
     pub duration_s: Option<f64>,
+    /// Time of the recording's first sample, seconds, on the clock of its trajectory (the recut's sample indices
+    /// count from it).
+    pub start_time_s: Option<f64>,
     /// The repetition's trajectory CSV, relative to the database file, `/`-separated.
     pub trajectory: Option<String>,
     /// How the repetition was re-cut.
@@ -159,6 +163,7 @@ impl RepetitionMeta {
             repetition,
             source: source.into(),
             duration_s: None,
+            start_time_s: None,
             trajectory: None,
             recut: None,
             scale: None,
@@ -176,6 +181,9 @@ impl RepetitionMeta {
         o.insert("source".into(), json!(self.source));
         if let Some(d) = self.duration_s {
             o.insert("duration_s".into(), json!(d));
+        }
+        if let Some(t) = self.start_time_s {
+            o.insert("start_time_s".into(), json!(t));
         }
         if let Some(t) = &self.trajectory {
             o.insert("trajectory".into(), json!(t));
@@ -1014,6 +1022,10 @@ impl<F: Fn(String) -> Error> Doc<'_, F> {
             None => None,
             Some(_) => Some(self.f64_at(rj, "duration_s", ctx)?),
         };
+        let start_time_s = match Self::opt(rj, "start_time_s") {
+            None => None,
+            Some(_) => Some(self.f64_at(rj, "start_time_s", ctx)?),
+        };
         let trajectory = match Self::opt(rj, "trajectory") {
             None => None,
             Some(_) => Some(self.str_at(rj, "trajectory", ctx)?.to_owned()),
@@ -1045,6 +1057,7 @@ impl<F: Fn(String) -> Error> Doc<'_, F> {
             repetition,
             source: self.str_at(rj, "source", ctx)?.to_owned(),
             duration_s,
+            start_time_s,
             trajectory,
             recut,
             scale,

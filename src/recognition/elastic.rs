@@ -111,8 +111,16 @@ pub(crate) fn lcss(a: &[f32], b: &[f32], eps: f32, band: usize, rows: &mut (Vec<
         let hi = (i + band).min(n - 1);
         cur[lo] = if lo == 0 { 0 } else { prev[lo] };
         let ai = a[i];
+        // Neighbouring LCSS cells differ by at most 1, so `prev[j] + 1` (a match) is never below the other two
+        // candidates and the recurrence is `max(prev[j + 1], prev[j] + match, cur[j])`: a branch-free,
+        // vectorisable pass, then a running maximum along the row.
         for j in lo..=hi {
-            cur[j + 1] = if (ai - b[j]).abs() < eps { prev[j] + 1 } else { prev[j + 1].max(cur[j]) };
+            cur[j + 1] = prev[j + 1].max(prev[j] + u32::from((ai - b[j]).abs() < eps));
+        }
+        let mut run = cur[lo];
+        for v in &mut cur[lo + 1..=hi + 1] {
+            run = run.max(*v);
+            *v = run;
         }
         if hi + 2 <= n {
             cur[hi + 2] = cur[hi + 1];

@@ -5,6 +5,8 @@
 pub mod build;
 pub mod database;
 pub mod elastic;
+pub mod evaluate;
+pub mod identify;
 pub mod preprocess;
 pub mod recognize;
 

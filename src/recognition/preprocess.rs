@@ -2,7 +2,7 @@
 //! is re-cut against its motion's reference by cross-correlation (Algorithm 3), resampled by FFT to the motion's
 //! mean length, and each channel is normalised by its maximum |value|.
 
-use crate::signal::{ChannelSelection, Recut, normalize_columns, recut, resample_columns};
+use crate::signal::{ChannelSelection, Recut, normalize_columns, recut, recut_lag, resample_columns, trim};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
 use std::path::Path;
@@ -197,6 +197,10 @@ pub fn prepare_motion(
 /// Prepares a query for comparison with one motion: re-cut against that motion's (raw) reference repetition,
 /// resampled to the motion's length, normalised. A query of another length than the motion is thus compared
 /// after resampling to it.
+///
+/// Unlike a database repetition, a query is compared with every motion, most of which it does not resemble;
+/// when the correlation peak would remove half of the query or more, the query is compared uncut (lag
+/// recorded, nothing removed) instead of failing.
 pub fn prepare_query(
     query: &DMatrix<f64>,
     reference: &DMatrix<f64>,
@@ -206,7 +210,9 @@ pub fn prepare_query(
     if query.ncols() != reference.ncols() {
         return Err(Error::shape("query channels", reference.ncols(), query.ncols()));
     }
-    let cut = recut(reference, query, &options.recut_channels)?;
+    let lag = recut_lag(reference, query, &options.recut_channels)?;
+    let n = query.nrows();
+    let cut = if 2 * lag.unsigned_abs() >= n { Recut { lag, start: 0, end: n } } else { trim(lag, n) };
     finish(query.clone(), cut, length, options.normalize)
 }
 

@@ -262,7 +262,7 @@ pub fn score(
                 .per_repetition
             }
             Matching::Elastic { band_fraction } => {
-                if !(band_fraction >= 0.0 && band_fraction <= 1.0) {
+                if !(0.0..=1.0).contains(&band_fraction) {
                     return Err(Error::invalid(
                         "recognition: elastic band",
                         format!("{band_fraction} must lie in [0, 1] (a fraction of the motion's length)"),

@@ -23,7 +23,7 @@ pub use calculus::{
 pub use filtfilt::{Padding, filtfilt_columns, lowpass_derivative, remove_drift, sosfilt, sosfilt_zi, sosfiltfilt};
 pub use resample::{Normalized, normalize_columns, resample, resample_columns};
 pub use spectrum::{SpectralPeak, spectral_peak};
-pub use xcorr::{ChannelSelection, Recut, XcorrScale, recut, xcorr, xcorr_lag};
+pub use xcorr::{ChannelSelection, Recut, XcorrScale, recut, recut_lag, trim, xcorr, xcorr_lag};
 
 use crate::{Error, Result};
 

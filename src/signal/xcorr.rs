@@ -149,6 +149,28 @@ pub struct Recut {
 /// Errors: different channel counts, a channel index out of range, negative or non-finite weights, no usable
 /// channel, or a lag that would remove the whole repetition.
 pub fn recut(reference: &DMatrix<f64>, repetition: &DMatrix<f64>, channels: &ChannelSelection) -> Result<Recut> {
+    let lag = recut_lag(reference, repetition, channels)?;
+    let len = repetition.nrows();
+    if lag.unsigned_abs() >= len {
+        return Err(Error::invalid(
+            "recut",
+            format!("the correlation peak is at lag {lag}, which would remove all {len} samples of the repetition"),
+        ));
+    }
+    Ok(trim(lag, len))
+}
+
+/// The cut of a repetition of `len` samples for a lag `lag` with `|lag| < len` (see [`recut`]).
+pub fn trim(lag: isize, len: usize) -> Recut {
+    if lag >= 0 {
+        Recut { lag, start: lag as usize, end: len }
+    } else {
+        Recut { lag, start: 0, end: len - lag.unsigned_abs() }
+    }
+}
+
+/// The lag of [`recut`], without the trimming and its check.
+pub fn recut_lag(reference: &DMatrix<f64>, repetition: &DMatrix<f64>, channels: &ChannelSelection) -> Result<isize> {
     check_columns(reference, "recut reference")?;
     check_columns(repetition, "recut repetition")?;
     if reference.ncols() != repetition.ncols() {
@@ -207,16 +229,7 @@ pub fn recut(reference: &DMatrix<f64>, repetition: &DMatrix<f64>, channels: &Cha
             best = k;
         }
     }
-    let lag = xcorr_lag(best, n);
-    let len = repetition.nrows();
-    if lag.unsigned_abs() >= len {
-        return Err(Error::invalid(
-            "recut",
-            format!("the correlation peak is at lag {lag}, which would remove all {len} samples of the repetition"),
-        ));
-    }
-    let (start, end) = if lag >= 0 { (lag as usize, len) } else { (0, len - lag.unsigned_abs()) };
-    Ok(Recut { lag, start, end })
+    Ok(xcorr_lag(best, n))
 }
 
 #[cfg(test)]

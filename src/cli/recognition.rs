@@ -1,0 +1,558 @@
+//! `dynid db …`, `dynid recognize` and `dynid eval recognition`.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use dynid::compute::Backend;
+use dynid::recognition::build::{BuildOptions, build_database, read_entry, read_manifest};
+use dynid::recognition::database::Database;
+use dynid::recognition::evaluate::{evaluate, labelled_queries, matching_label};
+use dynid::recognition::preprocess::{PreprocessOptions, read_recording};
+use dynid::recognition::recognize::{Matching, Query, Recognition, RecognizeOptions, prepare_queries, score};
+use dynid::signal::ChannelSelection;
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+#[derive(Subcommand)]
+pub enum DbCommand {
+    /// Build a motion database from a manifest of recordings.
+    #[command(
+        after_help = "The manifest lists `path, series, motion[, subject, repetition, trajectory]`; a path is a \
+recording CSV (`time, <channel>...`) or a synthetic-lab motion directory (its wrench.csv is read).\n\nExamples:\n  \
+dynid sim lab --subject S1 --out lab && dynid db build --manifest lab/manifest.csv --out s1.db\n  \
+dynid db build --manifest trials.csv --channels fz --recut-channel fz --out fz_only.db"
+    )]
+    Build(BuildArgs),
+    /// Describe a motion database: channels, motions, repetitions, preprocessing, model.
+    #[command(after_help = "Example:\n  dynid db info s1.db --json")]
+    Info {
+        db: PathBuf,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+        /// Skip the checksum verification (opens a large database without reading it whole).
+        #[arg(long)]
+        no_verify: bool,
+    },
+}
+
+#[derive(Args)]
+pub struct BuildArgs {
+    /// The manifest CSV.
+    #[arg(long)]
+    manifest: PathBuf,
+    /// The database file to write (atomically).
+    #[arg(long)]
+    out: PathBuf,
+    /// Channels to read, comma-separated, in order (default: every column but `time` of the first recording).
+    #[arg(long, value_delimiter = ',')]
+    channels: Option<Vec<String>>,
+    /// The file read in a synthetic-lab directory entry.
+    #[arg(long, default_value = "wrench.csv")]
+    lab_file: String,
+    /// Resample every recording to this rate first, Hz (default: the first recording's rate).
+    #[arg(long)]
+    rate: Option<f64>,
+    /// The channel the re-cut correlates (the report used Fz), or `all`.
+    #[arg(long, default_value = "all")]
+    recut_channel: String,
+    /// Do not divide each channel by its maximum |value|.
+    #[arg(long)]
+    no_normalize: bool,
+    /// The model the repetitions' trajectories are for (recorded with its fingerprint, checked by
+    /// `recognize --identify`).
+    #[arg(long)]
+    model: Option<String>,
+    /// Attach the URDF's root link to the world by a free-flyer joint.
+    #[arg(long)]
+    floating_base: bool,
+}
+
+#[derive(Args)]
+pub struct RecognizeArgs {
+    /// The motion database.
+    #[arg(long)]
+    db: PathBuf,
+    /// One query recording CSV (`time, <channel>...` with the database's channels), or a lab directory.
+    #[arg(long, conflicts_with = "queries", required_unless_present = "queries")]
+    query: Option<PathBuf>,
+    /// A manifest of queries (`path[, series, motion, subject]`); with labels, the accuracy is printed.
+    #[arg(long)]
+    queries: Option<PathBuf>,
+    #[command(flatten)]
+    scoring: ScoringArgs,
+    /// Compare only with the motions of this series.
+    #[arg(long)]
+    series: Option<String>,
+    /// How many motions to list per query.
+    #[arg(long, default_value_t = 5)]
+    top: usize,
+    /// Machine-readable output.
+    #[arg(long)]
+    json: bool,
+    /// Then identify the subject's base parameters with the closest repetition's regressor (needs --wrench and
+    /// --model, and a database with trajectories).
+    #[arg(long, requires_all = ["wrench", "model", "out"])]
+    identify: bool,
+    /// The query subject's wrench CSV (ground-on-body, world frame, moments about the origin).
+    #[arg(long)]
+    wrench: Option<PathBuf>,
+    /// The model of the database's trajectories (as given to `db build --model`).
+    #[arg(long)]
+    model: Option<String>,
+    /// Attach the URDF's root link to the world by a free-flyer joint.
+    #[arg(long)]
+    floating_base: bool,
+    /// The identification JSON to write.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The file read in a synthetic-lab directory query.
+    #[arg(long, default_value = "wrench.csv")]
+    lab_file: String,
+}
+
+#[derive(Args)]
+pub struct ScoringArgs {
+    /// The ε threshold on normalised samples.
+    #[arg(long, default_value_t = 0.05)]
+    eps: f32,
+    /// Channel weights of the mean criterion, comma-separated (default: equal).
+    #[arg(long, value_delimiter = ',')]
+    weights: Option<Vec<f64>>,
+    /// Elastic matching with a time-warp band of this fraction of the motion's length (e.g. 0.05).
+    #[arg(long)]
+    elastic: Option<f64>,
+    /// auto, cpu or gpu (default: $DYNID_BACKEND, else auto).
+    #[arg(long)]
+    backend: Option<String>,
+}
+
+#[derive(Subcommand)]
+pub enum EvalCommand {
+    /// Recognition accuracy per series (the report's Tables 3–5), plain and elastic, over several ε.
+    #[command(after_help = "Examples:\n  \
+dynid eval recognition --db s1.db --queries lab_s1/manifest.csv --leave-one-out --out eval_s1\n  \
+dynid eval recognition --db s1.db --queries lab_s2/manifest.csv --elastic 0,0.05 --out eval_s2")]
+    Recognition(EvalArgs),
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    #[arg(long)]
+    db: PathBuf,
+    /// A labelled manifest (`path, series, motion[, subject]`).
+    #[arg(long)]
+    queries: PathBuf,
+    /// The queries are the database's own repetitions: exclude each from its own candidates.
+    #[arg(long)]
+    leave_one_out: bool,
+    /// ε values, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.001,0.05,0.1,0.2")]
+    eps: Vec<f32>,
+    /// Elastic band fractions to evaluate besides the plain criterion, comma-separated (0 = plain).
+    #[arg(long, value_delimiter = ',')]
+    elastic: Vec<f64>,
+    #[arg(long, value_delimiter = ',')]
+    weights: Option<Vec<f64>>,
+    #[arg(long)]
+    backend: Option<String>,
+    /// Output directory for accuracy.csv and results.json (written atomically).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long, default_value = "wrench.csv")]
+    lab_file: String,
+    #[arg(long)]
+    json: bool,
+}
+
+/// The backend of the criteria kernel: `--backend`, else `$DYNID_BACKEND`, else the CPU. `auto` does not pick
+/// the GPU for the criteria yet: its WGSL twin is issue #8's, and an explicit `gpu` reports that.
+fn backend(name: &Option<String>) -> Result<Backend> {
+    let name = name.clone().or_else(|| std::env::var(dynid::compute::BACKEND_ENV).ok());
+    Ok(match name.as_deref() {
+        None | Some("auto") | Some("") => {
+            log::info!("criteria kernel on the CPU (the GPU criteria kernel is not implemented yet)");
+            Backend::cpu()
+        }
+        Some(n) => Backend::from_name(n)?,
+    })
+}
+
+fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}, {elapsed}, eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+pub fn db_command(cmd: DbCommand) -> Result<()> {
+    match cmd {
+        DbCommand::Build(args) => db_build(&args),
+        DbCommand::Info { db, json, no_verify } => {
+            let options = dynid::recognition::database::OpenOptions { verify_checksum: !no_verify };
+            let db = Database::open_with(&db, options)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&db_summary(&db))?);
+            } else {
+                print_db(&db);
+            }
+            Ok(())
+        }
+    }
+}
+
+fn db_build(args: &BuildArgs) -> Result<()> {
+    // The model first: a wrong --model fails before the recordings are read.
+    let model = match &args.model {
+        Some(spec) => {
+            let options = dynid::model::UrdfOptions { floating_base: args.floating_base, ..Default::default() };
+            let model = dynid::model::Model::load(spec, &options)?;
+            Some((spec.clone(), dynid::model::fingerprint(&model)))
+        }
+        None => None,
+    };
+    let entries = read_manifest(&args.manifest, true)?;
+    let recut_channels = if args.recut_channel == "all" {
+        ChannelSelection::All
+    } else {
+        // Resolved against the channels once the first recording is read.
+        let first = read_entry(&entries[0], args.channels.as_deref(), &args.lab_file)?;
+        let c = first.channels.iter().position(|c| *c == args.recut_channel).with_context(|| {
+            format!("--recut-channel {}: not a channel ({})", args.recut_channel, first.channels.join(", "))
+        })?;
+        ChannelSelection::One(c)
+    };
+    let options = BuildOptions {
+        channels: args.channels.clone(),
+        lab_file: args.lab_file.clone(),
+        sample_rate_hz: args.rate,
+        preprocess: PreprocessOptions { recut_channels, normalize: !args.no_normalize },
+    };
+    let started = std::time::Instant::now();
+    let bar = progress_bar(entries.len(), "reading recordings");
+    let mut builder = build_database(&entries, &args.out, &options, &|done, _| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
+    if let Some((spec, fingerprint)) = model {
+        builder.model(spec, fingerprint);
+    }
+    builder.write(&args.out)?;
+    let db = Database::open(&args.out)?;
+    println!(
+        "wrote {}: {} motions, {} repetitions, {} channels, {:.1} MB, in {:.1} s",
+        args.out.display(),
+        db.n_motions(),
+        db.n_repetitions(),
+        db.channels().len(),
+        db.file_bytes().len() as f64 / 1e6,
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn db_summary(db: &Database) -> Value {
+    let subjects = |m: &dynid::recognition::database::MotionView| {
+        let mut s: Vec<String> = m.repetitions.iter().map(|r| r.subject.clone()).collect();
+        s.sort_unstable();
+        s.dedup();
+        s
+    };
+    json!({
+        "path": db.path().display().to_string(),
+        "bytes": db.file_bytes().len(),
+        "channels": db.channels(),
+        "sample_rate_hz": db.sample_rate_hz(),
+        "n_motions": db.n_motions(),
+        "n_repetitions": db.n_repetitions(),
+        "model": db.model().map(|m| json!({"name": m.name, "fingerprint": m.fingerprint})),
+        "preprocessing": db.preprocessing(),
+        "motions": db.motions().map(|m| json!({
+            "series": m.series, "motion": m.motion, "length": m.length, "n_repetitions": m.n_repetitions,
+            "mean_duration_s": m.mean_duration_s, "reference_repetition": m.reference_repetition,
+            "has_reference_recording": m.reference.is_some(),
+            "subjects": subjects(&m),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn print_db(db: &Database) {
+    println!("{} ({:.1} MB, checksum verified)", db.path().display(), db.file_bytes().len() as f64 / 1e6);
+    println!("channels: {} at {} Hz", db.channels().join(", "), db.sample_rate_hz());
+    match db.model() {
+        Some(m) => println!("model: {} (fingerprint {})", m.name, m.fingerprint),
+        None => println!("model: none recorded"),
+    }
+    println!("preprocessing: {}", db.preprocessing());
+    println!("{} motions, {} repetitions:", db.n_motions(), db.n_repetitions());
+    println!("  {:<12} {:<10} {:>6} {:>8} {:>10}", "series", "motion", "reps", "length", "duration");
+    for m in db.motions() {
+        println!(
+            "  {:<12} {:<10} {:>6} {:>8} {:>9.2}s",
+            m.series,
+            m.motion,
+            m.n_repetitions,
+            m.length,
+            m.mean_duration_s.unwrap_or(f64::NAN)
+        );
+    }
+}
+
+fn options_from(args: &ScoringArgs) -> Result<RecognizeOptions> {
+    let matching = match args.elastic {
+        None => Matching::Plain,
+        Some(f) if (0.0..=1.0).contains(&f) => Matching::Elastic { band_fraction: f },
+        Some(f) => bail!("--elastic {f}: the band is a fraction of the motion's length, in [0, 1]"),
+    };
+    Ok(RecognizeOptions { eps: args.eps, weights: args.weights.clone(), matching })
+}
+
+fn read_query(db: &Database, path: &Path, lab_file: &str) -> Result<(Query, f64)> {
+    let file = if path.is_dir() { path.join(lab_file) } else { path.to_path_buf() };
+    let rec = read_recording(&file, Some(db.channels()))?;
+    let t0 = rec.time[0];
+    Ok((
+        Query { source: path.display().to_string(), sample_rate_hz: rec.sample_rate()?, data: rec.data, exclude: None },
+        t0,
+    ))
+}
+
+fn recognition_json(r: &Recognition, db: &Database, top: usize) -> Value {
+    json!({
+        "query": r.query,
+        "recognised": r.best().map(|b| json!({"series": b.series, "motion": b.name, "criterion_percent": b.criterion})),
+        "closest_repetition": r.best().map(|b| {
+            let rep = &db.motion(b.motion).repetitions[b.best_repetition];
+            json!({"index": b.best_repetition, "subject": rep.subject, "repetition": rep.repetition, "source": rep.source})
+        }),
+        "ranking": r.ranking.iter().take(top).map(|s| json!({
+            "series": s.series, "motion": s.name, "criterion_percent": s.criterion,
+            "best_repetition": s.best_repetition, "query_window_s": [s.query_window_s.0, s.query_window_s.1],
+            "per_repetition_percent": s.per_repetition.iter().map(|v| if v.is_nan() { Value::Null } else { json!(v) }).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn print_recognition(r: &Recognition, db: &Database, top: usize) {
+    match r.best() {
+        None => println!("{}: no candidate motion", r.query),
+        Some(b) => {
+            let rep = &db.motion(b.motion).repetitions[b.best_repetition];
+            println!(
+                "{}: recognised {} / {} ({:.1} %), closest repetition: subject {} repetition {} ({})",
+                r.query, b.series, b.name, b.criterion, rep.subject, rep.repetition, rep.source
+            );
+            for s in r.ranking.iter().take(top) {
+                println!("    {:<12} {:<10} {:>6.2} %", s.series, s.name, s.criterion);
+            }
+        }
+    }
+}
+
+pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
+    let db = Database::open(&args.db)?;
+    let backend = backend(&args.scoring.backend)?;
+    let options = options_from(&args.scoring)?;
+    if let Some(q) = &args.query {
+        let (query, t0) = read_query(&db, q, &args.lab_file)?;
+        let prepared = prepare_queries(&db, std::slice::from_ref(&query), args.series.as_deref())?;
+        let r = score(&db, &backend, &prepared, &options)?.remove(0);
+        let mut out = recognition_json(&r, &db, args.top);
+        if args.identify {
+            out["identification"] = identify_after(&db, &r, args, t0)?;
+        }
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&out)?);
+        } else {
+            print_recognition(&r, &db, args.top);
+            if args.identify {
+                let id = &out["identification"];
+                println!(
+                    "identified {} base parameters ({} % with relative standard deviation < 10 %), written to {}",
+                    id["n_base"],
+                    id["identified_percent"],
+                    args.out.as_ref().map(|p| p.display().to_string()).unwrap_or_default()
+                );
+            }
+        }
+        return Ok(());
+    }
+    if args.identify {
+        bail!("--identify works with one --query (a manifest of queries would need one wrench each)");
+    }
+    let manifest = args.queries.as_ref().expect("clap: query or queries");
+    let entries = read_manifest(manifest, false)?;
+    let mut queries = Vec::with_capacity(entries.len());
+    for e in &entries {
+        let rec = read_entry(e, Some(db.channels()), &args.lab_file)?;
+        queries.push(Query {
+            source: e.path_text.clone(),
+            sample_rate_hz: rec.sample_rate()?,
+            data: rec.data,
+            exclude: None,
+        });
+    }
+    let prepared = prepare_queries(&db, &queries, args.series.as_deref())?;
+    let results = score(&db, &backend, &prepared, &options)?;
+    let labelled = entries.iter().all(|e| e.series.is_some() && e.motion.is_some());
+    let correct = entries
+        .iter()
+        .zip(&results)
+        .filter(|(e, r)| {
+            r.best().is_some_and(|b| Some(&b.series) == e.series.as_ref() && Some(&b.name) == e.motion.as_ref())
+        })
+        .count();
+    if args.json {
+        let mut out =
+            json!({ "results": results.iter().map(|r| recognition_json(r, &db, args.top)).collect::<Vec<_>>() });
+        if labelled {
+            out["accuracy"] = json!({ "correct": correct, "total": entries.len() });
+        }
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        for r in &results {
+            print_recognition(r, &db, args.top.min(1));
+        }
+        if labelled {
+            println!("accuracy: {correct}/{} ({:.2} %)", entries.len(), 100.0 * correct as f64 / entries.len() as f64);
+        }
+    }
+    Ok(())
+}
+
+fn identify_after(db: &Database, r: &Recognition, args: &RecognizeArgs, query_start_s: f64) -> Result<Value> {
+    use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
+    use dynid::io::csv;
+    let best = r.best().context("no motion was recognised")?;
+    let spec = args.model.as_ref().expect("clap requires --model");
+    let model = dynid::model::Model::load(
+        spec,
+        &dynid::model::UrdfOptions { floating_base: args.floating_base, ..Default::default() },
+    )?;
+    if let Some(info) = db.model()
+        && info.fingerprint != dynid::model::fingerprint(&model)
+    {
+        bail!(
+            "--model {spec} is not the model the database was built for ({}, fingerprint {} vs {})",
+            info.name,
+            info.fingerprint,
+            dynid::model::fingerprint(&model)
+        );
+    }
+    let wrench_path = args.wrench.as_ref().expect("clap requires --wrench");
+    let wrench = csv::read_wrench(wrench_path, &csv::WrenchReadOptions::default())?;
+    let aligned = dynid::recognition::identify::align_for_identification(
+        db,
+        best,
+        &model,
+        &csv::TrajectoryReadOptions::default(),
+        &wrench,
+        query_start_s,
+    )?;
+    let name = format!(
+        "{} on the regressor of {}",
+        wrench_path.display(),
+        db.motion(best.motion).repetitions[best.best_repetition].source
+    );
+    let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
+    let result = identify_trial(&model, &trial, &[], &TrialOptions::default())?;
+    let mut json = result.identification.to_json(&model, &result.layout);
+    json["recognition"] = recognition_json(r, db, 1);
+    json["repetition_window_s"] = json!([aligned.repetition_window_s.0, aligned.repetition_window_s.1]);
+    json["query_window_s"] = json!([aligned.query_window_s.0, aligned.query_window_s.1]);
+    let out = args.out.as_ref().expect("clap requires --out");
+    dynid::io::write_atomic(out, serde_json::to_string_pretty(&json)?.as_bytes())?;
+    Ok(json!({
+        "out": out.display().to_string(),
+        "n_base": result.identification.base_values.len(),
+        "identified_percent": result.identification.identified_percent,
+        "samples": result.identification.samples,
+    }))
+}
+
+pub fn eval_command(cmd: EvalCommand) -> Result<()> {
+    let EvalCommand::Recognition(args) = cmd;
+    let db = Database::open(&args.db)?;
+    let backend = backend(&args.backend)?;
+    let entries = read_manifest(&args.queries, true)?;
+    let started = std::time::Instant::now();
+    let queries = labelled_queries(&db, &entries, &args.lab_file, args.leave_one_out)?;
+    let mut matchings = vec![Matching::Plain];
+    for &f in &args.elastic {
+        if !(0.0..=1.0).contains(&f) {
+            bail!("--elastic {f}: a band fraction in [0, 1]");
+        }
+        if f > 0.0 {
+            matchings.push(Matching::Elastic { band_fraction: f });
+        }
+    }
+    let (cells, answers) = evaluate(&db, &backend, &queries, &args.eps, &matchings, args.weights.as_deref())?;
+    let elapsed = started.elapsed().as_secs_f64();
+    let mut csv_text = String::from("series,matching,eps,correct,total,percent\n");
+    for c in &cells {
+        csv_text.push_str(&format!(
+            "{},{},{},{},{},{:.2}\n",
+            c.series,
+            matching_label(c.matching),
+            c.eps,
+            c.correct,
+            c.total,
+            c.percent()
+        ));
+    }
+    let results = json!({
+        "database": args.db.display().to_string(),
+        "queries": args.queries.display().to_string(),
+        "leave_one_out": args.leave_one_out,
+        "seconds": elapsed,
+        "accuracy": cells.iter().map(|c| json!({
+            "series": c.series, "matching": matching_label(c.matching), "eps": c.eps,
+            "correct": c.correct, "total": c.total, "percent": c.percent(),
+        })).collect::<Vec<_>>(),
+        "answers": answers.iter().map(|a| json!({
+            "query": queries[a.index].query.source, "series": queries[a.index].series, "motion": queries[a.index].motion,
+            "matching": matching_label(a.matching), "eps": a.eps, "correct": a.correct,
+            "recognised": a.recognition.best().map(|b| json!({"motion": b.name, "criterion_percent": b.criterion, "best_repetition": b.best_repetition})),
+        })).collect::<Vec<_>>(),
+    });
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        dynid::io::write_atomic(&dir.join("accuracy.csv"), csv_text.as_bytes())?;
+        dynid::io::write_atomic(&dir.join("results.json"), serde_json::to_string_pretty(&results)?.as_bytes())?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&results["accuracy"])?);
+        return Ok(());
+    }
+    // One table: rows = (matching, ε), columns = series.
+    let mut series: Vec<&str> = Vec::new();
+    for c in &cells {
+        if !series.contains(&c.series.as_str()) {
+            series.push(&c.series);
+        }
+    }
+    print!("{:<16} {:>7}", "matching", "ε");
+    for s in &series {
+        print!(" {:>18}", s);
+    }
+    println!();
+    for &m in &matchings {
+        for &e in &args.eps {
+            print!("{:<16} {:>7}", matching_label(m), e);
+            for s in &series {
+                if let Some(c) = cells.iter().find(|c| c.series == *s && c.matching == m && c.eps == e) {
+                    print!(" {:>8.2} % {:>3}/{:<3}", c.percent(), c.correct, c.total);
+                }
+            }
+            println!();
+        }
+    }
+    println!(
+        "{} queries{} in {elapsed:.1} s{}",
+        queries.len(),
+        if args.leave_one_out { " (leave-one-out)" } else { "" },
+        args.out.as_ref().map(|d| format!("; accuracy.csv and results.json in {}", d.display())).unwrap_or_default()
+    );
+    Ok(())
+}

@@ -1,0 +1,160 @@
+//! Recognition accuracy over labelled queries (the report's Tables 3–5).
+//!
+//! - **Leave-one-out** (Table 3): the database's own repetitions are the queries; each query's own repetition is
+//!   removed from the candidates ([`Query::exclude`]), as the report did ("when we remove of the database the
+//!   tested motion"). The removed repetition still took part in its motion's preprocessing (the mean length and,
+//!   for the reference itself, the re-cut), a bias the report's protocol shares.
+//! - **Crossed** (Tables 4–5): another subject's recordings against the database.
+//!
+//! As in the report, a query is compared with the motions of its own series only. A query is correct when the
+//! recognised motion has the query's series and motion name.
+
+use super::build::{ManifestEntry, read_entry};
+use super::database::Database;
+use super::recognize::{Matching, Query, Recognition, RecognizeOptions, prepare_queries, score};
+use crate::compute::Backend;
+use crate::{Error, Result};
+
+/// A labelled query.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LabelledQuery {
+    pub query: Query,
+    pub series: String,
+    pub motion: String,
+    pub subject: String,
+}
+
+/// Reads the queries of a labelled manifest, in the database's channels. With `leave_one_out`, each entry must
+/// be a repetition of the database (same series, motion and source path) and is excluded from its own
+/// candidates.
+pub fn labelled_queries(
+    db: &Database,
+    entries: &[ManifestEntry],
+    lab_file: &str,
+    leave_one_out: bool,
+) -> Result<Vec<LabelledQuery>> {
+    let threads = std::thread::available_parallelism().map_or(1, usize::from).min(entries.len().max(1));
+    let chunk = entries.len().div_ceil(threads).max(1);
+    let read: Vec<Result<LabelledQuery>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = entries
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    part.iter().map(|e| labelled_query(db, e, lab_file, leave_one_out)).collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().expect("query reader thread panicked")).collect()
+    });
+    read.into_iter().collect()
+}
+
+fn labelled_query(db: &Database, e: &ManifestEntry, lab_file: &str, leave_one_out: bool) -> Result<LabelledQuery> {
+    let (Some(series), Some(motion)) = (&e.series, &e.motion) else {
+        return Err(Error::invalid(format!("manifest line {}", e.line), "a labelled query needs series and motion"));
+    };
+    let rec = read_entry(e, Some(db.channels()), lab_file)?;
+    let exclude = if leave_one_out {
+        let k = (0..db.n_motions())
+            .find(|&k| db.motion(k).series == series && db.motion(k).motion == motion)
+            .ok_or_else(|| {
+                Error::invalid(
+                    format!("manifest line {}", e.line),
+                    format!("motion {motion} of series {series} is not in the database"),
+                )
+            })?;
+        let r = db.motion(k).repetitions.iter().position(|r| r.source == e.path_text).ok_or_else(|| {
+            Error::invalid(
+                format!("manifest line {}", e.line),
+                format!("{} is not a repetition of {motion} ({series}) in the database: leave-one-out needs the database's own manifest", e.path_text),
+            )
+        })?;
+        Some((k, r))
+    } else {
+        None
+    };
+    Ok(LabelledQuery {
+        query: Query { source: e.path_text.clone(), sample_rate_hz: rec.sample_rate()?, data: rec.data, exclude },
+        series: series.clone(),
+        motion: motion.clone(),
+        subject: e.subject.clone(),
+    })
+}
+
+/// One cell of an accuracy table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AccuracyCell {
+    pub series: String,
+    pub matching: Matching,
+    pub eps: f32,
+    pub correct: usize,
+    pub total: usize,
+}
+
+impl AccuracyCell {
+    /// Correct share, percent.
+    pub fn percent(&self) -> f64 {
+        100.0 * self.correct as f64 / self.total.max(1) as f64
+    }
+}
+
+/// The answers for one (matching, ε) configuration.
+#[derive(Clone, Debug)]
+pub struct EvaluatedQuery {
+    pub matching: Matching,
+    pub eps: f32,
+    pub index: usize,
+    pub recognition: Recognition,
+    pub correct: bool,
+}
+
+/// Accuracy per series for every ε and matching; queries are prepared once per series.
+pub fn evaluate(
+    db: &Database,
+    backend: &Backend,
+    queries: &[LabelledQuery],
+    eps: &[f32],
+    matchings: &[Matching],
+    weights: Option<&[f64]>,
+) -> Result<(Vec<AccuracyCell>, Vec<EvaluatedQuery>)> {
+    if queries.is_empty() {
+        return Err(Error::invalid("recognition evaluation", "no queries"));
+    }
+    let mut series: Vec<&str> = Vec::new();
+    for q in queries {
+        if !series.contains(&q.series.as_str()) {
+            series.push(&q.series);
+        }
+    }
+    let mut cells = Vec::new();
+    let mut answers = Vec::new();
+    for s in series {
+        let idx: Vec<usize> = (0..queries.len()).filter(|&i| queries[i].series == s).collect();
+        let batch: Vec<Query> = idx.iter().map(|&i| queries[i].query.clone()).collect();
+        let prepared = prepare_queries(db, &batch, Some(s))?;
+        for &matching in matchings {
+            for &e in eps {
+                let options = RecognizeOptions { eps: e, weights: weights.map(<[f64]>::to_vec), matching };
+                let recognitions = score(db, backend, &prepared, &options)?;
+                let mut correct = 0;
+                for (&i, recognition) in idx.iter().zip(recognitions) {
+                    let ok = recognition
+                        .best()
+                        .is_some_and(|b| b.series == queries[i].series && b.name == queries[i].motion);
+                    correct += usize::from(ok);
+                    answers.push(EvaluatedQuery { matching, eps: e, index: i, recognition, correct: ok });
+                }
+                cells.push(AccuracyCell { series: s.to_string(), matching, eps: e, correct, total: idx.len() });
+            }
+        }
+    }
+    Ok((cells, answers))
+}
+
+/// A short label of a matching: `plain` or `elastic(0.05)`.
+pub fn matching_label(m: Matching) -> String {
+    match m {
+        Matching::Plain => "plain".to_string(),
+        Matching::Elastic { band_fraction } => format!("elastic({band_fraction})"),
+    }
+}

@@ -1,0 +1,101 @@
+//! Identification after recognition (report 3.1.1, eq. 2.18): the closest repetition's trajectory gives the
+//! regressor `YB1`, the new subject's measured wrench gives `F`, and `ΦB = YB1⁺ F`.
+//!
+//! The two recordings are put on one time axis through the re-cut: the repetition was cut to `[s, e)` of its
+//! recording and the query to `[a, b)` of its own, both against the same reference, so the repetition's time
+//! `t ∈ [t_s, t_e]` corresponds to the query's time `a + (t − t_s) (b − a) / (t_e − t_s)` (a linear time warp
+//! that also absorbs a different speed of execution). The trajectory's samples inside the repetition's window are
+//! kept, and the query's wrench is interpolated linearly at the warped times.
+
+use super::database::Database;
+use super::recognize::MotionScore;
+use crate::io::csv::{TrajectoryFile, TrajectoryReadOptions, WrenchSeries, read_trajectory};
+use crate::model::{Model, Trajectory};
+use crate::{Error, Result};
+
+/// The closest repetition's trajectory inside its re-cut window, and the query's wrench warped onto its
+/// samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlignedTrial {
+    pub trajectory: TrajectoryFile,
+    pub wrench: WrenchSeries,
+    /// The repetition's window on its trajectory's clock, seconds.
+    pub repetition_window_s: (f64, f64),
+    /// The query's window on its wrench's clock, seconds.
+    pub query_window_s: (f64, f64),
+}
+
+/// Aligns `score`'s best repetition with the query's wrench. `query_start_s` is the time of the query
+/// recording's first sample on the wrench's clock (the query windows count from it).
+///
+/// # Errors
+/// [`Error::InvalidInput`] when the repetition has no trajectory, start time or recut in the database, when the
+/// window holds fewer than 2 trajectory samples, or when the wrench does not cover the query's window; the
+/// errors of [`read_trajectory`].
+pub fn align_for_identification(
+    db: &Database,
+    score: &MotionScore,
+    model: &Model,
+    read_options: &TrajectoryReadOptions,
+    wrench: &WrenchSeries,
+    query_start_s: f64,
+) -> Result<AlignedTrial> {
+    let m = db.motion(score.motion);
+    let rep = &m.repetitions[score.best_repetition];
+    let what = format!("motion {} ({}), repetition {} of subject {}", m.motion, m.series, rep.repetition, rep.subject);
+    let missing = |field: &str| {
+        Error::invalid(
+            what.clone(),
+            format!("the database stores no {field} for it, so its regressor cannot be recomputed"),
+        )
+    };
+    let path = db.trajectory_path(score.motion, score.best_repetition).ok_or_else(|| missing("trajectory"))?;
+    let t0 = rep.start_time_s.ok_or_else(|| missing("start time"))?;
+    let cut = rep.recut.ok_or_else(|| missing("recut"))?;
+    let fs = db.sample_rate_hz();
+    let (ts, te) = (t0 + cut.start as f64 / fs, t0 + (cut.end - 1) as f64 / fs);
+    let (qa, qb) = (query_start_s + score.query_window_s.0, query_start_s + score.query_window_s.1 - 1.0 / fs);
+    let file = read_trajectory(&path, model, read_options)?;
+    let full = &file.trajectory;
+    let keep: Vec<usize> =
+        (0..full.len()).filter(|&i| full.time[i] >= ts - 1e-9 && full.time[i] <= te + 1e-9).collect();
+    if keep.len() < 2 {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "its trajectory {} has {} samples inside the re-cut window [{ts:.3}, {te:.3}] s (at least 2 needed)",
+                path.display(),
+                keep.len()
+            ),
+        ));
+    }
+    let (w0, w1) = (wrench.time[0], wrench.time[wrench.len() - 1]);
+    if qa < w0 - 1e-6 || qb > w1 + 1e-6 {
+        return Err(Error::invalid(
+            "query wrench",
+            format!("covers [{w0:.3}, {w1:.3}] s but the recognised window is [{qa:.3}, {qb:.3}] s"),
+        ));
+    }
+    let mut trajectory = Trajectory::new(model);
+    let mut values = Vec::with_capacity(keep.len());
+    for &i in &keep {
+        let (q, v, a) = full.sample(i);
+        trajectory.push(full.time[i], q, v, a)?;
+        let tq = qa + (full.time[i] - ts) * (qb - qa) / (te - ts);
+        values.push(interpolate(wrench, tq.clamp(w0, w1)));
+    }
+    Ok(AlignedTrial {
+        wrench: WrenchSeries { time: trajectory.time.clone(), values },
+        trajectory: TrajectoryFile { trajectory, velocities: file.velocities, accelerations: file.accelerations },
+        repetition_window_s: (ts, te),
+        query_window_s: (qa, qb),
+    })
+}
+
+/// Linear interpolation of a wrench series (increasing times) at `t` inside its range.
+fn interpolate(w: &WrenchSeries, t: f64) -> [f64; 6] {
+    let i = w.time.partition_point(|&x| x <= t).clamp(1, w.len() - 1);
+    let (t0, t1) = (w.time[i - 1], w.time[i]);
+    let u = if t1 > t0 { ((t - t0) / (t1 - t0)).clamp(0.0, 1.0) } else { 0.0 };
+    std::array::from_fn(|c| w.values[i - 1][c] * (1.0 - u) + w.values[i][c] * u)
+}

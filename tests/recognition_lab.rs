@@ -1,0 +1,369 @@
+//! Recognition end to end on the synthetic lab: manifest → database → queries (leave-one-out, crossed, other
+//! rates), the elastic variant against the plain one, identification after recognition, the CLI, bad input.
+
+use dynid::compute::Backend;
+use dynid::recognition::build::{BuildOptions, build_database, read_entry, read_manifest};
+use dynid::recognition::database::Database;
+use dynid::recognition::evaluate::{evaluate, labelled_queries};
+use dynid::recognition::preprocess::convert_rate;
+use dynid::recognition::recognize::{Matching, Query, RecognizeOptions, prepare_queries, recognize, score};
+use dynid::sim::lab::{LabConfig, record_lab};
+use dynid::sim::subject::SubjectProfile;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// S1 (3 repetitions) and S3 (1 repetition) of warmup, recorded once for all tests of this file.
+fn labs() -> &'static (PathBuf, PathBuf) {
+    static LABS: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
+    LABS.get_or_init(|| {
+        let root = std::env::temp_dir().join(format!("dynid-recognition-lab-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let record = |subject: &str, reps: usize, seed: u64| {
+            let mut c = LabConfig::new(vec!["warmup".into()], SubjectProfile::builtin(subject).unwrap(), seed);
+            c.repetitions = reps;
+            c.imu_errors = None;
+            let dir = root.join(subject);
+            record_lab(&c, &dir, &mut |_, _| {}).unwrap();
+            dir
+        };
+        (record("S1", 3, 11), record("S3", 1, 13))
+    })
+}
+
+fn build(lab: &Path, name: &str) -> Database {
+    let entries = read_manifest(&lab.join("manifest.csv"), true).unwrap();
+    let path = lab.join(name);
+    let mut builder = build_database(&entries, &path, &BuildOptions::default(), &|_, _| {}).unwrap();
+    let urdf = lab.join("S1.urdf");
+    let model = dynid::model::Model::load(urdf.to_str().unwrap(), &Default::default()).unwrap();
+    builder.model("S1.urdf", dynid::model::fingerprint(&model));
+    builder.write(&path).unwrap();
+    Database::open(&path).unwrap()
+}
+
+fn s1_db() -> &'static Database {
+    static DB: OnceLock<Database> = OnceLock::new();
+    DB.get_or_init(|| build(&labs().0, "s1.db"))
+}
+
+fn dynid(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_dynid")).args(args).output().unwrap()
+}
+
+#[test]
+fn the_database_holds_every_repetition_with_its_reference_and_trajectory() {
+    let db = s1_db();
+    assert_eq!((db.n_motions(), db.n_repetitions()), (6, 18));
+    assert_eq!(db.channels(), ["fx", "fy", "fz", "mx", "my", "mz"]);
+    for m in db.motions() {
+        assert_eq!(m.series, "warmup");
+        let r = m.reference.expect("reference recording stored");
+        assert_eq!(r.sample_rate_hz, 200.0);
+        // The reference is stored raw: its length is the recording's, not the motion's.
+        assert_eq!(r.n_samples as f64, (m.repetitions[0].duration_s.unwrap() * 200.0).round() + 1.0);
+        for (k, rep) in m.repetitions.iter().enumerate() {
+            let traj = db.trajectory_path(db.motions().position(|x| x.motion == m.motion).unwrap(), k).unwrap();
+            assert!(traj.exists(), "{}", traj.display());
+            assert!(rep.start_time_s.is_some() && rep.recut.is_some());
+        }
+        // Normalised: every channel of every repetition peaks at 1.
+        for r in 0..m.n_repetitions {
+            for c in 0..6 {
+                let max = m.channel(r, c).iter().fold(0f32, |a, v| a.max(v.abs()));
+                assert!((max - 1.0).abs() < 1e-6, "{} rep {r} channel {c}: {max}", m.motion);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_repetition_of_the_database_is_recognised_at_100_percent() {
+    // A query equal to a stored repetition's recording is prepared exactly as that repetition was (same
+    // reference, same cut, same length, same normalisation), so it scores 100 % against it (report, Figure 16).
+    let db = s1_db();
+    let entries = read_manifest(&labs().0.join("manifest.csv"), true).unwrap();
+    let queries: Vec<Query> = entries
+        .iter()
+        .map(|e| {
+            let rec = read_entry(e, Some(db.channels()), "wrench.csv").unwrap();
+            Query {
+                source: e.path_text.clone(),
+                sample_rate_hz: rec.sample_rate().unwrap(),
+                data: rec.data,
+                exclude: None,
+            }
+        })
+        .collect();
+    let results = recognize(db, &Backend::cpu(), &queries, None, &RecognizeOptions::default()).unwrap();
+    for (e, r) in entries.iter().zip(&results) {
+        let best = r.best().unwrap();
+        assert_eq!(&best.name, e.motion.as_ref().unwrap(), "{}", e.path_text);
+        assert_eq!(best.criterion, 100.0, "{}", e.path_text);
+        assert_eq!(db.motion(best.motion).repetitions[best.best_repetition].source, e.path_text);
+        // The ranking is sorted and complete.
+        assert_eq!(r.ranking.len(), 6);
+        assert!(r.ranking.windows(2).all(|w| w[0].criterion >= w[1].criterion));
+    }
+}
+
+#[test]
+fn leave_one_out_and_crossed_recognition_are_accurate() {
+    let db = s1_db();
+    let (s1, s3) = labs();
+    let loo_entries = read_manifest(&s1.join("manifest.csv"), true).unwrap();
+    let loo = labelled_queries(db, &loo_entries, "wrench.csv", true).unwrap();
+    assert!(loo.iter().all(|q| q.query.exclude.is_some()));
+    let matchings = [Matching::Plain, Matching::Elastic { band_fraction: 0.03 }];
+    let (cells, answers) = evaluate(db, &Backend::cpu(), &loo, &[0.05, 0.1], &matchings, None).unwrap();
+    for c in &cells {
+        println!("LOO {:?} ε {}: {}/{}", c.matching, c.eps, c.correct, c.total);
+        assert_eq!(c.total, 18);
+        // Chance is 3/18; the report-size figures (27 repetitions) are in README.
+        assert!(c.correct >= 12, "{c:?}");
+    }
+    // The excluded repetition is never the answer.
+    for a in &answers {
+        let (k, r) = loo[a.index].query.exclude.unwrap();
+        for s in &a.recognition.ranking {
+            if s.motion == k {
+                assert!(s.per_repetition[r].is_nan());
+                assert_ne!(s.best_repetition, r);
+            }
+        }
+    }
+    let crossed =
+        labelled_queries(db, &read_manifest(&s3.join("manifest.csv"), true).unwrap(), "wrench.csv", false).unwrap();
+    let (cells, _) = evaluate(db, &Backend::cpu(), &crossed, &[0.05, 0.1], &matchings, None).unwrap();
+    for c in &cells {
+        println!("S3 crossed {:?} ε {}: {}/{}", c.matching, c.eps, c.correct, c.total);
+        assert!(c.correct >= 3, "{c:?}");
+    }
+}
+
+#[test]
+fn elastic_matching_with_a_zero_band_is_the_plain_criterion_and_grows_with_the_band() {
+    let db = s1_db();
+    let entries = read_manifest(&labs().1.join("manifest.csv"), true).unwrap();
+    let queries: Vec<Query> =
+        labelled_queries(db, &entries, "wrench.csv", false).unwrap().into_iter().map(|q| q.query).collect();
+    let prepared = prepare_queries(db, &queries, Some("warmup")).unwrap();
+    let run = |matching| {
+        score(db, &Backend::cpu(), &prepared, &RecognizeOptions { eps: 0.05, weights: None, matching }).unwrap()
+    };
+    let plain = run(Matching::Plain);
+    let zero = run(Matching::Elastic { band_fraction: 0.0 });
+    let wide = run(Matching::Elastic { band_fraction: 0.05 });
+    for ((p, z), w) in plain.iter().zip(&zero).zip(&wide) {
+        assert_eq!(p, z);
+        for (sp, sw) in p.ranking.iter().zip(&w.ranking) {
+            let _ = sw;
+            let swm = w.ranking.iter().find(|s| s.motion == sp.motion).unwrap();
+            for (a, b) in sp.per_repetition.iter().zip(&swm.per_repetition) {
+                assert!(b >= a, "elastic {b} < plain {a}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_query_recorded_at_another_rate_is_recognised_the_same() {
+    let db = s1_db();
+    let entries = read_manifest(&labs().1.join("manifest.csv"), true).unwrap();
+    let q = labelled_queries(db, &entries, "wrench.csv", false).unwrap();
+    let at_200: Vec<Query> = q.iter().map(|q| q.query.clone()).collect();
+    let at_500: Vec<Query> = at_200
+        .iter()
+        .map(|q| Query { data: convert_rate(&q.data, 200.0, 500.0).unwrap(), sample_rate_hz: 500.0, ..q.clone() })
+        .collect();
+    let opts = RecognizeOptions::default();
+    let a = recognize(db, &Backend::cpu(), &at_200, None, &opts).unwrap();
+    let b = recognize(db, &Backend::cpu(), &at_500, None, &opts).unwrap();
+    let mut same = 0;
+    for (x, y) in a.iter().zip(&b) {
+        same += usize::from(x.best().unwrap().motion == y.best().unwrap().motion);
+        assert!((x.best().unwrap().criterion - y.best().unwrap().criterion).abs() < 10.0);
+    }
+    assert!(same >= 5, "{same}/6 recognised alike");
+}
+
+#[test]
+fn identification_after_recognition_uses_the_closest_repetitions_trajectory() {
+    let (s1, s3) = labs();
+    let _ = s1_db();
+    // The first S3 motion the plain criterion recognises (the crossed accuracy itself is tested above).
+    let db = s1_db();
+    let q = labelled_queries(db, &read_manifest(&s3.join("manifest.csv"), true).unwrap(), "wrench.csv", false).unwrap();
+    let results = recognize(
+        db,
+        &Backend::cpu(),
+        &q.iter().map(|q| q.query.clone()).collect::<Vec<_>>(),
+        None,
+        &RecognizeOptions::default(),
+    )
+    .unwrap();
+    let hit =
+        q.iter().zip(&results).find(|(q, r)| r.best().unwrap().name == q.motion).expect("one S3 motion recognised");
+    let motion = hit.0.motion.clone();
+    let query = s3.join(format!("S3/warmup/rep01/{motion}"));
+    let out = s3.join("id_after.json");
+    let o = dynid(&[
+        "recognize",
+        "--db",
+        s1.join("s1.db").to_str().unwrap(),
+        "--query",
+        query.to_str().unwrap(),
+        "--identify",
+        "--wrench",
+        query.join("wrench.csv").to_str().unwrap(),
+        "--model",
+        s1.join("S1.urdf").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["recognised"]["motion"], motion.as_str(), "{v}");
+    let id: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let values = id["base_parameters"].as_array().unwrap_or_else(|| panic!("{id}"));
+    assert!(values.len() > 50);
+    // The identified total mass is that of the query subject (S3), not of the database's (S1), within 5 %.
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s3.join("truth.json")).unwrap()).unwrap();
+    let mass = truth["subject"]["mass_kg"].as_f64().unwrap();
+    let identified = id["total_mass"].as_f64().unwrap_or_else(|| panic!("{id}"));
+    assert!((identified - mass).abs() < 0.05 * mass, "identified {identified} kg, S3 weighs {mass} kg");
+    // A model other than the database's is refused.
+    let o = dynid(&[
+        "recognize",
+        "--db",
+        s1.join("s1.db").to_str().unwrap(),
+        "--query",
+        query.to_str().unwrap(),
+        "--identify",
+        "--wrench",
+        query.join("wrench.csv").to_str().unwrap(),
+        "--model",
+        "builtin:human",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not the model the database was built for"));
+}
+
+#[test]
+fn the_cli_builds_describes_recognises_and_evaluates() {
+    let (s1, s3) = labs();
+    let db = s3.join("cli.db");
+    let o = dynid(&[
+        "db",
+        "build",
+        "--manifest",
+        s1.join("manifest.csv").to_str().unwrap(),
+        "--out",
+        db.to_str().unwrap(),
+        "--model",
+        s1.join("S1.urdf").to_str().unwrap(),
+        "--recut-channel",
+        "fz",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = dynid(&["db", "info", db.to_str().unwrap(), "--json"]);
+    assert!(o.status.success());
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(info["n_repetitions"], 18);
+    assert_eq!(info["preprocessing"]["recut_channels"]["one"], 2);
+    assert_eq!(info["motions"][0]["subjects"][0], "S1");
+
+    let o = dynid(&["recognize", "--db", db.to_str().unwrap(), "--queries", s3.join("manifest.csv").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("accuracy: "));
+
+    let out = s3.join("eval");
+    let o = dynid(&[
+        "eval",
+        "recognition",
+        "--db",
+        db.to_str().unwrap(),
+        "--queries",
+        s1.join("manifest.csv").to_str().unwrap(),
+        "--leave-one-out",
+        "--eps",
+        "0.05",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("accuracy.csv")).unwrap();
+    assert!(csv.starts_with("series,matching,eps,correct,total,percent\nwarmup,plain,0.05,"), "{csv}");
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["answers"].as_array().unwrap().len(), 18);
+
+    // Leave-one-out with another subject's manifest is refused: those are not the database's repetitions.
+    let o = dynid(&[
+        "eval",
+        "recognition",
+        "--db",
+        db.to_str().unwrap(),
+        "--queries",
+        s3.join("manifest.csv").to_str().unwrap(),
+        "--leave-one-out",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("leave-one-out needs the database's own manifest"));
+}
+
+#[test]
+fn bad_queries_and_databases_are_refused_with_clear_errors() {
+    let db = s1_db();
+    let good = Query {
+        source: "q.csv".into(),
+        data: nalgebra::DMatrix::from_fn(400, 6, |i, c| (i as f64 * 0.05 + c as f64).sin()),
+        sample_rate_hz: 200.0,
+        exclude: None,
+    };
+    let run = |q: Query| recognize(db, &Backend::cpu(), &[q], None, &RecognizeOptions::default());
+    assert!(run(good.clone()).is_ok());
+    let e = run(Query { data: nalgebra::DMatrix::zeros(400, 5), ..good.clone() }).unwrap_err().to_string();
+    assert!(e.contains("q.csv") && e.contains("expected 6"), "{e}");
+    let mut nan = good.data.clone();
+    nan[(7, 2)] = f64::NAN;
+    let e = run(Query { data: nan, ..good.clone() }).unwrap_err().to_string();
+    assert!(e.contains("q.csv") && e.contains("sample 7") && e.contains("fz"), "{e}");
+    let e = recognize(db, &Backend::cpu(), std::slice::from_ref(&good), Some("taisou9"), &RecognizeOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("taisou9") && e.contains("warmup"), "{e}");
+    assert!(recognize(db, &Backend::cpu(), &[], None, &RecognizeOptions::default()).is_err());
+    let bad_eps = RecognizeOptions { eps: 0.0, ..Default::default() };
+    assert!(recognize(db, &Backend::cpu(), std::slice::from_ref(&good), None, &bad_eps).is_err());
+
+    // A truncated or altered file.
+    let bytes = std::fs::read(db.path()).unwrap();
+    let dir = labs().1.join("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let truncated = dir.join("truncated.db");
+    std::fs::write(&truncated, &bytes[..bytes.len() - 100]).unwrap();
+    let e = Database::open(&truncated).unwrap_err().to_string();
+    assert!(e.contains("truncated"), "{e}");
+    let mut altered = bytes.clone();
+    let n = altered.len();
+    altered[n - 3] ^= 0x40; // inside the last tensor (a reference recording)
+    let altered_path = dir.join("altered.db");
+    std::fs::write(&altered_path, &altered).unwrap();
+    let e = Database::open(&altered_path).unwrap_err().to_string();
+    assert!(e.contains("checksum mismatch"), "{e}");
+    // An empty manifest, a missing recording.
+    let m = dir.join("empty.csv");
+    std::fs::write(&m, "path,series,motion\n").unwrap();
+    assert!(read_manifest(&m, true).unwrap_err().to_string().contains("no recordings"));
+    std::fs::write(&m, "path,series,motion\nnowhere.csv,warmup,M1\n").unwrap();
+    let entries = read_manifest(&m, true).unwrap();
+    let e = build_database(&entries, &dir.join("x.db"), &BuildOptions::default(), &|_, _| {}).unwrap_err().to_string();
+    assert!(e.contains("line 2") && e.contains("nowhere.csv"), "{e}");
+}
