@@ -27,6 +27,7 @@
 pub mod compute;
 pub mod dynamics;
 pub mod error;
+pub mod imu;
 pub mod io;
 pub mod linalg;
 pub mod model;
