@@ -5,7 +5,9 @@
 //! Each sample, the quaternion rate of the gyroscope, ½ q ⊗ (0, ω), is corrected by −β ∇f/|∇f|, one normalised
 //! gradient step on the misfit f(q) between the measured directions (accelerometer; magnetometer) and the
 //! earth-frame references (gravity; the magnetic field) seen from the sensor, and integrated with one Euler step
-//! of period `ts`, then renormalised. The magnetic reference is the measured field brought into the earth frame
+//! of period `ts`, then renormalised (a gradient of norm below 1e-12, an estimate that agrees with the
+//! measurements to rounding, gives no correction). Because the step is normalised, the estimate never settles
+//! exactly: at rest it chatters about the measured inclination by about β·ts rad. The magnetic reference is the measured field brought into the earth frame
 //! with its horizontal part turned to magnetic north, (|h_xy|, 0, h_z) with h = R(q) m, so the magnetometer only
 //! corrects the heading and the dip angle need not be known.
 //!
@@ -25,6 +27,11 @@
 
 use super::quat::{self, Quat, Vec3};
 use crate::{Error, Result};
+
+/// Gradients below this norm give no correction: the estimate then agrees with the measurements to rounding, and
+/// normalising the gradient would turn rounding noise into a full step of β·ts in a random direction (what
+/// happens at the first sample when the initial orientation is taken from that sample).
+const GRADIENT_FLOOR: f64 = 1e-12;
 
 /// rot_z(90°): the NWU earth frame (inside the filter) to ENU.
 const NWU_TO_ENU: Quat = [std::f64::consts::FRAC_1_SQRT_2, 0.0, 0.0, std::f64::consts::FRAC_1_SQRT_2];
@@ -88,7 +95,7 @@ impl Madgwick {
             let m = mag.filter(|m| !m.iter().all(|&x| x == 0.0)).map(quat::normalized3);
             let s = self.gradient(&q, &a, m.as_ref());
             let n = quat::norm4(&s);
-            if n > 0.0 {
+            if n > GRADIENT_FLOOR {
                 for i in 0..4 {
                     q_dot[i] -= self.params.beta * s[i] / n;
                 }
