@@ -68,7 +68,7 @@ fn check_golden(name: &str) {
         ("offline vqf 9D", off.quat_9d.as_ref().unwrap(), "vqf_offline_9d"),
     ] {
         let d = max_quat_diff(ours, &idx, &rows::<4>(&g[key]));
-        assert!(d < 1e-9, "{name}: {label} differs from vqf 2.1.2 by {d:e}");
+        assert!(d < 1e-12, "{name}: {label} differs from vqf 2.1.2 by {d:e}");
         worst_vqf = worst_vqf.max(d);
     }
     for (label, ours, key) in [("vqf", &rt.bias, "vqf_bias"), ("offline vqf", &off.bias, "vqf_offline_bias")] {
@@ -114,7 +114,7 @@ fn check_golden(name: &str) {
         };
         let q = estimate_orientation(&rec, method, &options).unwrap();
         let d = max_quat_diff(&q, &idx, &rows::<4>(&g[key]));
-        assert!(d < 1e-9, "{name}: {key} differs from the numpy peer by {d:e}");
+        assert!(d < 1e-12, "{name}: {key} differs from the numpy peer by {d:e}");
         worst_cf = worst_cf.max(d);
     }
     println!(

@@ -146,10 +146,11 @@ impl ImuRecording {
 }
 
 /// The orientation filters.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum OrientationMethod {
     /// The offline (acausal, forward–backward) VQF over the whole recording: the most accurate, the default.
     /// Name `vqf`.
+    #[default]
     VqfOffline,
     /// The real-time (causal) VQF, as it would run on the sensor. Name `vqf-realtime`.
     Vqf,
@@ -174,12 +175,6 @@ impl OrientationMethod {
             OrientationMethod::Madgwick => "madgwick",
             OrientationMethod::Mahony => "mahony",
         }
-    }
-}
-
-impl Default for OrientationMethod {
-    fn default() -> Self {
-        OrientationMethod::VqfOffline
     }
 }
 
