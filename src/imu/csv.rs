@@ -73,14 +73,14 @@ fn csv_error(file: &str, line: u64, column: impl Into<String>, message: impl Int
 }
 
 /// 1-based line numbers from byte offsets (the csv crate's own line count is off after `\r\n` line ends).
-struct Lines {
+struct Lines<'a> {
     /// Byte offset at which each line starts.
     starts: Vec<usize>,
-    bytes: Vec<u8>,
+    bytes: &'a [u8],
 }
 
-impl Lines {
-    fn new(text: &str) -> Self {
+impl<'a> Lines<'a> {
+    fn new(text: &'a str) -> Self {
         let bytes = text.as_bytes();
         let mut starts = vec![0];
         for (i, &b) in bytes.iter().enumerate() {
@@ -88,7 +88,7 @@ impl Lines {
                 starts.push(i + 1);
             }
         }
-        Lines { starts, bytes: bytes.to_vec() }
+        Lines { starts, bytes }
     }
 
     /// The line of the record that starts at (or after the line breaks at) `byte`.
