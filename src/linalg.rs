@@ -35,6 +35,9 @@ pub fn svd(a: &DMatrix<f64>) -> Result<Svd> {
     let mut w = a.clone();
     let mut v = DMatrix::<f64>::identity(n, n);
     let mut converged = n < 2;
+    // A pair counts as orthogonal at |w_p·w_q| ≤ √m·ε·‖w_p‖‖w_q‖, LAPACK dgesvj's tolerance: a bare ε cannot
+    // always be reached in floating point on ill-conditioned matrices (rounding in the rotations themselves).
+    let tol = (m as f64).sqrt() * f64::EPSILON;
     for _ in 0..MAX_SWEEPS {
         if converged {
             break;
@@ -46,7 +49,7 @@ pub fn svd(a: &DMatrix<f64>) -> Result<Svd> {
                     let (cp, cq) = (w.column(p), w.column(q));
                     (cp.norm_squared(), cq.norm_squared(), cp.dot(&cq))
                 };
-                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                if gamma == 0.0 || gamma.abs() <= tol * (alpha * beta).sqrt() {
                     continue;
                 }
                 rotated = true;

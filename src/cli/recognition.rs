@@ -133,6 +133,36 @@ pub enum EvalCommand {
 dynid eval recognition --db s1.db --queries lab_s1/manifest.csv --leave-one-out --out eval_s1\n  \
 dynid eval recognition --db s1.db --queries lab_s2/manifest.csv --elastic 0,0.05 --out eval_s2")]
     Recognition(EvalArgs),
+    /// Identification after recognition against the truth (the report's Figure 21), beside identification with
+    /// the subject's own motion capture.
+    #[command(after_help = "Example (synthetic lab, S2 against the S1 database):\n  \
+dynid eval identify --db s1.db --queries lab_s2/manifest.csv --model lab_s1/S1.urdf --truth lab_s2/S2.urdf --out eval_id_s2")]
+    Identify(EvalIdentifyArgs),
+}
+
+#[derive(Args)]
+pub struct EvalIdentifyArgs {
+    #[arg(long)]
+    db: PathBuf,
+    /// A labelled manifest with each query's own `trajectory` (for the own-mocap comparison).
+    #[arg(long)]
+    queries: PathBuf,
+    /// The model of the database's trajectories.
+    #[arg(long)]
+    model: String,
+    /// The query subject's true model (its URDF from `dynid sim lab`).
+    #[arg(long)]
+    truth: String,
+    #[command(flatten)]
+    scoring: ScoringArgs,
+    /// `ols` (the report's ΦB = YB1⁺F), `wls`, `prior`, `consistent`.
+    #[arg(long, default_value = "ols")]
+    method: String,
+    /// Output directory for identification.csv and identification.json.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long, default_value = "wrench.csv")]
+    lab_file: String,
 }
 
 #[derive(Args)]
@@ -472,7 +502,10 @@ fn identify_after(db: &Database, r: &Recognition, args: &RecognizeArgs, query_st
 }
 
 pub fn eval_command(cmd: EvalCommand) -> Result<()> {
-    let EvalCommand::Recognition(args) = cmd;
+    let args = match cmd {
+        EvalCommand::Recognition(args) => args,
+        EvalCommand::Identify(args) => return eval_identify(&args),
+    };
     let db = Database::open(&args.db)?;
     let backend = backend(&args.backend)?;
     let entries = read_manifest(&args.queries, true)?;
@@ -554,5 +587,157 @@ pub fn eval_command(cmd: EvalCommand) -> Result<()> {
         if args.leave_one_out { " (leave-one-out)" } else { "" },
         args.out.as_ref().map(|d| format!("; accuracy.csv and results.json in {}", d.display())).unwrap_or_default()
     );
+    Ok(())
+}
+
+fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
+    use dynid::dynamics::ParameterLayout;
+    use dynid::dynamics::identify::{IdentifyOptions, Method};
+    use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
+    use dynid::io::csv;
+    use dynid::recognition::identify::{IdentificationScore, align_for_identification, score_identification};
+    let db = Database::open(&args.db)?;
+    let backend = backend(&args.scoring.backend)?;
+    let options = options_from(&args.scoring)?;
+    let load = |spec: &str| dynid::model::Model::load(spec, &dynid::model::UrdfOptions::default());
+    let model = load(&args.model)?;
+    let truth_model = load(&args.truth)?;
+    let (layout, truth_layout) = (ParameterLayout::new(&model)?, ParameterLayout::new(&truth_model)?);
+    if layout.body_names != truth_layout.body_names {
+        bail!("--truth {}: its bodies differ from those of --model {}", args.truth, args.model);
+    }
+    let truth = truth_layout.model_parameters(&truth_model);
+    let true_mass: f64 = (0..truth_layout.len() / 10).map(|b| truth[10 * b]).sum();
+    let method = Method::parse(&args.method)?;
+    let trial_options = TrialOptions {
+        identify: IdentifyOptions {
+            method,
+            prior: matches!(method, Method::Prior | Method::Consistent).then(|| layout.model_parameters(&model)),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let negligible = trial_options.identify.negligible;
+    let entries = read_manifest(&args.queries, true)?;
+    let queries = labelled_queries(&db, &entries, &args.lab_file, false)?;
+    let started = std::time::Instant::now();
+    let bar = progress_bar(queries.len(), "identifying");
+    let mut rows = Vec::new();
+    let mut csv_text = String::from(
+        "query,series,motion,recognised,correct,crossed_identified_percent,crossed_within_10_percent,crossed_median_relative_error,crossed_mass_error_percent,own_identified_percent,own_within_10_percent,own_median_relative_error,own_mass_error_percent\n",
+    );
+    for (e, q) in entries.iter().zip(&queries) {
+        let prepared = prepare_queries(&db, std::slice::from_ref(&q.query), Some(&q.series))?;
+        let r = score(&db, &backend, &prepared, &options)?.remove(0);
+        let best = r.best().context("no candidate motion")?;
+        let correct = best.name == q.motion;
+        let wrench_path = if e.path.is_dir() { e.path.join(&args.lab_file) } else { e.path.clone() };
+        let wrench = csv::read_wrench(&wrench_path, &csv::WrenchReadOptions { ignore_extra_columns: true })?;
+        let aligned = align_for_identification(
+            &db,
+            best,
+            &model,
+            &csv::TrajectoryReadOptions::default(),
+            &wrench,
+            wrench.time[0],
+        )?;
+        let name = format!("{} (crossed)", q.query.source);
+        let crossed = identify_trial(
+            &model,
+            &Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench },
+            &[],
+            &trial_options,
+        )?;
+        let crossed = score_identification(&crossed, &truth, true_mass, negligible)?;
+        let own = match &e.trajectory {
+            Some(t) => {
+                let traj = csv::read_trajectory(t, &truth_model, &csv::TrajectoryReadOptions::default())?;
+                let name = format!("{} (own mocap)", q.query.source);
+                // The same prior (the database model's parameters) as the crossed identification: a fair race.
+                let result = identify_trial(
+                    &truth_model,
+                    &Trial { name: &name, trajectory: &traj, wrench: &wrench },
+                    &[],
+                    &trial_options,
+                )?;
+                Some(score_identification(&result, &truth, true_mass, negligible)?)
+            }
+            None => None,
+        };
+        let f = |s: &Option<IdentificationScore>, g: fn(&IdentificationScore) -> f64| s.as_ref().map_or(f64::NAN, g);
+        csv_text.push_str(&format!(
+            "{},{},{},{},{},{:.2},{:.2},{:.4},{:.3},{:.2},{:.2},{:.4},{:.3}\n",
+            q.query.source,
+            q.series,
+            q.motion,
+            best.name,
+            correct,
+            crossed.identified_percent,
+            crossed.within_10_percent,
+            crossed.median_relative_error,
+            crossed.mass_error_percent,
+            f(&own, |s| s.identified_percent),
+            f(&own, |s| s.within_10_percent),
+            f(&own, |s| s.median_relative_error),
+            f(&own, |s| s.mass_error_percent),
+        ));
+        rows.push((correct, crossed, own));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let mean = |xs: Vec<f64>| {
+        let xs: Vec<f64> = xs.into_iter().filter(|x| x.is_finite()).collect();
+        xs.iter().sum::<f64>() / xs.len().max(1) as f64
+    };
+    type Row = (bool, IdentificationScore, Option<IdentificationScore>);
+    let summary = |pick: &dyn Fn(&Row) -> Option<IdentificationScore>| {
+        let s: Vec<IdentificationScore> = rows.iter().filter_map(pick).collect();
+        json!({
+            "n": s.len(),
+            "identified_percent": mean(s.iter().map(|x| x.identified_percent).collect()),
+            "within_10_percent": mean(s.iter().map(|x| x.within_10_percent).collect()),
+            "median_relative_error": mean(s.iter().map(|x| x.median_relative_error).collect()),
+            "abs_mass_error_percent": mean(s.iter().map(|x| x.mass_error_percent.abs()).collect()),
+        })
+    };
+    let report = json!({
+        "database": args.db.display().to_string(),
+        "queries": args.queries.display().to_string(),
+        "method": method.name(),
+        "eps": options.eps,
+        "matching": dynid::recognition::evaluate::matching_label(options.matching),
+        "recognised": rows.iter().filter(|r| r.0).count(),
+        "total": rows.len(),
+        "crossed_all": summary(&|r| Some(r.1.clone())),
+        "crossed_correctly_recognised": summary(&|r| r.0.then(|| r.1.clone())),
+        "own_mocap": summary(&|r| r.2.clone()),
+        "seconds": started.elapsed().as_secs_f64(),
+    });
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        dynid::io::write_atomic(&dir.join("identification.csv"), csv_text.as_bytes())?;
+        dynid::io::write_atomic(&dir.join("identification.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    }
+    println!("{} queries, {} recognised correctly ({} s)", rows.len(), report["recognised"], report["seconds"]);
+    println!(
+        "{:<32} {:>4} {:>12} {:>14} {:>14} {:>12}",
+        "regressor", "n", "identified", "within 10 %", "median error", "|mass err|"
+    );
+    for (label, key) in [
+        ("crossed (recognition)", "crossed_all"),
+        ("crossed, correctly recognised", "crossed_correctly_recognised"),
+        ("own motion capture", "own_mocap"),
+    ] {
+        let s = &report[key];
+        println!(
+            "{:<32} {:>4} {:>10.1} % {:>12.1} % {:>14.3} {:>10.2} %",
+            label,
+            s["n"],
+            s["identified_percent"].as_f64().unwrap_or(f64::NAN),
+            s["within_10_percent"].as_f64().unwrap_or(f64::NAN),
+            s["median_relative_error"].as_f64().unwrap_or(f64::NAN),
+            s["abs_mass_error_percent"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
     Ok(())
 }

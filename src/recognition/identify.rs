@@ -99,3 +99,48 @@ fn interpolate(w: &WrenchSeries, t: f64) -> [f64; 6] {
     let u = if t1 > t0 { ((t - t0) / (t1 - t0)).clamp(0.0, 1.0) } else { 0.0 };
     std::array::from_fn(|c| w.values[i - 1][c] * (1.0 - u) + w.values[i][c] * u)
 }
+
+/// How close an identification is to the truth (synthetic lab), beside its own statistics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IdentificationScore {
+    /// Share of base parameters with a relative standard deviation ≤ 10 % (the report's "identified"), percent.
+    pub identified_percent: f64,
+    /// Share of the non-negligible base parameters within 10 % of their true value, percent.
+    pub within_10_percent: f64,
+    /// Median relative error of the non-negligible base parameters.
+    pub median_relative_error: f64,
+    /// The identified total mass's error, percent of the true mass (`NaN` when the mass is not a base
+    /// parameter).
+    pub mass_error_percent: f64,
+    /// Base parameters whose true |value| is at least `negligible`: the ones scored.
+    pub scored: usize,
+}
+
+/// Scores an identification of `model`'s base parameters against the true standard parameters `truth` (in
+/// `result.layout` order). True base values are `result.base.from_standard(truth)`; parameters whose true
+/// |value| is below `negligible` are left out of the relative errors (a relative error of a near-zero value means
+/// nothing; the report draws them apart too).
+pub fn score_identification(
+    result: &crate::dynamics::trial::TrialResult,
+    truth: &[f64],
+    true_mass: f64,
+    negligible: f64,
+) -> Result<IdentificationScore> {
+    if truth.len() != result.layout.len() {
+        return Err(Error::shape("true standard parameters", result.layout.len(), truth.len()));
+    }
+    let beta = result.base.from_standard(truth);
+    let est = &result.identification.base_values;
+    let mut errors: Vec<f64> =
+        beta.iter().zip(est).filter(|(b, _)| b.abs() >= negligible).map(|(b, e)| ((e - b) / b).abs()).collect();
+    errors.sort_by(f64::total_cmp);
+    let scored = errors.len();
+    let within = errors.iter().filter(|&&e| e < 0.1).count();
+    Ok(IdentificationScore {
+        identified_percent: result.identification.identified_percent,
+        within_10_percent: 100.0 * within as f64 / scored.max(1) as f64,
+        median_relative_error: if scored == 0 { f64::NAN } else { errors[scored / 2] },
+        mass_error_percent: result.identification.total_mass.map_or(f64::NAN, |m| 100.0 * (m - true_mass) / true_mass),
+        scored,
+    })
+}
