@@ -5,7 +5,7 @@ mod common;
 use common::gpu::gpu_backend_or_skip;
 use common::rng::Rng;
 use dynid::Error;
-use dynid::compute::{Backend, GPU_NOT_IMPLEMENTED, criteria_counts, motion_criteria};
+use dynid::compute::{Backend, criteria_counts, motion_criteria};
 
 fn random(rng: &mut Rng, n: usize) -> Vec<f32> {
     (0..n).map(|_| rng.range(-1.0, 1.0) as f32).collect()
@@ -208,19 +208,62 @@ fn bad_inputs_are_rejected_with_the_sizes_and_places() {
     assert!(weights_err(&[0.0, 0.0, 0.0]).contains("sum to 0"));
 }
 
+/// The GPU backend with bindings capped at `bytes`, sharing the test binary's device.
+fn gpu_with_chunk(test: &str, bytes: u64) -> Option<Backend> {
+    let Backend::Gpu(ctx) = gpu_backend_or_skip(test)? else { unreachable!("gpu_backend_or_skip returns the GPU") };
+    Some(Backend::Gpu(std::sync::Arc::new(ctx.as_ref().clone().with_max_chunk_bytes(bytes).unwrap())))
+}
+
 #[test]
-fn gpu_backend_reports_not_implemented_yet() {
-    let Some(gpu) = gpu_backend_or_skip("gpu_backend_reports_not_implemented_yet") else { return };
-    let block = vec![0.0f32; 2 * 3 * 4];
-    let query = vec![0.0f32; 3 * 4];
-    match criteria_counts(&gpu, &block, 2, &query, 1, 3, 4, 0.1) {
-        Err(Error::Gpu { operation, message }) => {
-            assert_eq!(operation, "criteria");
-            assert_eq!(message, GPU_NOT_IMPLEMENTED);
+fn gpu_counts_equal_the_cpu_counts_bit_for_bit() {
+    let Some(gpu) = gpu_backend_or_skip("gpu_counts_equal_the_cpu_counts_bit_for_bit") else { return };
+    let mut rng = Rng::new(7);
+    // Partial query tiles (1, 9, 17 queries against tiles of 8), lengths below, at and above the workgroup size.
+    for (n_reps, n_queries, nc, len) in [(1, 1, 1, 1), (3, 9, 2, 63), (5, 17, 6, 65), (40, 3, 6, 512), (7, 64, 1, 1031)]
+    {
+        let mut block = random(&mut rng, n_reps * nc * len);
+        let mut queries = random(&mut rng, n_queries * nc * len);
+        // Exact ties at ε, NaN and infinities in the block, equal values.
+        block[0] = f32::NAN;
+        if block.len() > 3 {
+            block[1] = f32::INFINITY;
+            block[2] = f32::NEG_INFINITY;
+            queries[3] = block[3] + 0.25;
         }
-        other => panic!("expected the not-implemented GPU error, got {other:?}"),
+        for eps in [0.25f32, 1e-3, 2.0, f32::MIN_POSITIVE] {
+            let expected = naive(&block, n_reps, &queries, n_queries, nc, len, eps);
+            let on_cpu = criteria_counts(&cpu(), &block, n_reps, &queries, n_queries, nc, len, eps).unwrap();
+            let on_gpu = criteria_counts(&gpu, &block, n_reps, &queries, n_queries, nc, len, eps).unwrap();
+            assert_eq!(on_cpu, expected, "cpu {n_reps}×{n_queries}×{nc}×{len} ε {eps}");
+            assert_eq!(on_gpu, expected, "gpu {n_reps}×{n_queries}×{nc}×{len} ε {eps}");
+        }
+        let m_cpu = motion_criteria(&cpu(), &block, n_reps, &queries, n_queries, nc, len, 0.1, None).unwrap();
+        let m_gpu = motion_criteria(&gpu, &block, n_reps, &queries, n_queries, nc, len, 0.1, None).unwrap();
+        assert_eq!(m_cpu, m_gpu);
+    }
+}
+
+#[test]
+fn gpu_chunking_of_repetitions_and_query_batches_changes_nothing() {
+    // 4 KiB bindings: 30 repetitions of 3 × 100 f32 (1,200 bytes each) go in chunks of 3; 12 queries in batches
+    // of 3; the counts of one repetition for a batch (3 × 3 × 4 bytes) fit.
+    let Some(gpu) = gpu_with_chunk("gpu_chunking_of_repetitions_and_query_batches_changes_nothing", 4096) else {
+        return;
+    };
+    let mut rng = Rng::new(8);
+    let (n_reps, n_queries, nc, len) = (30, 12, 3, 100);
+    let block = random(&mut rng, n_reps * nc * len);
+    let queries = random(&mut rng, n_queries * nc * len);
+    let expected = naive(&block, n_reps, &queries, n_queries, nc, len, 0.3);
+    assert_eq!(criteria_counts(&gpu, &block, n_reps, &queries, n_queries, nc, len, 0.3).unwrap(), expected);
+    // A single repetition larger than a binding is refused with the sizes.
+    let Some(tiny) = gpu_with_chunk("gpu_chunking (tiny)", 1024) else { return };
+    match criteria_counts(&tiny, &block, n_reps, &queries, n_queries, nc, len, 0.3) {
+        Err(Error::Gpu { operation, message }) => {
+            assert!(operation.contains("criteria") && message.contains("1200 bytes"), "{operation}: {message}")
+        }
+        other => panic!("expected a GPU limit error, got {other:?}"),
     }
     // Inputs are still checked first.
-    assert!(matches!(criteria_counts(&gpu, &block, 3, &query, 1, 3, 4, 0.1), Err(Error::Shape { .. })));
-    assert!(matches!(motion_criteria(&gpu, &block, 2, &query, 1, 3, 4, 0.1, None), Err(Error::Gpu { .. })));
+    assert!(matches!(criteria_counts(&gpu, &block, 3, &queries, 1, 3, 4, 0.1), Err(Error::Shape { .. })));
 }

@@ -194,15 +194,13 @@ pub struct EvalArgs {
     json: bool,
 }
 
-/// The backend of the criteria kernel: `--backend`, else `$DYNID_BACKEND`, else the CPU. `auto` does not pick
-/// the GPU for the criteria yet: its WGSL twin is issue #8's, and an explicit `gpu` reports that.
+/// The backend of the criteria kernel: `--backend`, else `$DYNID_BACKEND`, else the CPU. `auto` keeps the
+/// criteria on the CPU: the GPU kernel re-uploads the database at every call until it is kept resident
+/// (issue #8), which costs more than the CPU scan; `--backend gpu` runs it (same counts, bit for bit).
 fn backend(name: &Option<String>) -> Result<Backend> {
     let name = name.clone().or_else(|| std::env::var(dynid::compute::BACKEND_ENV).ok());
     Ok(match name.as_deref() {
-        None | Some("auto") | Some("") => {
-            log::info!("criteria kernel on the CPU (the GPU criteria kernel is not implemented yet)");
-            Backend::cpu()
-        }
+        None | Some("auto") | Some("") => Backend::cpu(),
         Some(n) => Backend::from_name(n)?,
     })
 }

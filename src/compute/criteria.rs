@@ -11,11 +11,6 @@
 use super::{Backend, cpu};
 use crate::{Error, Result};
 
-/// The message of the [`Error::Gpu`] that [`criteria_counts`] returns on [`Backend::Gpu`] until the WGSL twin
-/// (`shaders/criteria.wgsl`) exists. There is deliberately no silent fallback to the CPU: a caller that asked for
-/// the GPU learns that it did not get it, and can pass [`Backend::Cpu`] instead.
-pub const GPU_NOT_IMPLEMENTED: &str = "the GPU criteria kernel is not implemented yet; use the CPU backend";
-
 /// Per-channel ε-counts of a batch of queries against one motion's repetitions.
 ///
 /// Layouts (row-major, contiguous):
@@ -41,8 +36,9 @@ pub const GPU_NOT_IMPLEMENTED: &str = "the GPU criteria kernel is not implemente
 /// - [`Error::InvalidInput`] when `n_reps`, `n_channels` or `len` is 0 (the criterion is undefined), when `len`
 ///   exceeds `u32::MAX`, when `eps` is not a finite normal number > 0, or when a query holds a NaN or an infinity
 ///   (naming the query, channel and sample). A batch of zero queries is valid and gives an empty result.
-/// - [`Error::Gpu`] with operation `"criteria"` and message [`GPU_NOT_IMPLEMENTED`] on [`Backend::Gpu`] (after
-///   the inputs are checked).
+/// - [`Error::Gpu`] on [`Backend::Gpu`] when a GPU operation fails (out of memory, device lost, one repetition
+///   larger than a storage binding), with the sizes involved. The GPU twin is `shaders/criteria.wgsl`: same
+///   counts, bit for bit; repetitions are chunked to the adapter's binding limit, queries batched likewise.
 ///
 /// # Example
 /// ```
@@ -84,8 +80,10 @@ pub fn criteria_counts(
             Ok(counts)
         }
         #[cfg(feature = "gpu")]
-        Backend::Gpu(_) => {
-            Err(Error::Gpu { operation: "criteria".to_string(), message: GPU_NOT_IMPLEMENTED.to_string() })
+        Backend::Gpu(ctx) => {
+            let mut counts = vec![0u32; n_queries * n_reps * n_channels];
+            super::gpu::criteria::criteria_counts(ctx, block, queries, shape, eps, &mut counts)?;
+            Ok(counts)
         }
         #[cfg(not(feature = "gpu"))]
         Backend::Gpu(ctx) => ctx.unreachable(),

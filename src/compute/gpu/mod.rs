@@ -19,6 +19,7 @@
 //! logged and makes every later operation fail with [`Error::Gpu`].
 
 pub(crate) mod chunks;
+pub(crate) mod criteria;
 pub(crate) mod row_reduce;
 
 use crate::{Error, Result};
