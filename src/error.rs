@@ -57,6 +57,13 @@ pub enum Error {
     /// A GPU operation failed (validation, out of memory, device lost, mapping, a limit exceeded).
     #[error("GPU {operation} failed: {message}")]
     Gpu { operation: String, message: String },
+
+    /// A C3D file that dynid cannot read (or a C3D description it cannot write). `section` is `header`,
+    /// `parameter`, `data`, `force plate` or `write`; `field` names the `GROUP:PARAMETER`, the header word or the
+    /// byte offset concerned (empty when the error concerns the whole section); the message says what was expected
+    /// against what was found.
+    #[error("{file}: {section}: {}{message}", if .field.is_empty() { String::new() } else { format!("{}: ", .field) })]
+    C3d { file: String, section: String, field: String, message: String },
 }
 
 impl Error {

@@ -1,6 +1,7 @@
 //! File input and output shared by every stage: atomic writes, trajectory and wrench CSV files ([`csv`]) (and, in
 //! later stages, C3D, the database file and reports).
 
+pub mod c3d;
 pub mod csv;
 
 use crate::{Error, Result};
