@@ -3,7 +3,7 @@
 
 Run from the crate root with a Python that has ezc3d (1.7.2) and c3d (0.6.0) installed:
 
-    /tmp/pinvenv/bin/python tests/golden/gen_c3d.py
+    /tmp/pinvenv/bin/python -O tests/golden/gen_c3d.py   # -O: the `c3d` package asserts on sample15 (see below)
 
 It reads every file in ../shared/data/c3d/ with ezc3d (points, analogs, header and EVENT events, and the force
 plates through ezc3d's force-platform module: force, moment about the plate surface centre, centre of pressure)
@@ -14,8 +14,11 @@ It also runs `cargo test --test c3d export_synthetic -- --ignored`, which writes
 writer's output for Intel, DEC and MIPS processors) to a temporary directory, and reads them back with both
 readers, so that tests/c3d.rs can check that what dynid writes is what other readers read.
 
-sample28 (TYPE-1 BTS plate): ezc3d reports no analog data (the file has no ANALOG:RATE), so its plate reference
+sample28 (TYPE-1 BTS plate): ezc3d reports no analog data (the file has no ANALOG:RATE) and so also reads its
+points misaligned after frame 1; the tests take sample28's points from the `c3d` reader, and its plate reference
 is computed here from the `c3d` reader's analog channels with the TYPE-1 formulas, written out in numpy below.
+sample15: the `c3d` reader stops at the 3 parameter blocks the parameter header declares (ANALOG:USED, ANALOG:RATE
+and FORCE_PLATFORM lie beyond) and fails; only ezc3d is used there.
 """
 import json
 import os
@@ -139,7 +142,7 @@ def pyc3d_summary(path):
         rd = pyc3d.Reader(h)
         pts, ans = [], []
         for _, p, a in rd.read_frames():
-            pts.append(p[:, :3].copy())
+            pts.append(p.copy())
             ans.append(np.asarray(a).copy())
         an = np.concatenate([a.T for a in ans]) if ans and ans[0].size else np.zeros((0, 0))
         out = {
@@ -150,6 +153,17 @@ def pyc3d_summary(path):
             "channels": int(an.shape[1]) if an.size else 0,
             "analog_sum": [r(an[:, ch].sum()) for ch in range(an.shape[1])] if an.size else [],
         }
+        # Residual (low byte of word 4 × |POINT:SCALE|) and camera mask (high byte), as the specification has
+        # them; ezc3d 1.7.2 swaps the two bytes.
+        pa = np.stack(pts).astype(np.float64) if pts else np.zeros((0, 0, 5))
+        ok = pa[:, :, 3] >= 0 if pa.size else np.zeros((0, 0), bool)
+        out["residual_sum"] = [r(pa[ok[:, i], i, 3].sum()) for i in range(pa.shape[1])]
+        out["camera_sum"] = [int(pa[ok[:, i], i, 4].sum()) for i in range(pa.shape[1])]
+        out["point_valid"] = ok.sum(axis=0).tolist()
+        out["point_sum"] = [[r(pa[ok[:, i], i, a].sum()) for a in range(3)] for i in range(pa.shape[1])]
+        fr = pick(pa.shape[0], 4)
+        out["point_frames"] = fr
+        out["point_samples"] = [[r(pa[f, i, :4]) if ok[f, i] else [None, None, None, -1.0] for i in range(pa.shape[1])] for f in fr]
         return out, an
 
 
@@ -200,15 +214,21 @@ def main():
             continue
         path = os.path.join(DATA, name)
         e = ezc3d_summary(path)
-        pc, an = pyc3d_summary(path)
+        try:
+            pc, an = pyc3d_summary(path)
+        except Exception as ex:  # sample15: ANALOG:USED is 120 (values per frame), the header says 12 channels
+            pc, an = {"error": f"{type(ex).__name__}: {ex}"}, None
         entry = {"ezc3d": e, "c3d": pc}
+        if not name.startswith("sample28"):  # ezc3d's samples are enough elsewhere; keep the file small
+            pc.pop("point_samples", None)
+            pc.pop("point_frames", None)
         if name.startswith("sample28"):
             entry["type1_plate"] = type1_reference(e, an, path)
             sa = pick(an.shape[0], 8)
             entry["c3d_analog_indices"] = sa
             entry["c3d_analog_samples"] = [r(an[s]) for s in sa]
         ref["files"][name] = entry
-        print(name, "ezc3d", e["frames"], e["points"], e["channels"], "c3d", pc["frames"], pc["channels"], file=sys.stderr)
+        print(name, "ezc3d", e["frames"], e["points"], e["channels"], "c3d", pc.get("frames"), pc.get("channels", pc.get("error")), file=sys.stderr)
 
     # The writer's output, read back by both readers.
     with tempfile.TemporaryDirectory() as tmp:

@@ -219,6 +219,8 @@ pub(crate) fn parse(b: &Bytes, start: usize, warnings: &mut Vec<String>) -> Resu
     let mut out = Parameters::default();
     let mut pos = start + 4;
     let mut orphans: Vec<(i8, Parameter)> = Vec::new();
+    let declared_end = start + 512 * b.u8(S, "parameter block count", start + 2)? as usize;
+    let mut end = pos;
     // Each record takes at least 5 bytes, so the number of records is bounded by the file's length.
     loop {
         if pos >= b.data.len() {
@@ -287,6 +289,7 @@ pub(crate) fn parse(b: &Bytes, start: usize, warnings: &mut Vec<String>) -> Resu
         } else {
             return Err(err(b.file, S, format!("byte {}", pos + 1), format!("record {name} has group ID 0")));
         }
+        end = end.max(p + 1);
         if offset == 0 {
             break;
         }
@@ -296,6 +299,12 @@ pub(crate) fn parse(b: &Bytes, start: usize, warnings: &mut Vec<String>) -> Resu
             break;
         }
         pos = off_pos + offset as usize;
+    }
+    if end > declared_end {
+        warnings.push(format!(
+            "parameter records run to byte {end}, past the {} blocks the parameter header declares (byte {declared_end}); all are read",
+            (declared_end - start) / 512
+        ));
     }
     // Parameters may precede their group in the file: attach them now.
     for (id, mut p) in orphans {
