@@ -5,7 +5,7 @@
 //! The reference numbers come from `tests/golden/gen_c3d.py` (`tests/golden/c3d_reference.json`).
 
 use dynid::Error;
-use dynid::io::c3d::{C3d, C3dWrite, Encoding, EventSource, Processor, WritePlate, WrenchOptions, to_c3d_bytes};
+use dynid::io::c3d::{C3d, C3dWrite, Encoding, EventSource, Processor, WrenchOptions, WritePlate, to_c3d_bytes};
 use nalgebra::{Matrix3, Vector3};
 use serde_json::Value;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -103,7 +103,12 @@ fn points_match_ezc3d() {
         let e = &reference()["files"][name]["ezc3d"];
         assert_eq!(c.first_frame(), e["first_frame"].as_u64().unwrap(), "{name} first frame");
         let e = &reference()["files"][name][src];
-        let labels: Vec<String> = reference()["files"][name]["ezc3d"]["point_labels"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().into()).collect();
+        let labels: Vec<String> = reference()["files"][name]["ezc3d"]["point_labels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().into())
+            .collect();
         assert_eq!(&p.labels[..labels.len().min(p.count())], &labels[..labels.len().min(p.count())], "{name} labels");
         for i in 0..p.count() {
             let valid = (0..p.frames()).filter(|&fr| p.get(fr, i)[0].is_finite()).count();
@@ -118,7 +123,8 @@ fn points_match_ezc3d() {
             if py["error"].is_null() {
                 let rsum: f64 = (0..p.frames()).map(|fr| p.get(fr, i)[3]).filter(|x| *x >= 0.0).sum::<f64>() / u;
                 close(&format!("{name} point {i} residual sum"), rsum, f(&py["residual_sum"][i]), 1e-4, 1e-6);
-                let csum: u64 = (0..p.frames()).filter(|&fr| p.get(fr, i)[3] >= 0.0).map(|fr| p.cameras(fr, i) as u64).sum();
+                let csum: u64 =
+                    (0..p.frames()).filter(|&fr| p.get(fr, i)[3] >= 0.0).map(|fr| p.cameras(fr, i) as u64).sum();
                 assert_eq!(csum, py["camera_sum"][i].as_u64().unwrap(), "{name} point {i} camera masks");
             }
         }
@@ -223,7 +229,8 @@ fn events_match_ezc3d() {
     for name in FILES {
         let c = read(name);
         let e = &reference()["files"][name]["ezc3d"];
-        let header: Vec<_> = c.events().iter().filter(|e| e.source == EventSource::Header && !e.label.is_empty()).collect();
+        let header: Vec<_> =
+            c.events().iter().filter(|e| e.source == EventSource::Header && !e.label.is_empty()).collect();
         let want = e["header_events"].as_array().unwrap();
         assert_eq!(header.len(), want.len(), "{name} header events");
         for (g, w) in header.iter().zip(want) {
@@ -434,9 +441,12 @@ fn plates_csv_has_one_row_per_analog_sample() {
 // ---------------------------------------------------------------------------------------------------------------
 // Writer.
 
+/// Lab force, lab moment about the surface centre, lab COP (NaN when unloaded) at one sample.
+type Sample = ([f64; 3], [f64; 3], [f64; 3]);
+
 struct Expected {
-    /// Per plate, per sample: lab force, lab moment about the surface centre, lab COP (NaN when unloaded).
-    plates: Vec<Vec<([f64; 3], [f64; 3], [f64; 3])>>,
+    /// Per plate, per sample.
+    plates: Vec<Vec<Sample>>,
 }
 
 fn plate_axes(corners: &[[f64; 3]; 4]) -> Matrix3<f64> {
@@ -469,8 +479,10 @@ fn synthetic(processor: Processor) -> (C3dWrite, Expected) {
         spec.analog.extend([0.01 * (40.0 * t).sin(), if s > n / 2 { 5.0 } else { 0.0 }]);
     }
     let (a, b) = (0.25, 0.2);
-    let z_down = |cx: f64, cy: f64| [[cx + a, cy - b, 0.0], [cx - a, cy - b, 0.0], [cx - a, cy + b, 0.0], [cx + a, cy + b, 0.0]];
-    let turned = |cx: f64, cy: f64| [[cx + b, cy + a, 0.0], [cx + b, cy - a, 0.0], [cx - b, cy - a, 0.0], [cx - b, cy + a, 0.0]];
+    let z_down =
+        |cx: f64, cy: f64| [[cx + a, cy - b, 0.0], [cx - a, cy - b, 0.0], [cx - a, cy + b, 0.0], [cx + a, cy + b, 0.0]];
+    let turned =
+        |cx: f64, cy: f64| [[cx + b, cy + a, 0.0], [cx + b, cy - a, 0.0], [cx - b, cy - a, 0.0], [cx - b, cy + a, 0.0]];
     let plates = [(z_down(0.3, 0.25), [0.001, -0.002, -0.04]), (turned(0.9, 0.3), [0.0, 0.0, -0.035])];
     let mut expected = Expected { plates: Vec::new() };
     for (k, (corners, origin)) in plates.into_iter().enumerate() {
@@ -540,7 +552,11 @@ fn writer_round_trip_on_every_processor() {
 #[test]
 fn other_readers_read_what_the_writer_writes() {
     let syn = &reference()["synthetic"];
-    for (file, pr) in [("synthetic_intel.c3d", Processor::Intel), ("synthetic_dec.c3d", Processor::Dec), ("synthetic_mips.c3d", Processor::Mips)] {
+    for (file, pr) in [
+        ("synthetic_intel.c3d", Processor::Intel),
+        ("synthetic_dec.c3d", Processor::Dec),
+        ("synthetic_mips.c3d", Processor::Mips),
+    ] {
         let (spec, exp) = synthetic(pr);
         let r = &syn[file];
         assert!(r["c3d_error"].is_null(), "{file}: {r}");
@@ -625,7 +641,11 @@ fn writer_checks_sizes() {
 fn find_param(bytes: &[u8], name: &str) -> usize {
     let n = name.as_bytes();
     (2..bytes.len() - n.len())
-        .find(|&i| &bytes[i..i + n.len()] == n && (bytes[i - 2] as i8).unsigned_abs() as usize == n.len() && (bytes[i - 1] as i8) > 0)
+        .find(|&i| {
+            &bytes[i..i + n.len()] == n
+                && (bytes[i - 2] as i8).unsigned_abs() as usize == n.len()
+                && (bytes[i - 1] as i8) > 0
+        })
         .map(|i| i - 2)
         .unwrap_or_else(|| panic!("no parameter {name}"))
 }
@@ -751,4 +771,22 @@ fn mutated_files_never_panic_or_allocate_hugely() {
     }
     assert!(LARGEST.load(Ordering::Relaxed) < ALLOCATION_CAP, "largest allocation {}", LARGEST.load(Ordering::Relaxed));
     assert!(outcomes[0] > 100 && outcomes[1] > 100, "ok/err {outcomes:?}");
+}
+
+/// Writes the small seed files of `fuzz/corpus/c3d_parse/` (run with `--ignored` and `DYNID_C3D_SEED_DIR`).
+#[test]
+#[ignore = "regenerates the fuzz corpus seeds"]
+fn export_fuzz_seeds() {
+    let dir = PathBuf::from(std::env::var("DYNID_C3D_SEED_DIR").expect("DYNID_C3D_SEED_DIR"));
+    for (name, pr) in [("intel", Processor::Intel), ("dec", Processor::Dec), ("mips", Processor::Mips)] {
+        let (mut spec, _) = synthetic(pr);
+        spec.frames = 2;
+        spec.points.truncate(2 * 3);
+        spec.analog.truncate(2 * 5 * 2);
+        for p in &mut spec.plates {
+            p.wrench.truncate(2 * 5);
+        }
+        dynid::io::c3d::write_c3d(dir.join(format!("writer_{name}.c3d")), &spec).unwrap();
+    }
+    dynid::io::c3d::write_c3d(dir.join("writer_70000_empty_frames.c3d"), &C3dWrite::new(70_000)).unwrap();
 }

@@ -303,7 +303,12 @@ impl C3d {
     pub fn parse(data: &[u8], name: &str) -> Result<C3d> {
         let mut warnings = Vec::new();
         if data.len() < 512 {
-            return Err(err(name, H, "", format!("a C3D file is at least one 512-byte block, found {} bytes", data.len())));
+            return Err(err(
+                name,
+                H,
+                "",
+                format!("a C3D file is at least one 512-byte block, found {} bytes", data.len()),
+            ));
         }
         if data[1] != 0x50 {
             return Err(err(name, H, "byte 2", format!("expected the C3D key 0x50, found {:#04x}", data[1])));
@@ -332,10 +337,10 @@ impl C3d {
 
         // Layout from the header.
         let npts = header.point_count as usize;
-        if let Some(used) = parameters.ints("POINT:USED").and_then(|v| v.first().copied()) {
-            if used as u16 as usize != npts {
-                warnings.push(format!("POINT:USED is {used} but header word 2 says {npts} points; the header is used"));
-            }
+        if let Some(used) = parameters.ints("POINT:USED").and_then(|v| v.first().copied())
+            && used as u16 as usize != npts
+        {
+            warnings.push(format!("POINT:USED is {used} but header word 2 says {npts} points; the header is used"));
         }
         let point_rate = if header.frame_rate > 0.0 && header.frame_rate.is_finite() {
             header.frame_rate as f64
@@ -358,7 +363,7 @@ impl C3d {
                 ));
             }
         }
-        if values > 0 && values % spf != 0 {
+        if values > 0 && !values.is_multiple_of(spf) {
             return Err(err(
                 name,
                 H,
@@ -366,15 +371,16 @@ impl C3d {
                 format!("{values} analog values per frame is not a multiple of {spf} samples per frame"),
             ));
         }
-        let nchan = if spf == 0 { 0 } else { values / spf };
-        if let Some(used) = parameters.ints("ANALOG:USED").and_then(|v| v.first().copied()) {
-            if used as u16 as usize != nchan {
-                warnings.push(format!(
+        let nchan = values.checked_div(spf).unwrap_or(0);
+        if let Some(used) = parameters.ints("ANALOG:USED").and_then(|v| v.first().copied())
+            && used as u16 as usize != nchan
+        {
+            warnings.push(format!(
                     "ANALOG:USED is {used} but the header declares {nchan} channels ({values} values / {spf} samples per frame); the header is used"
                 ));
-            }
         }
-        let analog_rate = if point_rate > 0.0 && spf > 0 { point_rate * spf as f64 } else { analog_rate_param.unwrap_or(0.0) };
+        let analog_rate =
+            if point_rate > 0.0 && spf > 0 { point_rate * spf as f64 } else { analog_rate_param.unwrap_or(0.0) };
         if let Some(ar) = analog_rate_param {
             if nchan > 0 && (ar - analog_rate).abs() > 1e-3 * ar {
                 warnings.push(format!("ANALOG:RATE is {ar} Hz but point rate × samples per frame is {analog_rate} Hz"));
@@ -472,8 +478,15 @@ impl C3d {
             data: pts,
             cameras: cams,
         };
-        let analog =
-            Analog { channels, rate_hz: analog_rate, samples_per_frame: spf, gen_scale, unsigned, samples: nsamples, data: an };
+        let analog = Analog {
+            channels,
+            rate_hz: analog_rate,
+            samples_per_frame: spf,
+            gen_scale,
+            unsigned,
+            samples: nsamples,
+            data: an,
+        };
         let events = collect_events(&header, &parameters);
         Ok(C3d {
             name: name.to_string(),
@@ -724,22 +737,24 @@ fn frame_range(h: &Header, p: &Parameters, warnings: &mut Vec<String>) -> (u64, 
         })
     };
     let mut out = (h.first_frame as u64, header_frames);
-    if let (Some(s), Some(e)) = (field("TRIAL:ACTUAL_START_FIELD"), field("TRIAL:ACTUAL_END_FIELD")) {
-        if e >= s && s > 0 {
-            let n = e - s + 1;
-            if h.last_frame == u16::MAX || n > u16::MAX as u64 {
-                out = (s, n);
-            } else if n != header_frames {
-                warnings.push(format!(
-                    "TRIAL:ACTUAL_START_FIELD..END_FIELD give {n} frames, the header {header_frames}; the header is used"
-                ));
-            }
+    if let (Some(s), Some(e)) = (field("TRIAL:ACTUAL_START_FIELD"), field("TRIAL:ACTUAL_END_FIELD"))
+        && e >= s
+        && s > 0
+    {
+        let n = e - s + 1;
+        if h.last_frame == u16::MAX || n > u16::MAX as u64 {
+            out = (s, n);
+        } else if n != header_frames {
+            warnings.push(format!(
+                "TRIAL:ACTUAL_START_FIELD..END_FIELD give {n} frames, the header {header_frames}; the header is used"
+            ));
         }
     }
-    if let Some(pf) = p.get("POINT:FRAMES").and_then(|v| v.uints().first().copied()) {
-        if pf != out.1 && !(out.1 > u16::MAX as u64 && pf == u16::MAX as u64) {
-            warnings.push(format!("POINT:FRAMES is {pf} but {} frames are read", out.1));
-        }
+    if let Some(pf) = p.get("POINT:FRAMES").and_then(|v| v.uints().first().copied())
+        && pf != out.1
+        && !(out.1 > u16::MAX as u64 && pf == u16::MAX as u64)
+    {
+        warnings.push(format!("POINT:FRAMES is {pf} but {} frames are read", out.1));
     }
     out
 }

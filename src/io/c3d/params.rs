@@ -251,7 +251,8 @@ pub(crate) fn parse(b: &Bytes, start: usize, warnings: &mut Vec<String>) -> Resu
             if nd > 7 {
                 return Err(err(b.file, S, field(&group_name), format!("{nd} dimensions, at most 7 are allowed")));
             }
-            let dims: Vec<usize> = b.slice(S, &format!("dimensions of {name}"), p, nd)?.iter().map(|&d| d as usize).collect();
+            let dims: Vec<usize> =
+                b.slice(S, &format!("dimensions of {name}"), p, nd)?.iter().map(|&d| d as usize).collect();
             p += nd;
             let elem: usize = match ty {
                 -1 | 1 => 1,
@@ -273,14 +274,25 @@ pub(crate) fn parse(b: &Bytes, start: usize, warnings: &mut Vec<String>) -> Resu
                 -1 => ParamValue::Char(raw.to_vec()),
                 1 => ParamValue::Byte(raw.to_vec()),
                 2 => ParamValue::Int(raw.chunks_exact(2).map(|c| b.processor.i16([c[0], c[1]])).collect()),
-                _ => ParamValue::Float(raw.chunks_exact(4).map(|c| b.processor.f32([c[0], c[1], c[2], c[3]])).collect()),
+                _ => {
+                    ParamValue::Float(raw.chunks_exact(4).map(|c| b.processor.f32([c[0], c[1], c[2], c[3]])).collect())
+                }
             };
             // A missing description length at the very end of a section is tolerated (some writers omit it).
             let desc = match b.u8(S, "description length", p) {
-                Ok(dlen) => trim(b.slice(S, &format!("description of {}", field(&group_name)), p + 1, dlen as usize)?),
+                Ok(dlen) => {
+                    trim(b.slice(S, &format!("description of {}", field(&group_name)), p + 1, dlen as usize)?)
+                }
                 Err(_) => String::new(),
             };
-            let param = Parameter { group: group_name.clone(), name: name.clone(), description: desc, locked: nlen < 0, dims, value };
+            let param = Parameter {
+                group: group_name.clone(),
+                name: name.clone(),
+                description: desc,
+                locked: nlen < 0,
+                dims,
+                value,
+            };
             if group_name.is_empty() {
                 orphans.push((id, param));
             } else {

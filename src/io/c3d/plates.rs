@@ -177,18 +177,22 @@ pub(crate) fn extract(c3d: &C3d) -> Result<Vec<ForcePlate>> {
         let nch = channel_count(t).ok_or_else(|| {
             err(file, S, field("TYPE"), format!("plate {plate}: TYPE {t} is not supported (1, 2, 3 and 4 are)"))
         })?;
-        let chan = chan.ok_or_else(|| err(file, S, field("CHANNEL"), format!("plate {plate}: the parameter is missing")))?;
+        let chan =
+            chan.ok_or_else(|| err(file, S, field("CHANNEL"), format!("plate {plate}: the parameter is missing")))?;
         let idx = chan.ints();
-        let stride = if chan.dims.len() >= 2 { chan.dims[0] } else if used == 1 { idx.len() } else { nch };
+        let stride = if chan.dims.len() >= 2 {
+            chan.dims[0]
+        } else if used == 1 {
+            idx.len()
+        } else {
+            nch
+        };
         if stride < nch || idx.len() < k * stride + nch {
             return Err(err(
                 file,
                 S,
                 field("CHANNEL"),
-                format!(
-                    "plate {plate} (TYPE {t}) needs {nch} channel numbers, CHANNEL has dimensions {:?}",
-                    chan.dims
-                ),
+                format!("plate {plate} (TYPE {t}) needs {nch} channel numbers, CHANNEL has dimensions {:?}", chan.dims),
             ));
         }
         let mut channels = Vec::with_capacity(nch);
@@ -296,26 +300,30 @@ pub(crate) fn wrench(c3d: &C3d, plate: &ForcePlate, opt: &WrenchOptions) -> Resu
     let cols: Vec<usize> = plate.channels.iter().map(|c| c - 1).collect();
     // Baseline per plate channel.
     let mut base = vec![0.0; nch];
-    if opt.zero_baseline {
-        if let Some([z0, z1]) = plate.zero {
-            let spf = a.samples_per_frame as u64;
-            let (s0, s1) = ((z0 - 1) * spf, z1 * spf);
-            if s1 <= n as u64 && s1 > s0 {
-                for (j, &c) in cols.iter().enumerate() {
-                    if plate.plate_type == 1 && (j == 3 || j == 4) {
-                        continue;
-                    }
-                    let sum: f64 = (s0..s1).map(|i| a.sample(i as usize)[c]).sum();
-                    base[j] = sum / (s1 - s0) as f64;
+    if opt.zero_baseline
+        && let Some([z0, z1]) = plate.zero
+    {
+        let spf = a.samples_per_frame as u64;
+        let (s0, s1) = ((z0 - 1) * spf, z1 * spf);
+        if s1 <= n as u64 && s1 > s0 {
+            for (j, &c) in cols.iter().enumerate() {
+                if plate.plate_type == 1 && (j == 3 || j == 4) {
+                    continue;
                 }
-            } else {
-                return Err(err(
-                    c3d.name(),
-                    S,
-                    "FORCE_PLATFORM:ZERO",
-                    format!("plate {}: frames {z0}..={z1} are outside the {} stored frames", plate.index, c3d.points().frames()),
-                ));
+                let sum: f64 = (s0..s1).map(|i| a.sample(i as usize)[c]).sum();
+                base[j] = sum / (s1 - s0) as f64;
             }
+        } else {
+            return Err(err(
+                c3d.name(),
+                S,
+                "FORCE_PLATFORM:ZERO",
+                format!(
+                    "plate {}: frames {z0}..={z1} are outside the {} stored frames",
+                    plate.index,
+                    c3d.points().frames()
+                ),
+            ));
         }
     }
     let r = plate.rotation();
