@@ -705,6 +705,10 @@ fn absurd_headers_and_truncations_are_errors() {
     b[at + 2..at + 4].copy_from_slice(&[0xff, 0xff]);
     let c = C3d::parse(&b, "empty").unwrap();
     assert!(c.points().frames() > 4_000_000_000);
+    // … even when the data section would start past the end of the file (found by cargo-fuzz).
+    let mut far = b.clone();
+    far[16..18].copy_from_slice(&1000u16.to_le_bytes());
+    assert!(C3d::parse(&far, "far").unwrap().points().frames() > 4_000_000_000);
     assert!(c.plates_csv().unwrap().lines().count() == 1);
     assert!(LARGEST.load(Ordering::Relaxed) < ALLOCATION_CAP);
 }

@@ -35,6 +35,17 @@
 //!   16 bytes + 6 × 4 bytes) from block 8 end at byte 143 296 of the 143 360-byte file (without them the data
 //!   would end 7 104 bytes earlier, 14 blocks of unexplained padding). The pure-Python `c3d` reader's reading
 //!   (6 channels at 100 Hz) is the right one; so is dynid's.
+//!   ezc3d's points for sample28 are wrong too: it steps through the data 448 bytes per frame instead of 472,
+//!   so from the second frame on it reads analog values as coordinates.
+//! - **Residual and camera bytes.** Word 4 of a point holds the camera mask in its high byte and the residual
+//!   (÷ |`POINT:SCALE`|) in its low byte; the specification's own example is sample01's word `0x3E10` (cameras
+//!   2–6, residual 16 × 0.08333 = 1.333 mm). dynid and the `c3d` package read it so; ezc3d 1.7.2 swaps the two
+//!   bytes (it reports 62 × 0.08333 = 5.17 mm there). For float files the word is the float's integer value.
+//! - **Parameter blocks.** The parameter header's block count is not trusted: the records are followed by their
+//!   offsets up to the last one (as ezc3d does). sample15 declares 3 blocks but its `ANALOG:USED`, `ANALOG:RATE`
+//!   and `FORCE_PLATFORM` records lie in blocks 4–5; the `c3d` package stops at the declared blocks and fails.
+//! - **More than 65535 frames**: ezc3d 1.7.2 ignores the TRIAL fields and reads frames to the end of the file
+//!   (block padding included); dynid and the `c3d` package use them.
 //! - **Invalid `FORCE_PLATFORM:ORIGIN` sign**: the vector must point from the sensor origin to the centre of the
 //!   working surface in plate axes, so its z is negative. Some files (sample02, whose readme calls it an erratum;
 //!   Vicon Nexus files) store it with z positive; like ezc3d and Visual3D, dynid then negates all three
@@ -428,7 +439,8 @@ impl C3d {
         let mut an = Vec::with_capacity(nsamples * nchan);
         let abs_scale = scale.abs();
         let m = unit.metres;
-        let body = &data[doff..doff + frames * per_frame];
+        // Empty when there is nothing to read (zero bytes per frame), even if the data start lies past the end.
+        let body = data.get(doff..doff + frames * per_frame).unwrap_or(&[]);
         let rd_f = |o: usize| processor.f32([body[o], body[o + 1], body[o + 2], body[o + 3]]);
         let rd_i = |o: usize| processor.i16([body[o], body[o + 1]]);
         for f in 0..frames {
