@@ -67,6 +67,9 @@ enum Command {
         after_help = "Examples:\n  dynid recognize --db s1.db --query new_trial.csv --eps 0.05 --top 5\n  dynid recognize --db s1.db --queries lab_s2/manifest.csv --json\n  dynid recognize --db s1.db --query lab_s2/S2/taisou1/rep01/M3 --identify --wrench lab_s2/S2/taisou1/rep01/M3/wrench.csv --model lab_s1/S1.urdf --floating-base --out id.json"
     )]
     Recognize(cli::recognition::RecognizeArgs),
+    /// Read C3D files: describe them, export force-plate wrenches.
+    #[command(subcommand)]
+    C3d(cli::c3d::C3dCommand),
     /// Evaluations that reproduce the report's tables.
     #[command(subcommand)]
     Eval(cli::recognition::EvalCommand),
@@ -591,6 +594,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Db(cmd) => cli::recognition::db_command(cmd)?,
         Command::Recognize(args) => cli::recognition::recognize_command(&args)?,
         Command::Eval(cmd) => cli::recognition::eval_command(cmd)?,
+        Command::C3d(cmd) => cli::c3d::c3d_command(cmd)?,
         Command::Reconstruct { model, params, trajectory, read, out } => {
             reconstruct_command(&model, &params, &trajectory, &read, &out)?
         }

@@ -1,1 +1,2 @@
+pub mod c3d;
 pub mod recognition;
