@@ -144,3 +144,166 @@ pub fn score_identification(
         scored,
     })
 }
+
+/// Joint trajectories of some joints over time, in the query's clock: what IMU-based inverse kinematics gives
+/// (report 3.1.3). `q`, `v`, `a` are `[sample][joint]`, rad, rad/s, rad/s² (m for prismatic joints).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointSeries {
+    /// Joint names of the model, one per column.
+    pub joints: Vec<String>,
+    /// Seconds, increasing, on the query's clock.
+    pub time: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    pub v: Vec<Vec<f64>>,
+    pub a: Vec<Vec<f64>>,
+}
+
+/// The left/right counterpart of each single-DOF joint of `model` (names `l_…` ↔ `r_…`) and the sign that maps
+/// one's angle to the other's under the mirror through the sagittal plane (world y → −y at the neutral
+/// configuration). Angular velocity is a pseudo-vector, so a rotation about `a` mirrors to a rotation about
+/// `−M a` (M = diag(1, −1, 1)): the sign is that of `a_other · (−M a)`. A pair whose mirrored axes are not
+/// parallel (to 1e-6) is left out.
+pub fn mirror_pairs(model: &Model) -> Result<Vec<(usize, usize, f64)>> {
+    use crate::model::{JointKind, Workspace, forward_kinematics};
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &mut ws, &model.neutral_configuration())?;
+    let axis_world = |j: usize| -> Option<nalgebra::Vector3<f64>> {
+        let joint = &model.joints()[j];
+        let axis = match &joint.kind {
+            JointKind::Revolute { axis } | JointKind::Prismatic { axis } => axis.into_inner(),
+            _ => return None,
+        };
+        let parent = joint.parent.map_or(nalgebra::Isometry3::identity(), |p| ws.body_poses[p]);
+        Some((parent * joint.placement).rotation * axis)
+    };
+    let mut out = Vec::new();
+    for (j, joint) in model.joints().iter().enumerate() {
+        let Some(rest) = joint.name.strip_prefix("l_") else { continue };
+        let Ok(k) = model.joint_id(&format!("r_{rest}")) else { continue };
+        let (Some(al), Some(ar)) = (axis_world(j), axis_world(k)) else { continue };
+        let prismatic = matches!(joint.kind, JointKind::Prismatic { .. });
+        // A translation is a vector (mirrors to M a); a rotation a pseudo-vector (−M a).
+        let m = nalgebra::Vector3::new(ar.x, -ar.y, ar.z);
+        let mirrored = if prismatic { m } else { -m };
+        let dot = al.dot(&mirrored);
+        if (dot.abs() - 1.0).abs() < 1e-6 {
+            out.push((j, k, dot.signum()));
+        }
+    }
+    Ok(out)
+}
+
+/// What [`splice_joints`] replaced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpliceReport {
+    /// Joints replaced from the series.
+    pub replaced: Vec<String>,
+    /// Joints replaced by the mirror of their counterpart.
+    pub mirrored: Vec<String>,
+}
+
+/// Replaces, in `target` (the closest repetition's trajectory inside its window, see [`AlignedTrial`]), the
+/// joints of `source` by its values, warped from the query's clock to the repetition's through the two
+/// re-cuts: the repetition's time `t` reads the series at `qa + (t − ts)·k`, `k = (qb − qa)/(te − ts)`, so
+/// velocities scale by `k` and accelerations by `k²`. With `mirror`, each replaced `r_…`/`l_…` joint's
+/// counterpart gets the mirrored values ([`mirror_pairs`]), as the report proposes for symmetric motions.
+///
+/// # Errors
+/// An unknown joint, a joint that is not single-DOF, a series with inconsistent shapes or non-finite values, or
+/// one that does not cover the query window (by more than one sample period).
+pub fn splice_joints(
+    model: &Model,
+    target: &mut Trajectory,
+    source: &JointSeries,
+    repetition_window_s: (f64, f64),
+    query_window_s: (f64, f64),
+    mirror: bool,
+) -> Result<SpliceReport> {
+    let n = source.time.len();
+    let nj = source.joints.len();
+    if n < 2 {
+        return Err(Error::invalid("joint series", "needs at least two samples"));
+    }
+    for (name, m) in [("q", &source.q), ("v", &source.v), ("a", &source.a)] {
+        if m.len() != n || m.iter().any(|row| row.len() != nj) {
+            return Err(Error::shape(format!("joint series {name}"), format!("{n} samples × {nj} joints"), m.len()));
+        }
+        if m.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(Error::invalid(format!("joint series {name}"), "holds a non-finite value"));
+        }
+    }
+    if source.time.windows(2).any(|w| !(w[1] > w[0])) {
+        return Err(Error::invalid("joint series time", "must increase"));
+    }
+    let columns: Vec<(usize, usize)> = source
+        .joints
+        .iter()
+        .map(|name| {
+            let j = model.joint_id(name)?;
+            let joint = &model.joints()[j];
+            if joint.kind.nq() != 1 || joint.kind.nv() != 1 {
+                return Err(Error::Model {
+                    model: model.name().to_string(),
+                    message: format!(
+                        "joint {name} is a {} joint; only single-DOF joints can be replaced",
+                        joint.kind.type_name()
+                    ),
+                });
+            }
+            Ok((joint.q_index, joint.v_index))
+        })
+        .collect::<Result<_>>()?;
+    let (ts, te) = repetition_window_s;
+    let (qa, qb) = query_window_s;
+    let k = (qb - qa) / (te - ts);
+    let dt = (source.time[n - 1] - source.time[0]) / (n - 1) as f64;
+    if qa < source.time[0] - dt - 1e-9 || qb > source.time[n - 1] + dt + 1e-9 {
+        return Err(Error::invalid(
+            "joint series",
+            format!(
+                "covers [{:.3}, {:.3}] s but the query window is [{qa:.3}, {qb:.3}] s",
+                source.time[0],
+                source.time[n - 1]
+            ),
+        ));
+    }
+    let pairs = if mirror { mirror_pairs(model)? } else { Vec::new() };
+    let mut mirrored = Vec::new();
+    let mut mirror_columns = Vec::new();
+    for (c, name) in source.joints.iter().enumerate() {
+        let j = model.joint_id(name)?;
+        for &(l, r, sign) in &pairs {
+            let other = if j == l {
+                r
+            } else if j == r {
+                l
+            } else {
+                continue;
+            };
+            if source.joints.iter().any(|s| model.joint_id(s).ok() == Some(other)) {
+                continue; // observed directly: keep the measurement
+            }
+            let o = &model.joints()[other];
+            mirror_columns.push((c, o.q_index, o.v_index, sign));
+            mirrored.push(o.name.clone());
+        }
+    }
+    let (nq, nv) = (target.nq, target.nv);
+    for i in 0..target.len() {
+        let tq = (qa + (target.time[i] - ts) * k).clamp(source.time[0], source.time[n - 1]);
+        let p = source.time.partition_point(|&x| x <= tq).clamp(1, n - 1);
+        let u = ((tq - source.time[p - 1]) / (source.time[p] - source.time[p - 1])).clamp(0.0, 1.0);
+        let lerp = |m: &Vec<Vec<f64>>, c: usize| m[p - 1][c] * (1.0 - u) + m[p][c] * u;
+        for (c, &(qi, vi)) in columns.iter().enumerate() {
+            target.q[i * nq + qi] = lerp(&source.q, c);
+            target.v[i * nv + vi] = lerp(&source.v, c) * k;
+            target.a[i * nv + vi] = lerp(&source.a, c) * k * k;
+        }
+        for &(c, qi, vi, sign) in &mirror_columns {
+            target.q[i * nq + qi] = sign * lerp(&source.q, c);
+            target.v[i * nv + vi] = sign * lerp(&source.v, c) * k;
+            target.a[i * nv + vi] = sign * lerp(&source.a, c) * k * k;
+        }
+    }
+    Ok(SpliceReport { replaced: source.joints.clone(), mirrored })
+}
