@@ -207,23 +207,14 @@ fn identification_after_recognition_uses_the_closest_repetitions_trajectory() {
     let motion = hit.0.motion.clone();
     let query = s3.join(format!("S3/warmup/rep01/{motion}"));
     let out = s3.join("id_after.json");
-    let o = dynid(&[
-        "recognize",
-        "--db",
-        s1.join("s1.db").to_str().unwrap(),
-        "--query",
-        query.to_str().unwrap(),
-        "--identify",
-        "--wrench",
-        query.join("wrench.csv").to_str().unwrap(),
-        "--model",
-        s1.join("S1.urdf").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--backend",
-        "cpu",
-        "--json",
-    ]);
+    let (db_path, wrench) = (s1.join("s1.db"), query.join("wrench.csv"));
+    let identify_with = |model: &str| {
+        let mut args = vec!["recognize", "--db", db_path.to_str().unwrap(), "--query", query.to_str().unwrap()];
+        args.extend(["--identify", "--wrench", wrench.to_str().unwrap(), "--model", model]);
+        args.extend(["--out", out.to_str().unwrap(), "--backend", "cpu", "--json"]);
+        dynid(&args)
+    };
+    let o = identify_with(s1.join("S1.urdf").to_str().unwrap());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["recognised"]["motion"], motion.as_str(), "{v}");
@@ -237,20 +228,7 @@ fn identification_after_recognition_uses_the_closest_repetitions_trajectory() {
     let identified = id["total_mass"].as_f64().unwrap_or_else(|| panic!("{id}"));
     assert!((identified - mass).abs() < 0.05 * mass, "identified {identified} kg, S3 weighs {mass} kg");
     // A model other than the database's is refused.
-    let o = dynid(&[
-        "recognize",
-        "--db",
-        s1.join("s1.db").to_str().unwrap(),
-        "--query",
-        query.to_str().unwrap(),
-        "--identify",
-        "--wrench",
-        query.join("wrench.csv").to_str().unwrap(),
-        "--model",
-        "builtin:human",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = identify_with("builtin:human");
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not the model the database was built for"));
 }
