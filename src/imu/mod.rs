@@ -8,16 +8,22 @@
 //! - [`madgwick`], [`mahony`]: the two classic complementary filters, 6D and 9D.
 //! - [`csv`]: the IMU CSV reader (`time, gx, gy, gz, ax, ay, az[, mx, my, mz]`) and the orientation CSV writer
 //!   (`time, qw, qx, qy, qz`).
+//! - [`report`]: the report's processing (Algorithms 4–7: change of frame, gravity, cutoff, offsets, integration).
+//! - [`ik`]: inverse kinematics over time (Algorithm 2), report mode and the default sensor-frame mode, batch.
+//! - [`eval`]: the report's Table 6 on simulated arms with ground truth.
 //!
 //! Conventions for the whole module: sensor frame readings (gyroscope rad/s, accelerometer m/s² specific force,
 //! magnetometer any unit), quaternions (w, x, y, z) mapping sensor coordinates to earth coordinates, earth frame
 //! z-up and ENU (x east, y north, z up; magnetic) when a magnetometer gives the heading.
 
 pub mod csv;
+pub mod eval;
+pub mod ik;
 pub mod madgwick;
 pub mod mahony;
 pub mod orientation;
 mod quat;
+pub mod report;
 pub mod vqf;
 
 pub use orientation::{ImuRecording, OrientationMethod, OrientationOptions, estimate_orientation};

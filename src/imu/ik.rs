@@ -1,0 +1,832 @@
+//! Inverse kinematics over time from one IMU (report section 3.1.2, Algorithm 2): at every sample the joint
+//! velocities of a chain are `q̇ = J⁺ ξ̇` at the current configuration, limited, integrated by the trapezoidal
+//! rule, and differentiated into `q̈`.
+//!
+//! ## Chain and sensor
+//! A [`Chain`] `FROM_FRAME:TO_FRAME` solves the 1-DOF joints between two frames of a model (the joints that move
+//! `TO_FRAME` relative to `FROM_FRAME`; `world:TO_FRAME` for every joint above it); every other joint is held at
+//! its initial value with zero velocity, so `FROM_FRAME` is assumed not to move. The sensor is strapped to
+//! `TO_FRAME`: [`IkInput::sensor`] is `to_frame_from_sensor` (its misalignment and offset, m). Examples:
+//! `world:arm_end` (`builtin:arm3`, sensor on the wrist), `world:palm` (`builtin:arm6`), `pelvis:l_foot`
+//! (`builtin:human`, a leg: hip, knee and ankle, the pelvis held).
+//!
+//! ## Modes ([`IkMode`])
+//! - [`IkMode::Report`], Algorithm 2 as written over the report's processing ([`super::report`]): ξ̇ =
+//!   (ẋ, ẏ, ż, α̇, β̇, γ̇) in the model's world axes after one constant change of frame, the 6 × n world-axes
+//!   Jacobian of the sensor point, `q̇(i+1) = J(q(i))⁺ ξ̇(i)` (the report's one-sample lag kept), the trapezoid.
+//!   *Fixed typos:* the trapezoid's ½ (line 16), the integration indexes joint k for every joint (line 16 reads
+//!   `q_all(i, nddl)` for all of them), the missing `>` of the two limit tests (lines 11 and 21), which are
+//!   applied to every joint of the chain (the report's loops stop at 3). The report's loop runs over
+//!   `length/100` samples (a decimation of its own data); here it runs over every sample.
+//! - [`IkMode::Default`], more accurate: the gyroscope's reading is the sensor's angular velocity **in the
+//!   sensor's axes**, so it is mapped through the angular rows of the Jacobian of the sensor frame expressed in
+//!   the sensor frame ([`ReferenceFrame::Local`], rotated by the sensor's misalignment): no constant change of
+//!   frame. The gyroscope bias is the mean reading over the rest window. Drift is corrected in closed loop
+//!   with an orientation estimate ([`super::estimate_orientation`], VQF by default): with `R_m(q)` the model's
+//!   world-from-sensor rotation at the current q, `R_e` the estimate (earth-from-sensor) and
+//!   `W = R_e(0) R_m(q₀)ᵀ` the constant earth-from-model-world rotation fixed at the first sample, the target is
+//!   `ω_s + k · log(R_m(q)ᵀ Wᵀ R_e)` (rad/s, sensor axes; `k` = [`IkOptions::orientation_gain`], 1/s), which
+//!   pulls the integrated orientation toward the estimate with time constant 1/k. When the angular rows do not
+//!   determine the chain (more than 3 DOF), the linear rows are added: the sensor's velocity in the model's
+//!   world axes, from the accelerometer with gravity removed *with the estimated orientation*, integrated and
+//!   high-passed (Algorithm 7's drift correction), against the world-axes linear rows of the sensor point's
+//!   Jacobian. The time step is Heun's (predictor–corrector), so q̇ and ξ̇ refer to the same sample.
+//!
+//! In both modes the report's continuity limit (a joint velocity above [`IkOptions::velocity_limit`], 90°/s,
+//! is replaced by the previous one) and joint limit (a joint value beyond ±[`IkOptions::position_limit`], 90°,
+//! is replaced by the previous one) are parameters, `None` to disable. The inverse is damped least squares
+//! ([`crate::linalg::damped_pseudo_inverse`], [`IkOptions::damping`]); every step whose smallest singular value
+//! falls below [`IkOptions::singular_threshold`] is reported in [`IkOutput::rank_drops`] with its numerical rank
+//! (singular values above the threshold). q̈ is the central difference of q̇ ([`crate::signal::gradient_uniform`]).
+//!
+//! ## Batch
+//! [`ik_batch`] runs many trajectories (subjects × trials) on a [`Backend`]: on the CPU in parallel over all
+//! cores (`std::thread::scope`, one [`Workspace`] per thread, contiguous blocks of inputs), the time loop
+//! sequential inside each trajectory. The GPU twin is a later issue.
+
+use super::orientation::{ImuRecording, OrientationMethod, OrientationOptions, estimate_orientation};
+use super::report::{ReportFrames, ReportOptions, report_process};
+use crate::compute::Backend;
+use crate::linalg::{Damping, damped_pseudo_inverse, pseudo_inverse};
+use crate::model::{
+    FrameId, JointKind, Model, ReferenceFrame, Trajectory, Workspace, forward_kinematics, frame_jacobian, frame_pose,
+};
+use crate::signal::{self, EdgeOrder};
+use crate::{Error, Result};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
+use std::fmt;
+use std::str::FromStr;
+
+/// The joints of a model solved by the IK: those on the path from `from` down to `to`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chain {
+    /// The frame the chain starts at (assumed fixed); `None` for the world.
+    pub from: Option<FrameId>,
+    /// The frame the sensor is strapped to.
+    pub to: FrameId,
+    /// Bodies (= joints) of the chain's 1-DOF joints, root first.
+    pub joints: Vec<usize>,
+    /// Their indices in v (columns of the Jacobian).
+    pub v_index: Vec<usize>,
+    /// Their indices in q.
+    pub q_index: Vec<usize>,
+    /// `FROM:TO`, for messages.
+    pub name: String,
+}
+
+impl Chain {
+    /// The chain from frame `from` (or `world`) to frame `to`: the joints that move `to` relative to `from`,
+    /// i.e. the joints of `to`'s body and of its ancestors up to, and excluding, `from`'s body (with `world`:
+    /// every ancestor). Fixed joints are skipped.
+    ///
+    /// Errors ([`Error::Model`]): unknown frames (the message lists the frames), `from` not an ancestor of `to`,
+    /// a free-flyer inside the chain, no joint to solve.
+    pub fn new(model: &Model, from: &str, to: &str) -> Result<Chain> {
+        let name = format!("{from}:{to}");
+        let err = |message: String| Error::Model { model: model.name().to_string(), message };
+        let f = if from == "world" { None } else { Some(model.frame_id(from)?) };
+        let t = model.frame_id(to)?;
+        let from_body = f.map(|f| model.frames()[f].body);
+        let to_body = model.frames()[t].body;
+        let mut bodies = Vec::new();
+        let mut found = from_body.is_none();
+        for b in model.ancestors(to_body) {
+            if Some(b) == from_body {
+                found = true;
+                break;
+            }
+            bodies.push(b);
+        }
+        if !found {
+            return Err(err(format!(
+                "chain {name}: frame {from:?} (body {:?}) is not an ancestor of frame {to:?} (body {:?})",
+                model.bodies()[from_body.unwrap_or(0)].name,
+                model.bodies()[to_body].name
+            )));
+        }
+        bodies.reverse();
+        let mut chain = Chain { from: f, to: t, joints: Vec::new(), v_index: Vec::new(), q_index: Vec::new(), name };
+        for b in bodies {
+            let j = &model.joints()[b];
+            match j.kind {
+                JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
+                    chain.joints.push(b);
+                    chain.v_index.push(j.v_index);
+                    chain.q_index.push(j.q_index);
+                }
+                JointKind::Fixed => {}
+                JointKind::FreeFlyer => {
+                    return Err(err(format!(
+                        "chain {}: joint {:?} is a free-flyer; an IMU chain solves 1-DOF joints only (start the \
+                         chain at {:?})",
+                        chain.name, j.name, model.bodies()[b].name
+                    )));
+                }
+            }
+        }
+        if chain.joints.is_empty() {
+            return Err(err(format!("chain {}: no joint moves {to:?} relative to {from:?}", chain.name)));
+        }
+        Ok(chain)
+    }
+
+    /// A chain written `FROM_FRAME:TO_FRAME` (`FROM_FRAME` may be `world`), or `TO_FRAME` alone for
+    /// `world:TO_FRAME`.
+    pub fn parse(model: &Model, spec: &str) -> Result<Chain> {
+        match spec.split_once(':') {
+            Some((from, to)) => Chain::new(model, from.trim(), to.trim()),
+            None => Chain::new(model, "world", spec.trim()),
+        }
+    }
+
+    /// Number of solved joints.
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The names of the solved joints.
+    pub fn joint_names<'a>(&self, model: &'a Model) -> Vec<&'a str> {
+        self.joints.iter().map(|&b| model.joints()[b].name.as_str()).collect()
+    }
+}
+
+/// Which inverse kinematics ([`super::ik`] module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum IkMode {
+    /// Sensor-frame Jacobian, orientation-corrected (name `default`).
+    #[default]
+    Default,
+    /// The report's Algorithms 4–7 and 2 as written, typos fixed (name `report`).
+    Report,
+}
+
+impl fmt::Display for IkMode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            IkMode::Default => "default",
+            IkMode::Report => "report",
+        })
+    }
+}
+
+impl FromStr for IkMode {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "default" => Ok(IkMode::Default),
+            "report" => Ok(IkMode::Report),
+            _ => Err(Error::invalid("IK mode", format!("unknown mode {s:?}; expected default or report"))),
+        }
+    }
+}
+
+/// Which rows of the Jacobian the IK inverts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum IkRows {
+    /// Report mode: all six (as written). Default mode: the three angular rows when the chain has at most
+    /// 3 joints, all six otherwise.
+    #[default]
+    Auto,
+    /// The angular rows only (gyroscope).
+    Angular,
+    /// Linear and angular rows.
+    Full,
+}
+
+/// How the default mode corrects the drift of the integrated gyroscope.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DriftCorrection {
+    /// None: the gyroscope (bias removed over the rest window) is integrated alone.
+    None,
+    /// The accelerometer's gravity direction, in closed loop with the model: the measured specific force minus
+    /// the model's own acceleration of the sensor point (differentiated from its velocity) is the up direction
+    /// in sensor axes, `u = f − R_mᵀ a`; the model predicts `û = −R_m(q)ᵀ g`; the target angular velocity gets
+    /// `k (u × û) / |g|²`, which turns the model toward the measured inclination (as Mahony's filter does).
+    /// Heading (rotation about gravity) is not observable this way and is left to the gyroscope.
+    #[default]
+    Gravity,
+    /// Pull toward an orientation estimate ([`estimate_orientation`], no magnetometer): the target gets
+    /// `k log(R_mᵀ Wᵀ R_e)`, `W` the earth-from-model-world rotation at the first sample. With
+    /// `heading: false` the vertical component of the error (the estimate's heading, which drifts) is dropped.
+    Estimate { method: OrientationMethod, heading: bool },
+}
+
+/// Settings of [`ik`] and [`ik_batch`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkOptions {
+    pub mode: IkMode,
+    pub rows: IkRows,
+    /// Continuity limit on |q̇| of each joint, rad/s (report: 90°/s). `None`: no limit.
+    pub velocity_limit: Option<f64>,
+    /// Joint limit on |q| of each joint, rad (report: 90°). `None`: no limit.
+    pub position_limit: Option<f64>,
+    /// Damped least squares. Default: adaptive, λ_max = 0.05 below σ_min = [`IkOptions::singular_threshold`].
+    pub damping: Damping,
+    /// A step whose smallest singular value (angular rows: dimensionless; linear rows: m) is below this is
+    /// reported in [`IkOutput::rank_drops`]. Default 0.02.
+    pub singular_threshold: f64,
+    /// The rest window `[t0, t1]`, s: gyroscope bias (default mode), gravity and offsets (report mode). `None`:
+    /// no bias removal in default mode; the first second in report mode.
+    pub rest_window: Option<(f64, f64)>,
+    /// Default mode: how the gyroscope's drift is corrected. Default [`DriftCorrection::Gravity`].
+    pub correction: DriftCorrection,
+    /// Default mode: gain of the drift correction, 1/s (its time constant is 1/gain). Default 0.5.
+    pub correction_gain: f64,
+    /// Default mode, linear rows: the integrated velocity leaks toward zero at this rate, 1/s (a causal
+    /// high-pass, Algorithm 7's drift correction in closed loop). Default 0.05.
+    pub velocity_leak: f64,
+    /// The model world's gravity, m/s² (default (0, 0, −9.81)): default mode, linear rows.
+    pub gravity: Vector3<f64>,
+    /// Report mode's processing (Algorithms 4–7).
+    pub report: ReportOptions,
+}
+
+impl Default for IkOptions {
+    fn default() -> Self {
+        IkOptions {
+            mode: IkMode::Default,
+            rows: IkRows::Auto,
+            velocity_limit: Some(90f64.to_radians()),
+            position_limit: Some(90f64.to_radians()),
+            damping: Damping::Adaptive { threshold: 0.02, lambda_max: 0.05 },
+            singular_threshold: 0.02,
+            rest_window: None,
+            correction: DriftCorrection::Gravity,
+            correction_gain: 0.5,
+            velocity_leak: 0.05,
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+            report: ReportOptions::default(),
+        }
+    }
+}
+
+/// One trajectory to solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkInput {
+    /// The sensor's readings (sensor axes; rad/s and m/s²), uniform rate.
+    pub imu: ImuRecording,
+    /// The model configuration at the first sample (length nq): the chain starts there, the other joints stay
+    /// there.
+    pub initial_q: Vec<f64>,
+    /// `to_frame_from_sensor`: the sensor frame in the chain's `to` frame (misalignment and offset, m).
+    pub sensor: Isometry3<f64>,
+    /// Report mode: the constant sensor-to-model rotations of Algorithm 4. `None`: the model's
+    /// world-from-sensor rotation at `initial_q` (the change of frame the report measured by hand).
+    pub report_frames: Option<ReportFrames>,
+}
+
+/// A step where the Jacobian was near-singular.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RankDrop {
+    /// Sample index and time, s.
+    pub sample: usize,
+    pub time: f64,
+    /// Singular values above [`IkOptions::singular_threshold`].
+    pub rank: usize,
+    /// The smallest singular value.
+    pub smallest_singular_value: f64,
+}
+
+/// The result of one trajectory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkOutput {
+    /// (q, q̇, q̈) of the whole model at the IMU's times; joints outside the chain held.
+    pub trajectory: Trajectory,
+    /// Steps with a near-singular Jacobian (each at most once, at the corrector's solve).
+    pub rank_drops: Vec<RankDrop>,
+    /// Joint velocities replaced by the continuity limit.
+    pub velocity_holds: usize,
+    /// Joint values replaced by the joint limit.
+    pub position_holds: usize,
+    /// Report mode: the low-pass cutoff of Algorithm 5, Hz.
+    pub cutoff_hz: Option<f64>,
+}
+
+/// The per-sample inputs of the time loop.
+struct Targets {
+    /// Angular velocity: sensor axes, bias removed (default) or world axes (report), rad/s.
+    angular: Vec<Vector3<f64>>,
+    /// Report mode, linear rows: the sensor's velocity, world axes, m/s.
+    linear: Option<Vec<Vector3<f64>>>,
+    /// Default mode: the specific force, sensor axes, bias removed, m/s².
+    acc: Vec<Vector3<f64>>,
+    /// Default mode, [`DriftCorrection::Estimate`]: estimated earth-from-sensor orientations.
+    orientation: Option<Vec<UnitQuaternion<f64>>>,
+    /// Earth-from-model-world rotation (with `orientation`).
+    earth_from_world: UnitQuaternion<f64>,
+    /// Whether the linear rows are solved.
+    use_linear: bool,
+    /// Report mode: Algorithm 5's cutoff, Hz.
+    cutoff_hz: Option<f64>,
+}
+
+/// Per-thread scratch of the IK.
+struct IkScratch {
+    ws: Workspace,
+    /// 6 × nv, the frame Jacobian.
+    jac: DMatrix<f64>,
+    /// 3 × dof, angular rows (sensor or world axes).
+    angular: DMatrix<f64>,
+    /// 3 × dof, linear rows (world axes).
+    linear: DMatrix<f64>,
+}
+
+impl IkScratch {
+    fn new(model: &Model, chain: &Chain) -> Self {
+        IkScratch {
+            ws: Workspace::new(model),
+            jac: DMatrix::zeros(6, model.nv()),
+            angular: DMatrix::zeros(3, chain.dof()),
+            linear: DMatrix::zeros(3, chain.dof()),
+        }
+    }
+}
+
+/// The Jacobian of the IMU in the chain's joints, at the configuration of the last [`forward_kinematics`] on
+/// `ws`: `angular` (3 × dof) maps q̇ to the sensor's angular velocity in the **sensor's own axes** (the frame
+/// Jacobian of the chain's `to` frame in [`ReferenceFrame::Local`], rotated by the sensor's misalignment:
+/// what a gyroscope measures), or in world axes with `world_axes`; `linear` (3 × dof) maps q̇ to the velocity
+/// of the sensor's origin in world axes, m/s per joint unit.
+pub struct SensorJacobian {
+    pub angular: DMatrix<f64>,
+    pub linear: DMatrix<f64>,
+    pub world_from_sensor: Isometry3<f64>,
+}
+
+/// [`SensorJacobian`] of the chain's sensor (`to_frame_from_sensor` = `sensor`) at configuration `q` (nq).
+///
+/// Errors: those of [`forward_kinematics`].
+pub fn sensor_jacobian(
+    model: &Model,
+    chain: &Chain,
+    sensor: &Isometry3<f64>,
+    q: &[f64],
+    world_axes: bool,
+) -> Result<SensorJacobian> {
+    let mut scratch = IkScratch::new(model, chain);
+    forward_kinematics(model, &mut scratch.ws, q)?;
+    sensor_jacobian_into(model, &mut scratch, chain, sensor, world_axes)?;
+    let world_from_sensor = frame_pose(model, &scratch.ws, chain.to)? * sensor;
+    Ok(SensorJacobian { angular: scratch.angular, linear: scratch.linear, world_from_sensor })
+}
+
+fn sensor_jacobian_into(
+    model: &Model,
+    scratch: &mut IkScratch,
+    chain: &Chain,
+    sensor: &Isometry3<f64>,
+    world_axes: bool,
+) -> Result<UnitQuaternion<f64>> {
+    let world_from_frame = frame_pose(model, &scratch.ws, chain.to)?;
+    frame_jacobian(model, &scratch.ws, chain.to, ReferenceFrame::Local, &mut scratch.jac)?;
+    let r_fs_t = sensor.rotation.inverse().to_rotation_matrix();
+    let r_wf = world_from_frame.rotation.to_rotation_matrix();
+    let offset = sensor.translation.vector;
+    for (c, &vi) in chain.v_index.iter().enumerate() {
+        let v_local = Vector3::new(scratch.jac[(0, vi)], scratch.jac[(1, vi)], scratch.jac[(2, vi)]);
+        let w_local = Vector3::new(scratch.jac[(3, vi)], scratch.jac[(4, vi)], scratch.jac[(5, vi)]);
+        let ang = if world_axes { r_wf * w_local } else { r_fs_t * w_local };
+        // The sensor point's velocity, world axes: R_wf (v_o + ω × offset), both in the frame's axes.
+        let lin = r_wf * (v_local + w_local.cross(&offset));
+        for r in 0..3 {
+            scratch.angular[(r, c)] = ang[r];
+            scratch.linear[(r, c)] = lin[r];
+        }
+    }
+    Ok(world_from_frame.rotation * sensor.rotation)
+}
+
+fn check_options(options: &IkOptions) -> Result<()> {
+    for (what, v) in [("velocity_limit", options.velocity_limit), ("position_limit", options.position_limit)] {
+        if let Some(v) = v
+            && !(v > 0.0 && v.is_finite())
+        {
+            return Err(Error::invalid(format!("IK options: {what}"), format!("must be > 0, found {v}")));
+        }
+    }
+    if !(options.singular_threshold >= 0.0 && options.singular_threshold.is_finite()) {
+        return Err(Error::invalid("IK options: singular_threshold", "must be finite and >= 0"));
+    }
+    for (what, v) in [("correction_gain", options.correction_gain), ("velocity_leak", options.velocity_leak)] {
+        if !(v >= 0.0 && v.is_finite()) {
+            return Err(Error::invalid(format!("IK options: {what}"), format!("must be finite and >= 0 (1/s), found {v}")));
+        }
+    }
+    if !options.gravity.iter().all(|g| g.is_finite()) {
+        return Err(Error::invalid("IK options: gravity", "must be finite"));
+    }
+    Ok(())
+}
+
+fn use_linear(options: &IkOptions, chain: &Chain) -> bool {
+    match options.rows {
+        IkRows::Angular => false,
+        IkRows::Full => true,
+        IkRows::Auto => options.mode == IkMode::Report || chain.dof() > 3,
+    }
+}
+
+/// world_from_sensor at the configuration of the workspace.
+fn sensor_pose(model: &Model, ws: &Workspace, chain: &Chain, sensor: &Isometry3<f64>) -> Result<Isometry3<f64>> {
+    Ok(frame_pose(model, ws, chain.to)? * sensor)
+}
+
+fn mean_over(t: &[f64], x: &[[f64; 3]], window: (f64, f64), what: &str) -> Result<Vector3<f64>> {
+    let rows: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= window.0 && t[i] <= window.1).collect();
+    if rows.is_empty() {
+        return Err(Error::invalid(
+            format!("IK rest window ({what})"),
+            format!("[{}, {}] s contains no sample", window.0, window.1),
+        ));
+    }
+    Ok(rows.iter().map(|&i| Vector3::from(x[i])).sum::<Vector3<f64>>() / rows.len() as f64)
+}
+
+fn prepare(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions, ws: &mut Workspace) -> Result<Targets> {
+    let imu = &input.imu;
+    imu.sample_period()?;
+    forward_kinematics(model, ws, &input.initial_q)?;
+    let r0 = sensor_pose(model, ws, chain, &input.sensor)?.rotation;
+    let use_linear = use_linear(options, chain);
+    match options.mode {
+        IkMode::Report => {
+            let frames = input.report_frames.unwrap_or_else(|| ReportFrames::same(*r0.to_rotation_matrix().matrix()));
+            let mut ro = options.report;
+            if ro.rest_window.is_none() {
+                ro.rest_window = options.rest_window;
+            }
+            let s = report_process(imu, &frames, &ro)?;
+            Ok(Targets {
+                angular: s.angular_velocity.iter().map(|w| Vector3::from(*w)).collect(),
+                linear: use_linear.then(|| s.velocity.iter().map(|v| Vector3::from(*v)).collect()),
+                acc: Vec::new(),
+                orientation: None,
+                earth_from_world: UnitQuaternion::identity(),
+                use_linear,
+                cutoff_hz: s.cutoff_hz,
+            })
+        }
+        IkMode::Default => {
+            // Biases over the rest window: the gyroscope reads zero there, the accelerometer −R(q₀)ᵀ g.
+            let (gyro_bias, acc_bias) = match options.rest_window {
+                Some(w) => (
+                    mean_over(&imu.time, &imu.gyro, w, "gyroscope bias")?,
+                    mean_over(&imu.time, &imu.acc, w, "accelerometer bias")? + r0.inverse() * options.gravity,
+                ),
+                None => (Vector3::zeros(), Vector3::zeros()),
+            };
+            let angular = imu.gyro.iter().map(|g| Vector3::from(*g) - gyro_bias).collect();
+            let acc = imu.acc.iter().map(|a| Vector3::from(*a) - acc_bias).collect();
+            let (orientation, earth_from_world) = match options.correction {
+                DriftCorrection::Estimate { method, .. } => {
+                    let o = OrientationOptions { use_magnetometer: false, ..OrientationOptions::default() };
+                    let q: Vec<UnitQuaternion<f64>> = estimate_orientation(imu, method, &o)?
+                        .iter()
+                        .map(|q| UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])))
+                        .collect();
+                    let w = q[0] * r0.inverse();
+                    (Some(q), w)
+                }
+                _ => (None, UnitQuaternion::identity()),
+            };
+            Ok(Targets { angular, linear: None, acc, orientation, earth_from_world, use_linear, cutoff_hz: None })
+        }
+    }
+}
+
+/// Time constant of the smoothing of the model's sensor acceleration in [`DriftCorrection::Gravity`], s.
+pub const ACC_MODEL_TIME_CONSTANT_S: f64 = 0.1;
+
+/// What the loop carries from one step to the next (default mode), world axes.
+#[derive(Clone, Copy, Debug, Default)]
+struct Carry {
+    /// The sensor point's velocity at the previous sample (model: J_lin q̇), m/s.
+    velocity: Vector3<f64>,
+    /// Its acceleration from the accelerometer at the previous sample (R_m f + g), m/s².
+    acc_measured: Vector3<f64>,
+    /// Its acceleration from the model (difference of velocities), m/s².
+    acc_model: Vector3<f64>,
+}
+
+struct Solve {
+    qdot: DVector<f64>,
+    rank: usize,
+    smallest: f64,
+    /// The sensor point's velocity J_lin q̇ (world axes, m/s) and the measured acceleration R_m f + g at this q.
+    velocity: Vector3<f64>,
+    acc_measured: Vector3<f64>,
+}
+
+/// Solves q̇ of the chain at configuration `q` for sample `k`; `h` is the step from the previous sample.
+#[allow(clippy::too_many_arguments)] // the fixed inputs of one step
+fn solve(
+    model: &Model,
+    chain: &Chain,
+    input: &IkInput,
+    options: &IkOptions,
+    targets: &Targets,
+    scratch: &mut IkScratch,
+    q: &[f64],
+    k: usize,
+    h: f64,
+    carry: &Carry,
+) -> Result<Solve> {
+    forward_kinematics(model, &mut scratch.ws, q)?;
+    let report = options.mode == IkMode::Report;
+    let world_from_sensor = sensor_jacobian_into(model, scratch, chain, &input.sensor, report)?;
+    let m = chain.dof();
+    let linear = targets.use_linear;
+    let rows = if linear { 6 } else { 3 };
+    let base = if linear { 3 } else { 0 };
+    let mut j = DMatrix::zeros(rows, m);
+    let mut xi = DVector::zeros(rows);
+    for c in 0..m {
+        for r in 0..3 {
+            j[(base + r, c)] = scratch.angular[(r, c)];
+            if linear {
+                j[(r, c)] = scratch.linear[(r, c)];
+            }
+        }
+    }
+    let mut w_target = targets.angular[k];
+    let mut acc_measured = Vector3::zeros();
+    if !report {
+        acc_measured = world_from_sensor * targets.acc[k] + options.gravity;
+        let gain = options.correction_gain;
+        match options.correction {
+            DriftCorrection::None => {}
+            DriftCorrection::Gravity => {
+                let g2 = options.gravity.norm_squared();
+                if gain > 0.0 && g2 > 0.0 {
+                    let up_measured = targets.acc[k] - world_from_sensor.inverse() * carry.acc_model;
+                    let up_model = -(world_from_sensor.inverse() * options.gravity);
+                    w_target += gain * up_measured.cross(&up_model) / g2;
+                }
+            }
+            DriftCorrection::Estimate { heading, .. } => {
+                if let Some(o) = &targets.orientation
+                    && gain > 0.0
+                {
+                    let r_m = targets.earth_from_world * world_from_sensor;
+                    let mut err = (r_m.inverse() * o[k]).scaled_axis();
+                    if !heading {
+                        let mut e_earth = r_m * err;
+                        e_earth.z = 0.0;
+                        err = r_m.inverse() * e_earth;
+                    }
+                    w_target += gain * err;
+                }
+            }
+        }
+    }
+    for r in 0..3 {
+        xi[base + r] = w_target[r];
+    }
+    if linear {
+        let v = match &targets.linear {
+            Some(l) => l[k],
+            // Trapezoid from the model's own velocity at the previous sample, leaking toward zero.
+            None if k == 0 => Vector3::zeros(),
+            None => carry.velocity * (1.0 - options.velocity_leak * h) + 0.5 * h * (carry.acc_measured + acc_measured),
+        };
+        for r in 0..3 {
+            xi[r] = v[r];
+        }
+    }
+    let (qdot, rank, smallest) = damped_solve(&j, &xi, options)?;
+    let velocity = &scratch.linear * &qdot;
+    Ok(Solve {
+        velocity: Vector3::new(velocity[0], velocity[1], velocity[2]),
+        qdot,
+        rank,
+        smallest,
+        acc_measured,
+    })
+}
+
+/// `J⁺ ξ` by damped least squares, the rank (singular values above the threshold) and σ_min.
+///
+/// `linalg::svd` (one-sided Jacobi) fails to converge on some ordinary matrices (a 6 × 6 arm Jacobian found by
+/// this module's Table 6 run; reported, not fixed here): the SVD of Jᵀ is tried next (the damped inverse of Jᵀ
+/// is the transpose of J's), then the damped normal equations by Cholesky, whose rank is then unknown
+/// (reported as 0, σ_min as NaN).
+fn damped_solve(j: &DMatrix<f64>, xi: &DVector<f64>, options: &IkOptions) -> Result<(DVector<f64>, usize, f64)> {
+    let m = j.ncols();
+    let (inv, transposed) = match damped_pseudo_inverse(j, options.damping) {
+        Ok(inv) => (inv, false),
+        Err(Error::Numerical { .. }) => match damped_pseudo_inverse(&j.transpose(), options.damping) {
+            Ok(inv) => (inv, true),
+            Err(Error::Numerical { operation, message }) => {
+                let lambda = match options.damping {
+                    Damping::Constant(l) => l,
+                    Damping::Adaptive { lambda_max, .. } => lambda_max,
+                }
+                .max(1e-9);
+                let jt = j.transpose();
+                let normal = &jt * j + DMatrix::identity(m, m) * lambda * lambda;
+                let chol = normal.cholesky().ok_or(Error::Numerical { operation, message })?;
+                return Ok((chol.solve(&(jt * xi)), 0, f64::NAN));
+            }
+            Err(e) => return Err(e),
+        },
+        Err(e) => return Err(e),
+    };
+    let qdot = if transposed { inv.matrix.transpose() * xi } else { &inv.matrix * xi };
+    let mut rank = inv.rank.min(m);
+    if inv.smallest_singular_value < options.singular_threshold {
+        rank = match pseudo_inverse(j, Some(0.0)).or_else(|_| pseudo_inverse(&j.transpose(), Some(0.0))) {
+            Ok(p) => p.singular_values.iter().filter(|&&s| s > options.singular_threshold).count(),
+            Err(_) => 0,
+        };
+    }
+    Ok((qdot, rank, inv.smallest_singular_value))
+}
+
+fn check_input(model: &Model, input: &IkInput, index: &str) -> Result<()> {
+    if input.initial_q.len() != model.nq() {
+        return Err(Error::shape(format!("IK input{index}: initial_q"), model.nq(), input.initial_q.len()));
+    }
+    if !input.sensor.translation.vector.iter().all(|x| x.is_finite())
+        || !input.sensor.rotation.coords.iter().all(|x| x.is_finite())
+    {
+        return Err(Error::invalid(format!("IK input{index}: sensor placement"), "is not finite"));
+    }
+    Ok(())
+}
+
+/// Inverse kinematics over time of one IMU recording (module docs). Returns the trajectory at the IMU's times.
+///
+/// Errors: an initial q of the wrong length or not finite, an invalid recording or options, the processing
+/// errors of report mode, a recording too short for the filters.
+pub fn ik(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions) -> Result<IkOutput> {
+    let mut scratch = IkScratch::new(model, chain);
+    check_options(options)?;
+    ik_with(model, chain, input, options, &mut scratch, "")
+}
+
+fn ik_with(
+    model: &Model,
+    chain: &Chain,
+    input: &IkInput,
+    options: &IkOptions,
+    scratch: &mut IkScratch,
+    index: &str,
+) -> Result<IkOutput> {
+    check_input(model, input, index)?;
+    let targets = prepare(model, chain, input, options, &mut scratch.ws)?;
+    let imu = &input.imu;
+    let n = imu.len();
+    let t = &imu.time;
+    let m = chain.dof();
+    let (nq, nv) = (model.nq(), model.nv());
+    let mut qs = vec![0.0; n * nq];
+    let mut qd = vec![0.0; n * m];
+    qs[..nq].copy_from_slice(&input.initial_q);
+    let mut rank_drops = Vec::new();
+    let (mut velocity_holds, mut position_holds) = (0, 0);
+    let vlim = options.velocity_limit.unwrap_or(f64::INFINITY);
+    let plim = options.position_limit.unwrap_or(f64::INFINITY);
+    let mut note = |s: &Solve, k: usize| {
+        if !(s.smallest >= options.singular_threshold) {
+            rank_drops.push(RankDrop { sample: k, time: t[k], rank: s.rank, smallest_singular_value: s.smallest });
+        }
+    };
+    let report = options.mode == IkMode::Report;
+    let mut q = input.initial_q.clone();
+    let mut q_pred = q.clone();
+    let mut carry = Carry::default();
+    // Report: q̇(0) = 0 (Algorithm 2 line 2). Default: q̇(0) solved at q₀ (the linear rows start at rest).
+    if !report {
+        let s = solve(model, chain, input, options, &targets, scratch, &q, 0, 0.0, &carry)?;
+        note(&s, 0);
+        qd[..m].copy_from_slice(s.qdot.as_slice());
+        carry = Carry { velocity: s.velocity, acc_measured: s.acc_measured, acc_model: Vector3::zeros() };
+    }
+    let mut next = vec![0.0; m];
+    for k in 0..n - 1 {
+        let h = t[k + 1] - t[k];
+        if report {
+            // q̇(i+1) = J(q(i))⁺ ξ̇(i), as written.
+            let s = solve(model, chain, input, options, &targets, scratch, &q, k, h, &carry)?;
+            note(&s, k);
+            next.copy_from_slice(s.qdot.as_slice());
+        } else {
+            // Heun: predict with q̇(k), solve at the prediction for sample k+1, average, solve again.
+            q_pred.copy_from_slice(&q);
+            for c in 0..m {
+                q_pred[chain.q_index[c]] = q[chain.q_index[c]] + h * qd[k * m + c];
+            }
+            let s = solve(model, chain, input, options, &targets, scratch, &q_pred, k + 1, h, &carry)?;
+            for c in 0..m {
+                // The continuity limit applies to the predictor's velocity too.
+                let v = if s.qdot[c].abs() > vlim { qd[k * m + c] } else { s.qdot[c] };
+                q_pred[chain.q_index[c]] = q[chain.q_index[c]] + 0.5 * h * (qd[k * m + c] + v);
+            }
+            let s = solve(model, chain, input, options, &targets, scratch, &q_pred, k + 1, h, &carry)?;
+            note(&s, k + 1);
+            next.copy_from_slice(s.qdot.as_slice());
+            // The model's acceleration, smoothed over ACC_MODEL_TIME_CONSTANT_S: differentiating inside the
+            // correction loop would otherwise feed the correction's own steps back into it.
+            let alpha = h / (ACC_MODEL_TIME_CONSTANT_S + h);
+            carry = Carry {
+                acc_model: carry.acc_model + alpha * ((s.velocity - carry.velocity) / h - carry.acc_model),
+                velocity: s.velocity,
+                acc_measured: s.acc_measured,
+            };
+        }
+        // Continuity limit (line 11, with its `>`), every joint.
+        for c in 0..m {
+            if next[c].abs() > vlim {
+                next[c] = qd[k * m + c];
+                velocity_holds += 1;
+            }
+        }
+        // Trapezoid with its ½, joint c for joint c (line 16), then the joint limit (line 21).
+        for c in 0..m {
+            let qi = chain.q_index[c];
+            let value = q[qi] + 0.5 * h * (qd[k * m + c] + next[c]);
+            if value.abs() > plim {
+                position_holds += 1;
+            } else {
+                q[qi] = value;
+            }
+        }
+        qs[(k + 1) * nq..(k + 2) * nq].copy_from_slice(&q);
+        qd[(k + 1) * m..(k + 2) * m].copy_from_slice(&next);
+    }
+    // q̈ by central differences of q̇.
+    let dt = imu.sample_period()?;
+    let mut v = vec![0.0; n * nv];
+    let mut a = vec![0.0; n * nv];
+    for c in 0..m {
+        let col: Vec<f64> = (0..n).map(|k| qd[k * m + c]).collect();
+        let acc = signal::gradient_uniform(&col, dt, EdgeOrder::First)?;
+        let vi = chain.v_index[c];
+        for k in 0..n {
+            v[k * nv + vi] = col[k];
+            a[k * nv + vi] = acc[k];
+        }
+    }
+    let cutoff_hz = targets.cutoff_hz;
+    Ok(IkOutput {
+        trajectory: Trajectory { time: t.clone(), nq, nv, q: qs, v, a },
+        rank_drops,
+        velocity_holds,
+        position_holds,
+        cutoff_hz,
+    })
+}
+
+/// Inverse kinematics of many trajectories at once (module docs, "Batch"): one [`IkOutput`] per input, in
+/// order. On [`Backend::Cpu`] the inputs are split in contiguous blocks over all cores.
+///
+/// Errors: [`Error::Gpu`] on [`Backend::Gpu`] (the GPU IK kernel is a later issue); the first failing input's
+/// error, its index named (`IK input #i`).
+pub fn ik_batch(
+    backend: &Backend,
+    model: &Model,
+    chain: &Chain,
+    inputs: &[IkInput],
+    options: &IkOptions,
+) -> Result<Vec<IkOutput>> {
+    if let Backend::Gpu(_) = backend {
+        return Err(Error::Gpu {
+            operation: "ik".into(),
+            message: "the GPU IK kernel is not implemented yet; use the CPU backend".into(),
+        });
+    }
+    check_options(options)?;
+    let threads = std::thread::available_parallelism().map_or(1, usize::from).clamp(1, inputs.len().max(1));
+    let block = inputs.len().div_ceil(threads).max(1);
+    let mut results: Vec<Option<Result<IkOutput>>> = (0..inputs.len()).map(|_| None).collect();
+    std::thread::scope(|s| {
+        for (b, (ins, outs)) in inputs.chunks(block).zip(results.chunks_mut(block)).enumerate() {
+            s.spawn(move || {
+                let mut scratch = IkScratch::new(model, chain);
+                for (i, (input, out)) in ins.iter().zip(outs.iter_mut()).enumerate() {
+                    let index = format!(" #{}", b * block + i);
+                    *out = Some(ik_with(model, chain, input, options, &mut scratch, &index));
+                }
+            });
+        }
+    });
+    results
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            r.unwrap_or_else(|| Err(Error::invalid(format!("IK input #{i}"), "was not processed"))).map_err(|e| match e {
+                Error::InvalidInput { what, message } if !what.contains('#') => {
+                    Error::InvalidInput { what: format!("IK input #{i}: {what}"), message }
+                }
+                other => other,
+            })
+        })
+        .collect()
+}
+
+/// The model's world-from-sensor rotation matrix at `q` (for [`ReportFrames`]).
+pub fn world_from_sensor(model: &Model, chain: &Chain, sensor: &Isometry3<f64>, q: &[f64]) -> Result<Matrix3<f64>> {
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &mut ws, q)?;
+    Ok(*sensor_pose(model, &ws, chain, sensor)?.rotation.to_rotation_matrix().matrix())
+}
