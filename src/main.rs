@@ -70,6 +70,9 @@ enum Command {
     /// Evaluations that reproduce the report's tables.
     #[command(subcommand)]
     Eval(cli::recognition::EvalCommand),
+    /// IMUs: orientation, inverse kinematics over time, the report's Table 6.
+    #[command(subcommand)]
+    Imu(cli::imu::ImuCommand),
     /// Show which compute backend dynid would use, and optionally check it against the CPU.
     #[command(after_help = "Examples:\n  dynid backend\n  DYNID_BACKEND=gpu dynid backend --check")]
     Backend {
@@ -591,6 +594,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Db(cmd) => cli::recognition::db_command(cmd)?,
         Command::Recognize(args) => cli::recognition::recognize_command(&args)?,
         Command::Eval(cmd) => cli::recognition::eval_command(cmd)?,
+        Command::Imu(cmd) => cli::imu::imu_command(cmd)?,
         Command::Reconstruct { model, params, trajectory, read, out } => {
             reconstruct_command(&model, &params, &trajectory, &read, &out)?
         }

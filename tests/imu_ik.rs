@@ -318,3 +318,79 @@ fn linalg_svd_converges_on_an_arm6_jacobian() {
     assert!(dynid::linalg::svd(&j).is_ok());
     assert!(dynid::linalg::svd(&j.transpose()).is_ok());
 }
+
+fn dynid(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dynid")).args(args).output().unwrap()
+}
+
+#[test]
+fn cli_orientation_and_ik() {
+    let dir = std::env::temp_dir().join(format!("dynid_imu_ik_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let case = ArmCase::arm3().unwrap();
+    let truth = case.motion.trajectory(&case.model, 8.0, eval::RATE_HZ).unwrap();
+    let rec = simulate_imu(&case.model, &truth, &case.placement(), &ImuErrors::none(), &case.gravity, &mut SimRng::new(1))
+        .unwrap();
+    let imu = dir.join("wrist.csv");
+    dynid::sim::imu::write_imu_csv(&imu, &rec).unwrap();
+    let (imu_s, out_s, quat_s) = (
+        imu.to_str().unwrap().to_string(),
+        dir.join("arm3.csv").to_str().unwrap().to_string(),
+        dir.join("q.csv").to_str().unwrap().to_string(),
+    );
+    let o = dynid(&["imu", "orientation", "--imu", &imu_s, "--method", "mahony", "--out", &quat_s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(&quat_s).unwrap().starts_with("time,qw,qx,qy,qz"));
+    // The sensor placement and gravity of the case, on the command line.
+    let (r, p, y) = case.sensor.rotation.euler_angles();
+    let t = case.sensor.translation.vector;
+    let g = case.gravity;
+    let q0 = case.motion.q0.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(",");
+    let args = [
+        "imu".to_string(),
+        "ik".into(),
+        "--model".into(),
+        "builtin:arm3".into(),
+        "--chain".into(),
+        "world:arm_end".into(),
+        "--imu".into(),
+        imu_s.clone(),
+        "--out".into(),
+        out_s.clone(),
+        "--rest".into(),
+        "0:1.5".into(),
+        format!("--initial-q={q0}"),
+        format!("--sensor-offset={},{},{}", t.x, t.y, t.z),
+        format!("--sensor-rpy={r},{p},{y}"),
+        format!("--gravity={},{},{}", g.x, g.y, g.z),
+    ];
+    let o = dynid(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = dynid::io::csv::read_trajectory(
+        std::path::Path::new(&out_s),
+        &case.model,
+        &dynid::io::csv::TrajectoryReadOptions::default(),
+    )
+    .unwrap();
+    let out = IkOutput {
+        trajectory: read.trajectory,
+        rank_drops: vec![],
+        velocity_holds: 0,
+        position_holds: 0,
+        cutoff_hz: None,
+    };
+    assert!(max_error_deg(&truth, &out, &case.chain) < 0.5);
+    // Errors name the file and the field.
+    let o = dynid(&["imu", "ik", "--model", "builtin:arm3", "--chain", "world:elbow", "--imu", &imu_s, "--out", &out_s]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--chain") && err.contains("arm_end"), "{err}");
+    let o = dynid(&["imu", "ik", "--model", "builtin:arm3", "--chain", "world:arm_end", "--imu", &imu_s, "--out", &out_s, "--initial-q", "1,2"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--initial-q"), "{err}");
+    std::fs::write(dir.join("bad.csv"), "time,gx,gy,gz,ax,ay\n0,0,0,0,0,0\n").unwrap();
+    let bad = dir.join("bad.csv").to_str().unwrap().to_string();
+    let o = dynid(&["imu", "ik", "--model", "builtin:arm3", "--chain", "world:arm_end", "--imu", &bad, "--out", &out_s]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("bad.csv"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -20,17 +20,23 @@
 //!   `length/100` samples (a decimation of its own data); here it runs over every sample.
 //! - [`IkMode::Default`], more accurate: the gyroscope's reading is the sensor's angular velocity **in the
 //!   sensor's axes**, so it is mapped through the angular rows of the Jacobian of the sensor frame expressed in
-//!   the sensor frame ([`ReferenceFrame::Local`], rotated by the sensor's misalignment): no constant change of
-//!   frame. The gyroscope bias is the mean reading over the rest window. Drift is corrected in closed loop
-//!   with an orientation estimate ([`super::estimate_orientation`], VQF by default): with `R_m(q)` the model's
-//!   world-from-sensor rotation at the current q, `R_e` the estimate (earth-from-sensor) and
-//!   `W = R_e(0) R_m(q₀)ᵀ` the constant earth-from-model-world rotation fixed at the first sample, the target is
-//!   `ω_s + k · log(R_m(q)ᵀ Wᵀ R_e)` (rad/s, sensor axes; `k` = [`IkOptions::orientation_gain`], 1/s), which
-//!   pulls the integrated orientation toward the estimate with time constant 1/k. When the angular rows do not
-//!   determine the chain (more than 3 DOF), the linear rows are added: the sensor's velocity in the model's
-//!   world axes, from the accelerometer with gravity removed *with the estimated orientation*, integrated and
-//!   high-passed (Algorithm 7's drift correction), against the world-axes linear rows of the sensor point's
-//!   Jacobian. The time step is Heun's (predictor–corrector), so q̇ and ξ̇ refer to the same sample.
+//!   the sensor frame ([`ReferenceFrame::Local`] of `TO_FRAME`, rotated by the sensor's misalignment;
+//!   [`sensor_jacobian`]): no constant change of frame, valid in every pose. The gyroscope bias is the mean
+//!   reading over the rest window ([`IkOptions::rest_window`]), the accelerometer bias the mean reading there
+//!   minus the model's prediction `−R_m(q₀)ᵀ g`. Drift is corrected in closed loop ([`DriftCorrection`], default
+//!   [`DriftCorrection::Gravity`]): the accelerometer's up direction, after removing the model's own
+//!   acceleration of the sensor point, is compared with the model's `−R_m(q)ᵀ g` and the target angular
+//!   velocity turns the model toward it (gain [`IkOptions::correction_gain`], 1/s). That fixes the inclination;
+//!   the heading (rotation about gravity) is not observable from one IMU without a magnetometer and stays the
+//!   gyroscope's. [`DriftCorrection::Estimate`] instead pulls toward [`super::estimate_orientation`]'s estimate
+//!   (VQF, Madgwick, Mahony). When the angular rows do not determine the chain (more than 3 joints), the linear
+//!   rows are added: the velocity of the sensor point in the model's world axes, integrated by the trapezoid
+//!   from the model's own velocity at the previous sample with the acceleration `R_m(q) f + g` (gravity removed
+//!   with the model's orientation), leaking toward zero at [`IkOptions::velocity_leak`] (Algorithm 7's drift
+//!   correction, causal). The time step is Heun's (predictor–corrector), so q̇ and ξ̇ refer to the same sample.
+//!   **Limitation:** with one IMU on a 6-joint chain, three of the six joint directions rest on the
+//!   accelerometer integrated twice; on the simulated 6-DOF arm this diverges even with ideal data (see
+//!   [`super::eval`]): such chains need a second sensor or constraints.
 //!
 //! In both modes the report's continuity limit (a joint velocity above [`IkOptions::velocity_limit`], 90°/s,
 //! is replaced by the previous one) and joint limit (a joint value beyond ±[`IkOptions::position_limit`], 90°,
