@@ -1,2 +1,3 @@
 pub mod c3d;
+pub mod imu;
 pub mod recognition;
