@@ -267,3 +267,39 @@ fn gpu_chunking_of_repetitions_and_query_batches_changes_nothing() {
     // Inputs are still checked first.
     assert!(matches!(criteria_counts(&gpu, &block, 3, &queries, 1, 3, 4, 0.1), Err(Error::Shape { .. })));
 }
+
+#[test]
+fn resident_blocks_give_the_same_counts_call_after_call_on_both_backends() {
+    let mut rng = Rng::new(9);
+    let (nc, shapes) = (3, [(30usize, 100usize), (1, 7), (12, 257)]);
+    let data: Vec<Vec<f32>> = shapes.iter().map(|&(n, len)| random(&mut rng, n * nc * len)).collect();
+    let blocks = |backend: &Backend| {
+        dynid::compute::CriteriaBlocks::new(
+            backend,
+            nc,
+            data.iter().zip(&shapes).map(|(d, &(n, len))| (d.as_slice(), n, len)).collect(),
+        )
+        .unwrap()
+    };
+    let mut backends = vec![cpu()];
+    // Small bindings: the 30 × 3 × 100 block is uploaded in chunks of 3 repetitions.
+    backends.extend(gpu_with_chunk("resident_blocks_give_the_same_counts_call_after_call_on_both_backends", 4096));
+    for backend in &backends {
+        let b = blocks(backend);
+        assert_eq!(b.len(), 3);
+        if matches!(backend, Backend::Gpu(_)) {
+            assert_eq!(b.device_bytes(), 4 * (30 * 300 + 7 * 3 + 12 * 3 * 257) as u64);
+        }
+        for round in 0..3 {
+            for (k, &(n, len)) in shapes.iter().enumerate() {
+                let nq = 1 + round * 5;
+                let queries = random(&mut rng, nq * nc * len);
+                let expected = naive(&data[k], n, &queries, nq, nc, len, 0.2);
+                assert_eq!(b.counts(k, &queries, nq, 0.2).unwrap(), expected, "{backend:?} block {k} round {round}");
+            }
+        }
+        // Shapes are still checked.
+        assert!(matches!(b.counts(0, &[0.0; 5], 1, 0.2), Err(Error::Shape { .. })));
+    }
+    assert!(dynid::compute::CriteriaBlocks::new(&cpu(), nc, vec![(&data[0][..10], 30, 100)]).is_err());
+}

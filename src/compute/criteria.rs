@@ -251,3 +251,90 @@ fn check_weights(weights: &[f64], n_channels: usize) -> Result<()> {
     }
     Ok(())
 }
+
+/// Motion blocks made ready once for many [`criteria_counts`]-style calls: on [`Backend::Gpu`] each block is
+/// uploaded when this is built and stays resident on the device (chunked to the adapter's binding limit), so
+/// later calls only move queries and counts; on [`Backend::Cpu`] the blocks are borrowed. Counts equal
+/// [`criteria_counts`]'s, bit for bit, on both backends.
+pub struct CriteriaBlocks<'a> {
+    backend: Backend,
+    n_channels: usize,
+    blocks: Vec<(&'a [f32], usize, usize)>,
+    #[cfg(feature = "gpu")]
+    resident: Vec<super::gpu::criteria::ResidentBlock>,
+}
+
+impl<'a> CriteriaBlocks<'a> {
+    /// `blocks[k] = (data, n_reps, len)` with `data` laid out `[rep][channel][sample]`.
+    ///
+    /// # Errors
+    /// [`Error::Shape`]/[`Error::InvalidInput`] as [`criteria_counts`] for each block; [`Error::Gpu`] when an
+    /// upload fails (out of memory, one repetition larger than a binding), with the sizes.
+    pub fn new(backend: &Backend, n_channels: usize, blocks: Vec<(&'a [f32], usize, usize)>) -> Result<Self> {
+        for (k, &(data, n_reps, len)) in blocks.iter().enumerate() {
+            for (name, value) in [("n_reps", n_reps), ("n_channels", n_channels), ("len", len)] {
+                if value == 0 {
+                    return Err(Error::invalid(format!("criteria block {k}: {name}"), "must be at least 1"));
+                }
+            }
+            check_len(&format!("criteria block {k} length"), "n_reps", data.len(), n_reps, n_channels, len)?;
+        }
+        #[cfg(feature = "gpu")]
+        let resident = match backend {
+            Backend::Gpu(ctx) => blocks
+                .iter()
+                .map(|&(data, n_reps, len)| super::gpu::criteria::upload_block(ctx, data, n_reps, n_channels * len))
+                .collect::<Result<Vec<_>>>()?,
+            Backend::Cpu => Vec::new(),
+        };
+        Ok(CriteriaBlocks {
+            backend: backend.clone(),
+            n_channels,
+            blocks,
+            #[cfg(feature = "gpu")]
+            resident,
+        })
+    }
+
+    /// Number of blocks.
+    pub fn len(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// Whether there are no blocks.
+    pub fn is_empty(&self) -> bool {
+        self.blocks.is_empty()
+    }
+
+    /// Bytes uploaded to the device (0 on the CPU).
+    pub fn device_bytes(&self) -> u64 {
+        #[cfg(feature = "gpu")]
+        return self.resident.iter().map(|r| r.bytes()).sum();
+        #[cfg(not(feature = "gpu"))]
+        0
+    }
+
+    /// [`criteria_counts`] of `queries` (`[query][channel][sample]`, `n_queries × n_channels × len_k`) against
+    /// block `k`. Panics when `k >= len()`.
+    pub fn counts(&self, k: usize, queries: &[f32], n_queries: usize, eps: f32) -> Result<Vec<u32>> {
+        let (data, n_reps, len) = self.blocks[k];
+        let shape = check_inputs(data, n_reps, queries, n_queries, self.n_channels, len, eps)?;
+        if n_queries == 0 {
+            return Ok(Vec::new());
+        }
+        match &self.backend {
+            Backend::Cpu => criteria_counts(&Backend::Cpu, data, n_reps, queries, n_queries, self.n_channels, len, eps),
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(ctx) => {
+                let mut counts = vec![0u32; n_queries * n_reps * self.n_channels];
+                super::gpu::criteria::counts_resident(ctx, &self.resident[k], queries, shape, eps, &mut counts)?;
+                Ok(counts)
+            }
+            #[cfg(not(feature = "gpu"))]
+            Backend::Gpu(ctx) => {
+                let _ = shape;
+                ctx.unreachable()
+            }
+        }
+    }
+}

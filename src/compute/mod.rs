@@ -21,7 +21,7 @@ pub mod gpu;
 mod row_reduce;
 mod self_check;
 
-pub use criteria::{MotionCriteria, criteria_counts, criteria_from_counts, motion_criteria};
+pub use criteria::{CriteriaBlocks, MotionCriteria, criteria_counts, criteria_from_counts, motion_criteria};
 pub use gpu::GpuContext;
 pub use row_reduce::{RowReduction, row_reduce};
 pub use self_check::{SelfCheck, self_check};

@@ -11,7 +11,7 @@
 
 use super::build::{ManifestEntry, read_entry};
 use super::database::Database;
-use super::recognize::{Matching, Query, Recognition, RecognizeOptions, prepare_queries, score};
+use super::recognize::{Matching, Query, Recognition, RecognizeOptions, database_blocks, prepare_queries, score_with};
 use crate::compute::Backend;
 use crate::{Error, Result};
 
@@ -126,6 +126,8 @@ pub fn evaluate(
             series.push(&q.series);
         }
     }
+    // Uploaded once (GPU) for every series, ε and matching.
+    let blocks = database_blocks(db, backend)?;
     let mut cells = Vec::new();
     let mut answers = Vec::new();
     for s in series {
@@ -135,7 +137,7 @@ pub fn evaluate(
         for &matching in matchings {
             for &e in eps {
                 let options = RecognizeOptions { eps: e, weights: weights.map(<[f64]>::to_vec), matching };
-                let recognitions = score(db, backend, &prepared, &options)?;
+                let recognitions = score_with(db, &blocks, &prepared, &options)?;
                 let mut correct = 0;
                 for (&i, recognition) in idx.iter().zip(recognitions) {
                     let ok = recognition

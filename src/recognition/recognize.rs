@@ -231,7 +231,18 @@ pub fn prepare_queries(db: &Database, queries: &[Query], series: Option<&str>) -
     })
 }
 
-/// Scores prepared queries against their candidate motions: one [`Recognition`] per query, in order.
+/// Every motion block of `db` made ready for the criteria kernel on `backend` (on the GPU: uploaded once and
+/// kept resident while the value lives; see [`compute::CriteriaBlocks`]).
+pub fn database_blocks<'a>(db: &'a Database, backend: &Backend) -> Result<compute::CriteriaBlocks<'a>> {
+    compute::CriteriaBlocks::new(
+        backend,
+        db.channels().len(),
+        db.motions().map(|m| (m.data, m.n_repetitions, m.length)).collect(),
+    )
+}
+
+/// Scores prepared queries against their candidate motions: one [`Recognition`] per query, in order. Uploads
+/// the database to a GPU backend for this call; [`score_with`] reuses [`database_blocks`] across calls.
 ///
 /// # Errors
 /// Those of [`compute::motion_criteria`] (ε, weights, the backend).
@@ -241,25 +252,32 @@ pub fn score(
     prepared: &PreparedQueries,
     options: &RecognizeOptions,
 ) -> Result<Vec<Recognition>> {
+    let blocks = match options.matching {
+        Matching::Plain => database_blocks(db, backend)?,
+        Matching::Elastic { .. } => compute::CriteriaBlocks::new(&Backend::Cpu, db.channels().len(), Vec::new())?,
+    };
+    score_with(db, &blocks, prepared, options)
+}
+
+/// [`score`] with the database's blocks already prepared by [`database_blocks`] (they are not used by the
+/// elastic matching, which runs on the CPU).
+pub fn score_with(
+    db: &Database,
+    blocks: &compute::CriteriaBlocks,
+    prepared: &PreparedQueries,
+    options: &RecognizeOptions,
+) -> Result<Vec<Recognition>> {
     let nch = db.channels().len();
     let nq = prepared.sources.len();
     let mut rankings: Vec<Vec<MotionScore>> = vec![Vec::with_capacity(prepared.motions.len()); nq];
     for (i, &k) in prepared.motions.iter().enumerate() {
         let m = db.motion(k);
-        let per_repetition: Vec<f64> = match options.matching {
+        let counts = match options.matching {
             Matching::Plain => {
-                compute::motion_criteria(
-                    backend,
-                    m.data,
-                    m.n_repetitions,
-                    &prepared.blocks[i],
-                    nq,
-                    nch,
-                    m.length,
-                    options.eps,
-                    options.weights.as_deref(),
-                )?
-                .per_repetition
+                if blocks.len() != db.n_motions() {
+                    return Err(Error::shape("recognition: prepared blocks", db.n_motions(), blocks.len()));
+                }
+                blocks.counts(k, &prepared.blocks[i], nq, options.eps)?
             }
             Matching::Elastic { band_fraction } => {
                 if !(0.0..=1.0).contains(&band_fraction) {
@@ -269,11 +287,10 @@ pub fn score(
                     ));
                 }
                 let band = (band_fraction * m.length as f64).round() as usize;
-                let counts =
-                    elastic_counts(m.data, m.n_repetitions, &prepared.blocks[i], nq, nch, m.length, options.eps, band)?;
-                compute::criteria_from_counts(&counts, nch, m.length, options.weights.as_deref())?
+                elastic_counts(m.data, m.n_repetitions, &prepared.blocks[i], nq, nch, m.length, options.eps, band)?
             }
         };
+        let per_repetition = compute::criteria_from_counts(&counts, nch, m.length, options.weights.as_deref())?;
         for q in 0..nq {
             let mut row = per_repetition[q * m.n_repetitions..(q + 1) * m.n_repetitions].to_vec();
             if let Some((ek, er)) = prepared.excludes[q]
