@@ -17,10 +17,21 @@ const STEPS: usize = 1000;
 
 fn input(case: &ArmCase, seed: u64) -> IkInput {
     let truth = case.motion.trajectory(&case.model, (STEPS - 1) as f64 / RATE_HZ, RATE_HZ).unwrap();
-    let rec =
-        simulate_imu(&case.model, &truth, &case.placement(), &ImuErrors::consumer(), &case.gravity, &mut SimRng::new(seed))
-            .unwrap();
-    IkInput { imu: ImuRecording::from_sim(&rec), initial_q: case.motion.q0.clone(), sensor: case.sensor, report_frames: None }
+    let rec = simulate_imu(
+        &case.model,
+        &truth,
+        &case.placement(),
+        &ImuErrors::consumer(),
+        &case.gravity,
+        &mut SimRng::new(seed),
+    )
+    .unwrap();
+    IkInput {
+        imu: ImuRecording::from_sim(&rec),
+        initial_q: case.motion.q0.clone(),
+        sensor: case.sensor,
+        report_frames: None,
+    }
 }
 
 fn bench_ik(c: &mut Criterion) {

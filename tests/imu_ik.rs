@@ -35,12 +35,13 @@ fn max_error_deg(truth: &Trajectory, out: &IkOutput, chain: &Chain) -> f64 {
 fn sensor_jacobian_matches_finite_differences() {
     // Both arms and a leg of the human model, sensor misaligned and off the frame origin.
     let human = builtin("human").unwrap();
-    let cases: Vec<(Model, &str)> =
-        vec![(builtin("arm3").unwrap(), "world:arm_end"), (builtin("arm6").unwrap(), "world:palm"), (human, "pelvis:l_foot")];
-    let sensor = Isometry3::from_parts(
-        Translation3::new(0.03, -0.02, 0.05),
-        UnitQuaternion::from_euler_angles(0.3, -0.2, 0.7),
-    );
+    let cases: Vec<(Model, &str)> = vec![
+        (builtin("arm3").unwrap(), "world:arm_end"),
+        (builtin("arm6").unwrap(), "world:palm"),
+        (human, "pelvis:l_foot"),
+    ];
+    let sensor =
+        Isometry3::from_parts(Translation3::new(0.03, -0.02, 0.05), UnitQuaternion::from_euler_angles(0.3, -0.2, 0.7));
     for (model, spec) in &cases {
         let chain = Chain::parse(model, spec).unwrap();
         let mut q = model.neutral_configuration();
@@ -94,11 +95,7 @@ fn single_joint_rotation_closed_form() {
     // Report mode without its filters: as written, q̇(i+1) = J(q(i))⁺ ξ̇(i) lags one sample, so the error is
     // bounded by max|q̇| h (≈ 0.5 π / 60 rad ≈ 1.5°) plus the integration error.
     let report = ReportOptions { cutoff: Cutoff::None, highpass_hz: None, ..ReportOptions::default() };
-    let options = IkOptions {
-        rows: IkRows::Angular,
-        report,
-        ..eval::evaluation_options(&case, IkMode::Report)
-    };
+    let options = IkOptions { rows: IkRows::Angular, report, ..eval::evaluation_options(&case, IkMode::Report) };
     let out = ik(&case.model, &case.chain, &input, &options).unwrap();
     let err_report = max_error_deg(&truth, &out, &case.chain);
     let bound = (truth.v.iter().fold(0.0f64, |m, v| m.max(v.abs())) / eval::RATE_HZ).to_degrees() + err;
@@ -308,13 +305,48 @@ fn table6_default_mode_against_report_mode() {
 #[test]
 #[ignore = "linalg::svd does not converge on this matrix (reported; outside imu)"]
 fn linalg_svd_converges_on_an_arm6_jacobian() {
-    let j = nalgebra::DMatrix::from_row_slice(6, 6, &[
-        4.1854885077998155e-1, 2.2642885230865772e-3, 3.8414716233655744e-1, 7.981461193315421e-2, -1.997452072787991e-1, -2.559785883635925e-2,
-        -3.35833824320705e-1, 1.1150407313343727e-3, -3.0769028368512585e-1, 6.828954220263349e-2, 3.647549044161896e-2, -2.1139385375293163e-3,
-        -8.326672684688674e-17, 4.861919597483939e-1, 8.96198776279648e-2, 2.506431285719321e-1, 6.859796674330407e-2, -7.835994440307738e-2,
-        2.4163552393209264e-1, -7.935552708077643e-1, 4.423917597944492e-1, -7.304529769594227e-1, 1.1862058229375165e-1, 1.513443590133859e-2,
-        -9.608564082702075e-1, -1.1529056946376555e-1, -7.834870757921301e-1, -3.24756867793935e-2, 9.776544520627133e-1, 1.7298739392508988e-1,
-        -1.3552577710583238e-1, -5.974764570808934e-1, -4.363914904448386e-1, -6.821904266547015e-1, -1.735538239804811e-1, 9.848077530122084e-1]);
+    let j = nalgebra::DMatrix::from_row_slice(
+        6,
+        6,
+        &[
+            4.1854885077998155e-1,
+            2.2642885230865772e-3,
+            3.8414716233655744e-1,
+            7.981461193315421e-2,
+            -1.997452072787991e-1,
+            -2.559785883635925e-2,
+            -3.35833824320705e-1,
+            1.1150407313343727e-3,
+            -3.0769028368512585e-1,
+            6.828954220263349e-2,
+            3.647549044161896e-2,
+            -2.1139385375293163e-3,
+            -8.326672684688674e-17,
+            4.861919597483939e-1,
+            8.96198776279648e-2,
+            2.506431285719321e-1,
+            6.859796674330407e-2,
+            -7.835994440307738e-2,
+            2.4163552393209264e-1,
+            -7.935552708077643e-1,
+            4.423917597944492e-1,
+            -7.304529769594227e-1,
+            1.1862058229375165e-1,
+            1.513443590133859e-2,
+            -9.608564082702075e-1,
+            -1.1529056946376555e-1,
+            -7.834870757921301e-1,
+            -3.24756867793935e-2,
+            9.776544520627133e-1,
+            1.7298739392508988e-1,
+            -1.3552577710583238e-1,
+            -5.974764570808934e-1,
+            -4.363914904448386e-1,
+            -6.821904266547015e-1,
+            -1.735538239804811e-1,
+            9.848077530122084e-1,
+        ],
+    );
     assert!(dynid::linalg::svd(&j).is_ok());
     assert!(dynid::linalg::svd(&j.transpose()).is_ok());
 }
@@ -329,8 +361,9 @@ fn cli_orientation_and_ik() {
     std::fs::create_dir_all(&dir).unwrap();
     let case = ArmCase::arm3().unwrap();
     let truth = case.motion.trajectory(&case.model, 8.0, eval::RATE_HZ).unwrap();
-    let rec = simulate_imu(&case.model, &truth, &case.placement(), &ImuErrors::none(), &case.gravity, &mut SimRng::new(1))
-        .unwrap();
+    let rec =
+        simulate_imu(&case.model, &truth, &case.placement(), &ImuErrors::none(), &case.gravity, &mut SimRng::new(1))
+            .unwrap();
     let imu = dir.join("wrist.csv");
     dynid::sim::imu::write_imu_csv(&imu, &rec).unwrap();
     let (imu_s, out_s, quat_s) = (
@@ -381,15 +414,30 @@ fn cli_orientation_and_ik() {
     };
     assert!(max_error_deg(&truth, &out, &case.chain) < 0.5);
     // Errors name the file and the field.
-    let o = dynid(&["imu", "ik", "--model", "builtin:arm3", "--chain", "world:elbow", "--imu", &imu_s, "--out", &out_s]);
+    let o =
+        dynid(&["imu", "ik", "--model", "builtin:arm3", "--chain", "world:elbow", "--imu", &imu_s, "--out", &out_s]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("--chain") && err.contains("arm_end"), "{err}");
-    let o = dynid(&["imu", "ik", "--model", "builtin:arm3", "--chain", "world:arm_end", "--imu", &imu_s, "--out", &out_s, "--initial-q", "1,2"]);
+    let o = dynid(&[
+        "imu",
+        "ik",
+        "--model",
+        "builtin:arm3",
+        "--chain",
+        "world:arm_end",
+        "--imu",
+        &imu_s,
+        "--out",
+        &out_s,
+        "--initial-q",
+        "1,2",
+    ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("--initial-q"), "{err}");
     std::fs::write(dir.join("bad.csv"), "time,gx,gy,gz,ax,ay\n0,0,0,0,0,0\n").unwrap();
     let bad = dir.join("bad.csv").to_str().unwrap().to_string();
-    let o = dynid(&["imu", "ik", "--model", "builtin:arm3", "--chain", "world:arm_end", "--imu", &bad, "--out", &out_s]);
+    let o =
+        dynid(&["imu", "ik", "--model", "builtin:arm3", "--chain", "world:arm_end", "--imu", &bad, "--out", &out_s]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("bad.csv"), "{err}");
     std::fs::remove_dir_all(&dir).ok();

@@ -11,6 +11,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::path::PathBuf;
 
 #[derive(Subcommand)]
+#[allow(clippy::large_enum_variant)] // parsed once per run
 pub enum ImuCommand {
     /// Estimate the orientation of an IMU (sensor-to-earth quaternions) from its CSV file.
     #[command(after_help = "The IMU CSV has columns `time, gx, gy, gz, ax, ay, az[, mx, my, mz]`: s, rad/s, m/s², \
@@ -108,7 +109,7 @@ fn limit(value: &str, what: &str, unit_to_si: f64) -> Result<Option<f64>> {
         return Ok(None);
     }
     let v: f64 = value.trim().parse().with_context(|| format!("--{what}: {value:?} is not a number or `none`"))?;
-    if !(v > 0.0 && v.is_finite()) {
+    if v.is_nan() || v <= 0.0 || v.is_infinite() {
         bail!("--{what}: must be > 0, found {v}");
     }
     Ok(Some(v * unit_to_si))
@@ -163,13 +164,16 @@ pub fn imu_command(cmd: ImuCommand) -> Result<()> {
             }
             let offset = three(&sensor_offset, "sensor-offset")?.unwrap_or_else(Vector3::zeros);
             let rpy = three(&sensor_rpy, "sensor-rpy")?.unwrap_or_else(Vector3::zeros);
-            let sensor =
-                Isometry3::from_parts(Translation3::from(offset), UnitQuaternion::from_euler_angles(rpy.x, rpy.y, rpy.z));
+            let sensor = Isometry3::from_parts(
+                Translation3::from(offset),
+                UnitQuaternion::from_euler_angles(rpy.x, rpy.y, rpy.z),
+            );
             let rest_window = match &rest {
                 None => None,
                 Some(s) => {
                     let (a, b) = s.split_once(':').with_context(|| format!("--rest: {s:?} is not T0:T1 (s)"))?;
-                    let parse = |x: &str| x.trim().parse::<f64>().with_context(|| format!("--rest: {x:?} is not a number"));
+                    let parse =
+                        |x: &str| x.trim().parse::<f64>().with_context(|| format!("--rest: {x:?} is not a number"));
                     Some((parse(a)?, parse(b)?))
                 }
             };
@@ -206,7 +210,7 @@ pub fn imu_command(cmd: ImuCommand) -> Result<()> {
             }
         }
         ImuCommand::Table6 { duration, seed } => {
-            if !(duration > eval::REST_S + 1.0) {
+            if duration.is_nan() || duration <= eval::REST_S + 1.0 {
                 bail!("--duration: must be longer than {} s (the rest and the ramp)", eval::REST_S + 1.0);
             }
             let table = eval::table6(duration, seed)?;

@@ -80,8 +80,11 @@ impl ArmMotion {
             for j in 0..n {
                 let w = 2.0 * PI * self.frequency_hz[j];
                 let x = w * t + self.phase[j];
-                let (f, df, ddf) =
-                    (self.amplitude[j] * x.sin(), self.amplitude[j] * w * x.cos(), -self.amplitude[j] * w * w * x.sin());
+                let (f, df, ddf) = (
+                    self.amplitude[j] * x.sin(),
+                    self.amplitude[j] * w * x.cos(),
+                    -self.amplitude[j] * w * w * x.sin(),
+                );
                 q[j] = self.q0[j] + e * f;
                 v[j] = de * f + e * df;
                 a[j] = dde * f + 2.0 * de * df + e * ddf;
@@ -164,7 +167,11 @@ pub struct IkEvaluation {
 
 /// Per joint of `chain`, the % of samples whose |q_est − q_true| exceeds each of [`THRESHOLDS_DEG`], the RMS
 /// error (deg), and the largest error (deg). Both trajectories must have the same length and layout.
-pub fn joint_errors(truth: &Trajectory, estimate: &Trajectory, chain: &Chain) -> Result<(Vec<[f64; 3]>, Vec<f64>, f64)> {
+pub fn joint_errors(
+    truth: &Trajectory,
+    estimate: &Trajectory,
+    chain: &Chain,
+) -> Result<(Vec<[f64; 3]>, Vec<f64>, f64)> {
     if truth.len() != estimate.len() || truth.nq != estimate.nq {
         return Err(Error::shape(
             "joint_errors: estimate (samples, nq)",
@@ -240,9 +247,11 @@ pub fn table6(duration_s: f64, seed: u64) -> Result<Vec<IkEvaluation>> {
     let mut out = Vec::new();
     for case in [ArmCase::arm3()?, ArmCase::arm6()?] {
         let calibrated = ImuErrors { gyro_scale: 0.0, gyro_cross_axis: 0.0, ..ImuErrors::consumer() };
-        for (label, errors) in
-            [("ideal", ImuErrors::none()), ("consumer", ImuErrors::consumer()), ("consumer, gyro gains calibrated", calibrated)]
-        {
+        for (label, errors) in [
+            ("ideal", ImuErrors::none()),
+            ("consumer", ImuErrors::consumer()),
+            ("consumer, gyro gains calibrated", calibrated),
+        ] {
             for mode in [IkMode::Report, IkMode::Default] {
                 out.push(evaluate_case(&case, mode, &errors, label, duration_s, seed)?);
             }
@@ -253,7 +262,9 @@ pub fn table6(duration_s: f64, seed: u64) -> Result<Vec<IkEvaluation>> {
 
 /// The evaluations as a Markdown table: one row per joint.
 pub fn format_table6(evaluations: &[IkEvaluation]) -> String {
-    let mut s = String::from("| case | sensor | mode | joint | > 1° | > 3° | > 5° | RMS (°) |\n|---|---|---|---|---|---|---|---|\n");
+    let mut s = String::from(
+        "| case | sensor | mode | joint | > 1° | > 3° | > 5° | RMS (°) |\n|---|---|---|---|---|---|---|---|\n",
+    );
     for e in evaluations {
         for (j, name) in e.joints.iter().enumerate() {
             let p = e.above_pct[j];

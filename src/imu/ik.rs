@@ -45,6 +45,28 @@
 //! falls below [`IkOptions::singular_threshold`] is reported in [`IkOutput::rank_drops`] with its numerical rank
 //! (singular values above the threshold). q̈ is the central difference of q̇ ([`crate::signal::gradient_uniform`]).
 //!
+//! ```
+//! use dynid::imu::eval::{ArmCase, RATE_HZ};
+//! use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik};
+//! use dynid::imu::orientation::ImuRecording;
+//! use dynid::sim::{SimRng, imu::{ImuErrors, simulate_imu}};
+//!
+//! // The 3-DOF arm making circles, an ideal sensor on the wrist, 6 s at 60 Hz.
+//! let case = ArmCase::arm3().unwrap();
+//! let truth = case.motion.trajectory(&case.model, 6.0, RATE_HZ).unwrap();
+//! let rec = simulate_imu(&case.model, &truth, &case.placement(), &ImuErrors::none(), &case.gravity,
+//!     &mut SimRng::new(1)).unwrap();
+//! let input = IkInput { imu: ImuRecording::from_sim(&rec), initial_q: case.motion.q0.clone(),
+//!     sensor: case.sensor, report_frames: None };
+//! let options = IkOptions { mode: IkMode::Default, rest_window: Some((0.0, 1.5)), gravity: case.gravity,
+//!     ..IkOptions::default() };
+//! let out = ik(&case.model, &case.chain, &input, &options).unwrap();
+//! let last = truth.len() - 1;
+//! for j in 0..3 {
+//!     assert!((out.trajectory.q[last * 3 + j] - truth.q[last * 3 + j]).abs() < 0.5f64.to_radians());
+//! }
+//! ```
+//!
 //! ## Batch
 //! [`ik_batch`] runs many trajectories (subjects × trials) on a [`Backend`]: on the CPU in parallel over all
 //! cores (`std::thread::scope`, one [`Workspace`] per thread, contiguous blocks of inputs), the time loop
@@ -125,7 +147,9 @@ impl Chain {
                     return Err(err(format!(
                         "chain {}: joint {:?} is a free-flyer; an IMU chain solves 1-DOF joints only (start the \
                          chain at {:?})",
-                        chain.name, j.name, model.bodies()[b].name
+                        chain.name,
+                        j.name,
+                        model.bodies()[b].name
                     )));
                 }
             }
@@ -415,7 +439,10 @@ fn check_options(options: &IkOptions) -> Result<()> {
     }
     for (what, v) in [("correction_gain", options.correction_gain), ("velocity_leak", options.velocity_leak)] {
         if !(v >= 0.0 && v.is_finite()) {
-            return Err(Error::invalid(format!("IK options: {what}"), format!("must be finite and >= 0 (1/s), found {v}")));
+            return Err(Error::invalid(
+                format!("IK options: {what}"),
+                format!("must be finite and >= 0 (1/s), found {v}"),
+            ));
         }
     }
     if !options.gravity.iter().all(|g| g.is_finite()) {
@@ -601,13 +628,7 @@ fn solve(
     }
     let (qdot, rank, smallest) = damped_solve(&j, &xi, options)?;
     let velocity = &scratch.linear * &qdot;
-    Ok(Solve {
-        velocity: Vector3::new(velocity[0], velocity[1], velocity[2]),
-        qdot,
-        rank,
-        smallest,
-        acc_measured,
-    })
+    Ok(Solve { velocity: Vector3::new(velocity[0], velocity[1], velocity[2]), qdot, rank, smallest, acc_measured })
 }
 
 /// `J⁺ ξ` by damped least squares, the rank (singular values above the threshold) and σ_min.
@@ -820,7 +841,8 @@ pub fn ik_batch(
         .into_iter()
         .enumerate()
         .map(|(i, r)| {
-            r.unwrap_or_else(|| Err(Error::invalid(format!("IK input #{i}"), "was not processed"))).map_err(|e| match e {
+            r.unwrap_or_else(|| Err(Error::invalid(format!("IK input #{i}"), "was not processed"))).map_err(|e| match e
+            {
                 Error::InvalidInput { what, message } if !what.contains('#') => {
                     Error::InvalidInput { what: format!("IK input #{i}: {what}"), message }
                 }
