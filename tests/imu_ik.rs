@@ -442,3 +442,47 @@ fn cli_orientation_and_ik() {
     assert!(!o.status.success() && err.contains("bad.csv"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn leg_hip_swing_from_a_thigh_imu() {
+    // builtin:human, pelvis held (free-flyer at rest), the left hip's three joints swinging; an ideal IMU on the
+    // thigh, 1 cm off and tilted; the chain pelvis:l_thigh is recovered from the gyroscope alone.
+    let model = builtin("human").unwrap();
+    let chain = Chain::parse(&model, "pelvis:l_thigh").unwrap();
+    let (nq, nv) = (model.nq(), model.nv());
+    let mut traj = Trajectory::new(&model);
+    let q_neutral = model.neutral_configuration();
+    let (amp, freq) = ([0.3, 0.4, 0.2], [0.5, 0.4, 0.3]);
+    for k in 0..=360 {
+        let t = k as f64 / 60.0;
+        let (mut q, mut v, mut a) = (q_neutral.clone(), vec![0.0; nv], vec![0.0; nv]);
+        for c in 0..3 {
+            let w = 2.0 * std::f64::consts::PI * freq[c];
+            // 1 − cos starts at rest: q = A (1 − cos ωt), q̇ = A ω sin ωt, q̈ = A ω² cos ωt.
+            q[chain.q_index[c]] = amp[c] * (1.0 - (w * t).cos());
+            v[chain.v_index[c]] = amp[c] * w * (w * t).sin();
+            a[chain.v_index[c]] = amp[c] * w * w * (w * t).cos();
+        }
+        traj.push(t, &q, &v, &a).unwrap();
+    }
+    let sensor =
+        Isometry3::from_parts(Translation3::new(0.01, 0.0, -0.1), UnitQuaternion::from_euler_angles(0.1, 0.2, 0.0));
+    let placement = dynid::sim::imu::ImuPlacement {
+        name: "thigh".into(),
+        frame: "l_thigh".into(),
+        frame_from_sensor: sensor.rotation,
+        offset: sensor.translation.vector,
+    };
+    let gravity = Vector3::new(0.0, 0.0, -9.81);
+    let rec = simulate_imu(&model, &traj, &placement, &ImuErrors::none(), &gravity, &mut SimRng::new(5)).unwrap();
+    let input = IkInput { imu: ImuRecording::from_sim(&rec), initial_q: q_neutral, sensor, report_frames: None };
+    let options = IkOptions { correction: DriftCorrection::None, position_limit: None, ..IkOptions::default() };
+    let out = ik(&model, &chain, &input, &options).unwrap();
+    assert_eq!(out.trajectory.nq, nq);
+    assert!(max_error_deg(&traj, &out, &chain) < 0.1);
+    // The held joints stay where they were.
+    let held = (0..nq).filter(|i| !chain.q_index.contains(i));
+    for i in held {
+        assert!(out.trajectory.q.chunks(nq).all(|q| q[i] == out.trajectory.q[i]));
+    }
+}
