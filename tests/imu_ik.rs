@@ -300,10 +300,9 @@ fn table6_default_mode_against_report_mode() {
     assert!(d.above_pct.iter().all(|p| p[2] < 5.0), "consumer, > 5°: {:?}", d.above_pct);
 }
 
-/// A 6 × 6 Jacobian of arm6 (met in the Table 6 run) on which `linalg::svd` reports "one-sided Jacobi did not
-/// converge in 80 sweeps"; `imu::ik` falls back to the SVD of Jᵀ. Kept here to show the bug to `linalg`'s owner.
+/// A 6 × 6 Jacobian of arm6 (met in the Table 6 run) on which `linalg::svd` used to report "one-sided Jacobi did
+/// not converge in 80 sweeps" (its orthogonality tolerance was a bare ε; now √m·ε, as LAPACK's dgesvj).
 #[test]
-#[ignore = "linalg::svd does not converge on this matrix (reported; outside imu)"]
 fn linalg_svd_converges_on_an_arm6_jacobian() {
     let j = nalgebra::DMatrix::from_row_slice(
         6,

@@ -633,8 +633,8 @@ fn solve(
 
 /// `J⁺ ξ` by damped least squares, the rank (singular values above the threshold) and σ_min.
 ///
-/// `linalg::svd` (one-sided Jacobi) fails to converge on some ordinary matrices (a 6 × 6 arm Jacobian found by
-/// this module's Table 6 run; reported, not fixed here): the SVD of Jᵀ is tried next (the damped inverse of Jᵀ
+/// Should `linalg::svd` (one-sided Jacobi) fail to converge (it did, on a 6 × 6 arm Jacobian, before its
+/// tolerance became dgesvj's √m·ε; the case is a test), the SVD of Jᵀ is tried next (the damped inverse of Jᵀ
 /// is the transpose of J's), then the damped normal equations by Cholesky, whose rank is then unknown
 /// (reported as 0, σ_min as NaN).
 fn damped_solve(j: &DMatrix<f64>, xi: &DVector<f64>, options: &IkOptions) -> Result<(DVector<f64>, usize, f64)> {

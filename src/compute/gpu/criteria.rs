@@ -65,7 +65,11 @@ pub(crate) fn upload_block(ctx: &GpuContext, block: &[f32], n_reps: usize, rep_l
                 range.len() as u64 * rep_bytes,
                 BufferUsages::STORAGE | BufferUsages::COPY_DST,
             )?;
-            ctx.queue().write_buffer(&buffer, 0, bytemuck::cast_slice(&block[range.start * rep_len..range.end * rep_len]));
+            ctx.queue().write_buffer(
+                &buffer,
+                0,
+                bytemuck::cast_slice(&block[range.start * rep_len..range.end * rep_len]),
+            );
             out.push((range, buffer));
         }
         Ok(ResidentBlock { n_reps, rep_len, chunks: out })
@@ -107,7 +111,9 @@ pub(crate) fn counts_resident(
     if out_bytes_per_query > limit {
         return Err(super::gpu_error(
             "criteria: counts buffer",
-            format!("one query's counts for a chunk take {out_bytes_per_query} bytes, more than the {limit}-byte binding limit"),
+            format!(
+                "one query's counts for a chunk take {out_bytes_per_query} bytes, more than the {limit}-byte binding limit"
+            ),
         ));
     }
     let batch = usize::try_from((limit / query_bytes.max(1)).min(limit / out_bytes_per_query.max(1)))
