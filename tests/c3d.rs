@@ -55,6 +55,19 @@ fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/c3d")
 }
 
+/// Whether the shared C3D samples are present. Without them a test prints `SKIP` and passes, unless
+/// `DYNID_REQUIRE_DATA=1` (CI sets it whenever `../shared/data` exists), which makes their absence a failure.
+fn have_data(test: &str) -> bool {
+    if data_dir().is_dir() {
+        return true;
+    }
+    if std::env::var("DYNID_REQUIRE_DATA").as_deref() == Ok("1") {
+        panic!("{test}: DYNID_REQUIRE_DATA=1 but {} does not exist", data_dir().display());
+    }
+    println!("SKIP {test}: {} does not exist", data_dir().display());
+    false
+}
+
 fn reference() -> &'static Value {
     static REF: OnceLock<Value> = OnceLock::new();
     REF.get_or_init(|| {
@@ -89,6 +102,9 @@ fn close(what: &str, a: f64, b: f64, abs: f64, rel: f64) {
 
 #[test]
 fn points_match_ezc3d() {
+    if !have_data("points_match_ezc3d") {
+        return;
+    }
     for name in FILES {
         let c = read(name);
         // ezc3d reads sample28's frames 472 bytes apart as 448 (it drops the analog values): from frame 2 on its
@@ -153,6 +169,9 @@ fn points_match_ezc3d() {
 
 #[test]
 fn analog_channels_match_ezc3d_and_c3d() {
+    if !have_data("analog_channels_match_ezc3d_and_c3d") {
+        return;
+    }
     for name in FILES {
         let c = read(name);
         let a = c.analog();
@@ -211,6 +230,9 @@ fn analog_channels_match_ezc3d_and_c3d() {
 
 #[test]
 fn integer_and_float_files_hold_the_same_data() {
+    if !have_data("integer_and_float_files_hold_the_same_data") {
+        return;
+    }
     let (i, r) = (read("Eb015pi.c3d"), read("Eb015pr.c3d"));
     assert_eq!((i.encoding(), r.encoding()), (Encoding::Integer, Encoding::Float));
     let scale = i.parameters().real("POINT:SCALE").unwrap() * i.length_unit().metres;
@@ -226,6 +248,9 @@ fn integer_and_float_files_hold_the_same_data() {
 
 #[test]
 fn events_match_ezc3d() {
+    if !have_data("events_match_ezc3d") {
+        return;
+    }
     for name in FILES {
         let c = read(name);
         let e = &reference()["files"][name]["ezc3d"];
@@ -304,6 +329,9 @@ fn check_plate(name: &str, c: &C3d, k: usize, want: &Value) {
 
 #[test]
 fn plate_wrenches_match_ezc3d() {
+    if !have_data("plate_wrenches_match_ezc3d") {
+        return;
+    }
     for name in FILES {
         if name.starts_with("sample28") {
             continue;
@@ -321,6 +349,9 @@ fn plate_wrenches_match_ezc3d() {
 /// on the `c3d` package's channels.
 #[test]
 fn type1_plate_matches_numpy_on_c3d_channels() {
+    if !have_data("type1_plate_matches_numpy_on_c3d_channels") {
+        return;
+    }
     let name = "sample28_type1.C3D";
     let c = read(name);
     check_plate(name, &c, 0, &reference()["files"][name]["type1_plate"]);
@@ -332,6 +363,9 @@ fn type1_plate_matches_numpy_on_c3d_channels() {
 
 #[test]
 fn sample10_type2_and_type4_differ_by_the_cross_talk() {
+    if !have_data("sample10_type2_and_type4_differ_by_the_cross_talk") {
+        return;
+    }
     let peak = |name: &str| {
         let w = read(name).plate_wrenches().unwrap().remove(0);
         w.force.iter().map(|x| x[2].abs()).fold(0.0, f64::max)
@@ -348,6 +382,9 @@ fn sample10_type2_and_type4_differ_by_the_cross_talk() {
 
 #[test]
 fn origin_sign_is_corrected_like_ezc3d() {
+    if !have_data("origin_sign_is_corrected_like_ezc3d") {
+        return;
+    }
     let s02 = read("sample02_pc_real.c3d").force_plates().unwrap();
     assert!(s02.iter().all(|p| p.origin_sign_corrected && p.origin[2] < 0.0));
     let eb = read("Eb015pi.c3d").force_plates().unwrap();
@@ -360,6 +397,9 @@ fn origin_sign_is_corrected_like_ezc3d() {
 
 #[test]
 fn zero_baseline_is_opt_in() {
+    if !have_data("zero_baseline_is_opt_in") {
+        return;
+    }
     let c = read("Eb015pi.c3d");
     let on = WrenchOptions { zero_baseline: true, ..WrenchOptions::default() };
     let (w0, w1) = (c.plate_wrenches().unwrap(), c.plate_wrenches_with(&on).unwrap());
@@ -381,6 +421,9 @@ fn zero_baseline_is_opt_in() {
 
 #[test]
 fn plate_channel_errors_name_the_plate() {
+    if !have_data("plate_channel_errors_name_the_plate") {
+        return;
+    }
     let bytes = std::fs::read(data_dir().join("Eb015pi.c3d")).unwrap();
     // CHANNEL of plate 2, first entry, set to 99 (the file has 16 channels).
     let mut bad = bytes.clone();
@@ -403,6 +446,9 @@ fn plate_channel_errors_name_the_plate() {
 
 #[test]
 fn info_json_describes_the_file() {
+    if !have_data("info_json_describes_the_file") {
+        return;
+    }
     let c = read("Eb015pi.c3d");
     let j = c.info_json();
     assert_eq!(j["point"]["frames"], 450);
@@ -422,6 +468,9 @@ fn info_json_describes_the_file() {
 
 #[test]
 fn plates_csv_has_one_row_per_analog_sample() {
+    if !have_data("plates_csv_has_one_row_per_analog_sample") {
+        return;
+    }
     let c = read("PiG_Motion-FlatFoot-Full.c3d");
     let csv = c.plates_csv().unwrap();
     let mut lines = csv.lines();
@@ -551,6 +600,9 @@ fn writer_round_trip_on_every_processor() {
 /// What ezc3d and the `c3d` package read in dynid's files (recorded by gen_c3d.py) is what dynid wrote.
 #[test]
 fn other_readers_read_what_the_writer_writes() {
+    if !have_data("other_readers_read_what_the_writer_writes") {
+        return;
+    }
     let syn = &reference()["synthetic"];
     for (file, pr) in [
         ("synthetic_intel.c3d", Processor::Intel),
@@ -672,6 +724,9 @@ fn c3d_err(bytes: &[u8], section: &str) -> String {
 
 #[test]
 fn absurd_headers_and_truncations_are_errors() {
+    if !have_data("absurd_headers_and_truncations_are_errors") {
+        return;
+    }
     LARGEST.store(0, Ordering::Relaxed);
     let good = std::fs::read(data_dir().join("Eb015pi.c3d")).unwrap();
     // 65535 frames in the header: the data section would need 65535 × 336 bytes.
@@ -733,6 +788,9 @@ impl SplitMix {
 /// for more than `ALLOCATION_CAP` at once.
 #[test]
 fn mutated_files_never_panic_or_allocate_hugely() {
+    if !have_data("mutated_files_never_panic_or_allocate_hugely") {
+        return;
+    }
     let mut rng = SplitMix(0xC3D);
     let mut outcomes = [0usize; 2];
     for name in FILES {

@@ -386,7 +386,7 @@ struct Broad {
 }
 
 fn load_broad() -> Option<Broad> {
-    let path = Path::new("/work/shared/data/imu/24_disturbed_tapping_A.csv.gz");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu/24_disturbed_tapping_A.csv.gz");
     let file = std::fs::File::open(path).ok()?;
     let mut text = String::new();
     flate2::read::GzDecoder::new(file).read_to_string(&mut text).unwrap();
@@ -421,7 +421,13 @@ fn load_broad() -> Option<Broad> {
 #[test]
 fn broad_trial_errors_match_the_published_figures() {
     let Some(b) = load_broad() else {
-        eprintln!("skipped: the BROAD trial is not in /work/shared/data/imu");
+        // CI sets DYNID_REQUIRE_DATA=1 whenever ../shared/data exists: a missing trial is then a failure.
+        assert_ne!(
+            std::env::var("DYNID_REQUIRE_DATA").as_deref(),
+            Ok("1"),
+            "DYNID_REQUIRE_DATA=1 but the BROAD trial cannot be read from ../shared/data/imu"
+        );
+        println!("SKIP broad_trial_errors_match_the_published_figures: the BROAD trial is not in ../shared/data/imu");
         return;
     };
     let peers = golden("orientation_broad_rmse.json");
