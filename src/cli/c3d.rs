@@ -49,7 +49,7 @@ pub fn c3d_command(cmd: C3dCommand) -> Result<()> {
                 print_info(&file, &info);
             }
             for w in c.warnings() {
-                log::warn!("{}: {w}", file.display());
+                log::info!("{}: {w}", file.display());
             }
         }
         C3dCommand::Plates { file, out, zero_baseline, cop_min_force } => {
@@ -64,17 +64,67 @@ pub fn c3d_command(cmd: C3dCommand) -> Result<()> {
 }
 
 fn print_info(file: &std::path::Path, info: &serde_json::Value) {
+    let f = |v: &serde_json::Value| v.as_f64().map_or("?".to_string(), |x| format!("{x}"));
+    let text = |v: &serde_json::Value| v.as_str().unwrap_or("?").to_string();
+    let vec3 = |v: &serde_json::Value| {
+        let xs: Vec<String> =
+            v.as_array().into_iter().flatten().map(|x| format!("{:.4}", x.as_f64().unwrap_or(f64::NAN))).collect();
+        format!("({})", xs.join(", "))
+    };
     println!("{}", file.display());
-    for (k, v) in info.as_object().into_iter().flatten() {
-        match v {
-            serde_json::Value::Array(a) if a.len() > 12 => println!("  {k}: {} entries", a.len()),
-            serde_json::Value::Array(a) => {
-                println!("  {k}:");
-                for x in a {
-                    println!("    {x}");
-                }
-            }
-            other => println!("  {k}: {other}"),
-        }
+    println!(
+        "  processor {}, {} encoding, lengths in {}",
+        text(&info["processor"]),
+        text(&info["encoding"]),
+        text(&info["length_unit"]["label"])
+    );
+    let p = &info["point"];
+    println!(
+        "  points: {} at {} Hz, frames {}..{} ({} frames)",
+        f(&p["count"]),
+        f(&p["rate_hz"]),
+        f(&p["first_frame"]),
+        f(&p["last_frame"]),
+        f(&p["frames"])
+    );
+    let a = &info["analog"];
+    let channels = a["channels"].as_array().map_or(0, Vec::len);
+    println!(
+        "  analog: {channels} channels at {} Hz, {} samples ({} per frame)",
+        f(&a["rate_hz"]),
+        f(&a["samples"]),
+        f(&a["samples_per_frame"])
+    );
+    let plates = info["plates"].as_array().cloned().unwrap_or_default();
+    println!("  force plates: {}", plates.len());
+    for plate in &plates {
+        println!(
+            "    plate {}: type {}, channels {}, centre {} m, origin {} m (plate frame)",
+            plate["index"],
+            plate["type"],
+            plate["channels"],
+            vec3(&plate["centre_m"]),
+            vec3(&plate["origin_m"])
+        );
+    }
+    if let Some(e) = info.get("plates_error").filter(|e| !e.is_null()) {
+        println!("    plates cannot be read: {e}");
+    }
+    let events = info["events"].as_array().cloned().unwrap_or_default();
+    println!("  events: {}", events.len());
+    for e in events.iter().take(20) {
+        println!(
+            "    {:>8.3} s  {} {}",
+            e["time_s"].as_f64().unwrap_or(f64::NAN),
+            e["context"].as_str().unwrap_or(""),
+            e["label"].as_str().unwrap_or("")
+        );
+    }
+    if events.len() > 20 {
+        println!("    … {} more (--json lists all)", events.len() - 20);
+    }
+    let warnings = info["warnings"].as_array().map_or(0, Vec::len);
+    if warnings > 0 {
+        println!("  {warnings} warning(s) about the file (shown with -v or in --json)");
     }
 }
