@@ -31,8 +31,22 @@ enum Command {
     /// Inspect and convert kinematic models.
     #[command(subcommand)]
     Model(ModelCommand),
-    /// Show what dynid does on built-in data (today: the kinematic models of the report).
-    Demo,
+    /// The method end to end on built-in data: the synthetic lab records S1, S2 and S3; S1 becomes the motion
+    /// database; S2's and S3's motions are recognised and their parameters identified.
+    #[command(
+        after_help = "Examples:\n  dynid demo\n  dynid demo --out /tmp/demo --repetitions 5\n  dynid demo --kinematics   # the report's kinematic models (Tables 1-2, eq. 2.10)"
+    )]
+    Demo {
+        /// Output directory (synthetic labs, database, summary.json).
+        #[arg(long, default_value = "dynid-demo")]
+        out: PathBuf,
+        /// Repetitions of each series of S1 in the database (the report had 27).
+        #[arg(long, default_value_t = 3)]
+        repetitions: usize,
+        /// Print the report's kinematic models instead.
+        #[arg(long)]
+        kinematics: bool,
+    },
     /// Identify the base inertial parameters from a trajectory and the wrench measured with it.
     #[command(
         after_help = "The wrench is the ground-on-body wrench in world axes, moments about the world origin (see README, \"Interchange formats\").\n\nExamples:\n  dynid identify --model builtin:human:mass=72,height=1.78 --trajectory walk.csv --wrench walk_wrench.csv --out id.json\n  dynid identify --model subject.urdf --floating-base --trajectory t.csv --wrench w.csv --method prior --prior builtin:human --validate t2.csv w2.csv --out id.json"
@@ -529,7 +543,8 @@ fn run(cli: Cli) -> Result<()> {
             model::write_urdf(&m, &out)?;
             println!("wrote {} ({} bodies, {} dof)", out.display(), m.n_bodies(), m.nv());
         }
-        Command::Demo => demo()?,
+        Command::Demo { kinematics: true, .. } => demo()?,
+        Command::Demo { out, repetitions, .. } => cli::demo::demo(&out, repetitions)?,
         Command::Sim(SimCommand::Lab {
             series,
             subject,

@@ -1,3 +1,4 @@
 pub mod c3d;
+pub mod demo;
 pub mod imu;
 pub mod recognition;
