@@ -84,6 +84,12 @@ enum Command {
     /// Read C3D files: describe them, export force-plate wrenches.
     #[command(subcommand)]
     C3d(cli::c3d::C3dCommand),
+    /// Bulk reanalysis: recognition and identification of many subjects' recordings, parallel, resumable,
+    /// shardable.
+    #[command(
+        after_help = "The manifest lists `subject, path[, series, wrench]`. Finished rows are skipped on a rerun; --shard I/N runs every N-th row (see README for a Slurm job array).\n\nExamples:\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results --shard 2/8"
+    )]
+    Batch(cli::batch::BatchArgs),
     /// Evaluations that reproduce the report's tables.
     #[command(subcommand)]
     Eval(cli::recognition::EvalCommand),
@@ -613,6 +619,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Recognize(args) => cli::recognition::recognize_command(&args)?,
         Command::Eval(cmd) => cli::recognition::eval_command(cmd)?,
         Command::C3d(cmd) => cli::c3d::c3d_command(cmd)?,
+        Command::Batch(args) => cli::batch::batch_command(&args)?,
         Command::Imu(cmd) => cli::imu::imu_command(cmd)?,
         Command::Reconstruct { model, params, trajectory, read, out } => {
             reconstruct_command(&model, &params, &trajectory, &read, &out)?

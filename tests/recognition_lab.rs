@@ -345,3 +345,58 @@ fn bad_queries_and_databases_are_refused_with_clear_errors() {
     let e = build_database(&entries, &dir.join("x.db"), &BuildOptions::default(), &|_, _| {}).unwrap_err().to_string();
     assert!(e.contains("line 2") && e.contains("nowhere.csv"), "{e}");
 }
+
+#[test]
+fn batch_shards_union_equals_one_full_run_and_reruns_skip_finished_rows() {
+    let (s1, s3) = labs();
+    let _ = s1_db();
+    let dir = s3.join("batch");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let manifest = dir.join("subjects.csv");
+    let mut text = String::from("subject,path,series\n");
+    for (i, m) in ["M1", "M2", "M3", "M4"].iter().enumerate() {
+        let subject = if i < 2 { "P01" } else { "P02" };
+        text.push_str(&format!("{subject},{}/S3/warmup/rep01/{m},warmup\n", s3.display()));
+    }
+    std::fs::write(&manifest, text).unwrap();
+    let (db, model) = (s1.join("s1.db"), s1.join("S1.urdf"));
+    let run = |out: &Path, shard: Option<&str>| {
+        let mut args = vec!["batch", "--db", db.to_str().unwrap(), "--model", model.to_str().unwrap()];
+        args.extend(["--manifest", manifest.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2"]);
+        if let Some(s) = shard {
+            args.extend(["--shard", s]);
+        }
+        let o = dynid(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let files = |out: &Path| {
+        let mut v: Vec<(String, serde_json::Value)> = Vec::new();
+        for subject in std::fs::read_dir(out).unwrap() {
+            for f in std::fs::read_dir(subject.unwrap().path()).unwrap() {
+                let p = f.unwrap().path();
+                let rel = p.strip_prefix(out).unwrap().display().to_string();
+                v.push((rel, serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()));
+            }
+        }
+        v.sort_by(|a, b| a.0.cmp(&b.0));
+        v
+    };
+    let (full, sharded) = (dir.join("full"), dir.join("sharded"));
+    let out = run(&full, None);
+    assert!(out.contains("4 rows in shard 1/1, 0 already done, 4 to run"), "{out}");
+    let a = run(&sharded, Some("1/2"));
+    assert!(a.contains("2 rows in shard 1/2"), "{a}");
+    run(&sharded, Some("2/2"));
+    let (f, s) = (files(&full), files(&sharded));
+    assert_eq!(f.len(), 4);
+    assert_eq!(f, s, "the union of the shards differs from the full run");
+    // A rerun skips what is finished.
+    let again = run(&full, None);
+    assert!(again.contains("4 already done, 0 to run"), "{again}");
+    // Bad shards are usage errors.
+    let o = dynid(&["batch", "--db", "x", "--model", "y", "--manifest", "z", "--out", "w", "--shard", "3/2"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("1 ≤ I ≤ N"));
+}

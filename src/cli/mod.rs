@@ -1,3 +1,4 @@
+pub mod batch;
 pub mod c3d;
 pub mod demo;
 pub mod imu;
