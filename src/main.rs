@@ -90,6 +90,11 @@ enum Command {
         after_help = "The manifest lists `subject, path[, series, wrench]`. Finished rows are skipped on a rerun; --shard I/N runs every N-th row (see README for a Slurm job array).\n\nExamples:\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results --shard 2/8"
     )]
     Batch(cli::batch::BatchArgs),
+    /// The report's method for one new subject: force plates (C3D or CSV) → recognition → identification.
+    #[command(
+        after_help = "Examples:\n  dynid pipeline --db s1.db --model lab_s1/S1.urdf --plates trial.c3d --subject-mass 68 --subject-height 1.72 --out subject1\n  dynid pipeline --db s1.db --model lab_s1/S1.urdf --plates lab_s2/S2/taisou1/rep01/M3/wrench.csv --series taisou1 --out s2_m3"
+    )]
+    Pipeline(cli::pipeline::PipelineArgs),
     /// Evaluations that reproduce the report's tables.
     #[command(subcommand)]
     Eval(cli::recognition::EvalCommand),
@@ -620,6 +625,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Eval(cmd) => cli::recognition::eval_command(cmd)?,
         Command::C3d(cmd) => cli::c3d::c3d_command(cmd)?,
         Command::Batch(args) => cli::batch::batch_command(&args)?,
+        Command::Pipeline(args) => cli::pipeline::pipeline_command(&args)?,
         Command::Imu(cmd) => cli::imu::imu_command(cmd)?,
         Command::Reconstruct { model, params, trajectory, read, out } => {
             reconstruct_command(&model, &params, &trajectory, &read, &out)?

@@ -55,3 +55,63 @@ fn a_file_that_is_not_c3d_is_an_error_naming_it() {
     assert!(e.contains(bad.file_name().unwrap().to_str().unwrap()), "{e}");
     let _ = std::fs::remove_file(&bad);
 }
+
+#[test]
+fn ground_wrench_of_written_plates_is_minus_the_sum_about_the_lab_origin() {
+    use dynid::io::c3d::{C3d, C3dWrite, Processor, WrenchOptions, WritePlate, to_c3d_bytes};
+    // Two plates with their axes along the lab's (corner 1 in +x +y, then around), sensors 40 mm below the
+    // surface centres.
+    let plate = |cx: f64, cy: f64, seed: f64| {
+        let (a, b) = (0.25, 0.3);
+        WritePlate {
+            corners: [[cx + a, cy + b, 0.0], [cx - a, cy + b, 0.0], [cx - a, cy - b, 0.0], [cx + a, cy - b, 0.0]],
+            origin: [0.0, 0.0, -0.04],
+            wrench: (0..50)
+                .map(|i| {
+                    let t = i as f64 * 0.1 + seed;
+                    [10.0 * t.sin(), 5.0 * t.cos(), 400.0 + 50.0 * t.sin(), 3.0 * t.cos(), -4.0 * t.sin(), 0.5 * t]
+                })
+                .collect(),
+        }
+    };
+    let plates = vec![plate(0.3, 0.1, 0.0), plate(-0.3, 0.2, 1.0)];
+    let w = C3dWrite {
+        point_rate_hz: 100.0,
+        analog_samples_per_frame: 5,
+        frames: 10,
+        point_labels: vec![],
+        points: vec![],
+        analog_labels: vec![],
+        analog_units: vec![],
+        analog: vec![],
+        plates: plates.clone(),
+        processor: Processor::Intel,
+    };
+    let c = C3d::parse(&to_c3d_bytes(&w).unwrap(), "written.c3d").unwrap();
+    let g = c.ground_wrench(&WrenchOptions::default()).unwrap();
+    assert_eq!(g.len(), 50);
+    for i in 0..50 {
+        let mut expected = [0.0; 6];
+        for p in &plates {
+            let centre = [(p.corners[0][0] + p.corners[2][0]) / 2.0, (p.corners[0][1] + p.corners[2][1]) / 2.0, 0.0];
+            let s = [centre[0] - p.origin[0], centre[1] - p.origin[1], centre[2] - p.origin[2]];
+            let f = [p.wrench[i][0], p.wrench[i][1], p.wrench[i][2]];
+            let m = [p.wrench[i][3], p.wrench[i][4], p.wrench[i][5]];
+            let sxf = [s[1] * f[2] - s[2] * f[1], s[2] * f[0] - s[0] * f[2], s[0] * f[1] - s[1] * f[0]];
+            for j in 0..3 {
+                expected[j] -= f[j];
+                expected[3 + j] -= m[j] + sxf[j];
+            }
+        }
+        for j in 0..6 {
+            // The writer stores plate channels as f32 (moments in N·mm).
+            assert!(
+                (g.values[i][j] - expected[j]).abs() < 1e-3 * (1.0 + expected[j].abs()),
+                "sample {i} channel {j}: {} vs {}",
+                g.values[i][j],
+                expected[j]
+            );
+        }
+    }
+    assert!((g.time[1] - g.time[0] - 1.0 / 500.0).abs() < 1e-12);
+}

@@ -400,3 +400,43 @@ fn batch_shards_union_equals_one_full_run_and_reruns_skip_finished_rows() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("1 ≤ I ≤ N"));
 }
+
+#[test]
+fn the_pipeline_recognises_and_identifies_one_new_subject() {
+    let (s1, s3) = labs();
+    let _ = s1_db();
+    let out = s3.join("pipeline");
+    let plates = s3.join("S3/warmup/rep01/M1/wrench.csv");
+    let (db, model) = (s1.join("s1.db"), s1.join("S1.urdf"));
+    let mut args = vec!["pipeline", "--db", db.to_str().unwrap(), "--model", model.to_str().unwrap()];
+    args.extend(["--plates", plates.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = dynid(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["recognition.json", "identification.json", "wrench_measured.csv", "wrench_reconstructed.csv"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let id: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("identification.json")).unwrap()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s3.join("truth.json")).unwrap()).unwrap();
+    let (mass, identified) = (truth["subject"]["mass_kg"].as_f64().unwrap(), id["total_mass"].as_f64().unwrap());
+    assert!((identified - mass).abs() < 0.05 * mass, "{identified} vs {mass}");
+    // The measured and reconstructed wrenches share their time axis.
+    let times = |f: &str| -> Vec<String> {
+        std::fs::read_to_string(out.join(f))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(times("wrench_measured.csv"), times("wrench_reconstructed.csv"));
+    // A plates file without the wrench columns is refused with its name.
+    let bad = s3.join("pipeline_bad.csv");
+    std::fs::write(&bad, "time,fz\n0,1\n0.01,2\n").unwrap();
+    let mut args = vec!["pipeline", "--db", db.to_str().unwrap(), "--model", model.to_str().unwrap()];
+    args.extend(["--plates", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = dynid(&args);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("pipeline_bad.csv"), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -845,3 +845,41 @@ fn collect_events(h: &Header, p: &Parameters) -> Vec<Event> {
     }
     out
 }
+
+impl C3d {
+    /// The total ground-on-body wrench of all plates at every analog sample, lab frame, moments about the lab
+    /// origin — the convention of dynid's wrench CSV and of identification (README, "Interchange formats"):
+    /// `F = −Σ_k F_k`, `M = −Σ_k (M_k + c_k × F_k)`, with `F_k`, `M_k` what plate k measures (the subject on
+    /// the plate) about its reference point `c_k`. Times are [`C3d::analog_times`]. The lab frame is taken as
+    /// dynid's world frame: check that the file's lab z axis points up.
+    ///
+    /// # Errors
+    /// Those of [`C3d::plate_wrenches_with`]; [`crate::Error::C3d`] when the file has no force plate.
+    pub fn ground_wrench(&self, options: &WrenchOptions) -> Result<crate::io::csv::WrenchSeries> {
+        let plates = self.plate_wrenches_with(options)?;
+        if plates.is_empty() {
+            return Err(crate::Error::C3d {
+                file: self.name.clone(),
+                section: "parameters".into(),
+                field: "FORCE_PLATFORM:USED".into(),
+                message: "the file describes no force plate, so it holds no ground wrench".into(),
+            });
+        }
+        let time = self.analog_times();
+        let values = (0..time.len())
+            .map(|i| {
+                let mut w = [0.0; 6];
+                for p in &plates {
+                    let (f, m, c) = (p.force[i], p.moment[i], p.reference_point);
+                    let cxf = [c[1] * f[2] - c[2] * f[1], c[2] * f[0] - c[0] * f[2], c[0] * f[1] - c[1] * f[0]];
+                    for j in 0..3 {
+                        w[j] -= f[j];
+                        w[3 + j] -= m[j] + cxf[j];
+                    }
+                }
+                w
+            })
+            .collect();
+        Ok(crate::io::csv::WrenchSeries { time, values })
+    }
+}

@@ -1,0 +1,161 @@
+//! `dynid pipeline`: the report's method for one new subject — force plates (C3D or CSV) → recognition against
+//! a motion database → identification with the closest repetition's regressor → results directory.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use dynid::compute::Backend;
+use dynid::dynamics::ParameterLayout;
+use dynid::dynamics::identify::{IdentifyOptions, Method};
+use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial, predict_wrench};
+use dynid::io::csv::{self, WrenchSeries};
+use dynid::recognition::database::Database;
+use dynid::recognition::identify::align_for_identification;
+use dynid::recognition::recognize::{Matching, Query, RecognizeOptions, recognize};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// The channels of a wrench database (the total ground-on-body wrench, as `dynid sim lab` and C3D give it).
+const WRENCH_CHANNELS: [&str; 6] = ["fx", "fy", "fz", "mx", "my", "mz"];
+
+#[derive(Args)]
+pub struct PipelineArgs {
+    /// The motion database (built with `db build --model`).
+    #[arg(long)]
+    db: PathBuf,
+    /// The new subject's force plates: a C3D file (all plates summed into the ground-on-body wrench about the lab
+    /// origin; the lab z axis must point up) or a wrench CSV (`time, fx, fy, fz, mx, my, mz`).
+    #[arg(long)]
+    plates: PathBuf,
+    /// The model of the database's trajectories (as given to `db build --model`).
+    #[arg(long)]
+    model: String,
+    /// Attach the URDF's root link to the world by a free-flyer joint.
+    #[arg(long)]
+    floating_base: bool,
+    /// The subject's mass, kg: with --subject-height, identification is regularised toward
+    /// builtin:human scaled to them (method `prior`); without, plain least squares (the report's ΦB = YB1⁺F).
+    #[arg(long, requires = "subject_height")]
+    subject_mass: Option<f64>,
+    /// The subject's height, m.
+    #[arg(long, requires = "subject_mass")]
+    subject_height: Option<f64>,
+    /// Compare only with the motions of this series.
+    #[arg(long)]
+    series: Option<String>,
+    /// The ε threshold.
+    #[arg(long, default_value_t = 0.05)]
+    eps: f32,
+    /// Elastic matching with this band (fraction of a motion's length).
+    #[arg(long)]
+    elastic: Option<f64>,
+    /// Output directory (recognition.json, identification.json, wrench_measured.csv, wrench_reconstructed.csv).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
+    let db = Database::open(&args.db)?;
+    if db.channels() != WRENCH_CHANNELS {
+        bail!(
+            "{}: the database's channels are {}; the pipeline needs a wrench database ({})",
+            args.db.display(),
+            db.channels().join(", "),
+            WRENCH_CHANNELS.join(", ")
+        );
+    }
+    let model = dynid::model::Model::load(
+        &args.model,
+        &dynid::model::UrdfOptions { floating_base: args.floating_base, ..Default::default() },
+    )?;
+    if let Some(info) = db.model()
+        && info.fingerprint != dynid::model::fingerprint(&model)
+    {
+        bail!("--model {} is not the model the database was built for ({})", args.model, info.name);
+    }
+    let is_c3d = args.plates.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d"));
+    let wrench: WrenchSeries = if is_c3d {
+        dynid::io::c3d::C3d::read(&args.plates)?.ground_wrench(&Default::default())?
+    } else {
+        csv::read_wrench(&args.plates, &csv::WrenchReadOptions { ignore_extra_columns: true })?
+    };
+    if wrench.len() < 2 {
+        bail!("{}: fewer than two wrench samples", args.plates.display());
+    }
+    let n = wrench.len();
+    let rate = (n - 1) as f64 / (wrench.time[n - 1] - wrench.time[0]);
+    let data = nalgebra::DMatrix::from_fn(n, 6, |i, c| wrench.values[i][c]);
+    let query = Query { source: args.plates.display().to_string(), data, sample_rate_hz: rate, exclude: None };
+    let matching = match args.elastic {
+        Some(f) => Matching::Elastic { band_fraction: f },
+        None => Matching::Plain,
+    };
+    let options = RecognizeOptions { eps: args.eps, weights: None, matching };
+    let r = recognize(&db, &Backend::cpu(), &[query], args.series.as_deref(), &options)?.remove(0);
+    let best = r.best().context("no candidate motion")?;
+    let rep = &db.motion(best.motion).repetitions[best.best_repetition];
+    println!(
+        "recognised {} / {} ({:.1} %), closest repetition: subject {} repetition {} ({})",
+        best.series, best.name, best.criterion, rep.subject, rep.repetition, rep.source
+    );
+
+    let aligned = align_for_identification(&db, best, &model, &Default::default(), &wrench, wrench.time[0])?;
+    let layout = ParameterLayout::new(&model)?;
+    let (method, prior) = match (args.subject_mass, args.subject_height) {
+        (Some(mass), Some(height)) => {
+            let spec = format!("builtin:human:mass={mass},height={height}");
+            let p = dynid::model::Model::load(&spec, &Default::default())?;
+            let pl = ParameterLayout::new(&p)?;
+            if pl.body_names != layout.body_names {
+                bail!("{spec}'s bodies differ from those of --model {}: no prior in its layout", args.model);
+            }
+            (Method::Prior, Some(pl.model_parameters(&p)))
+        }
+        _ => (Method::Ols, None),
+    };
+    let trial_options =
+        TrialOptions { identify: IdentifyOptions { method, prior, ..Default::default() }, ..Default::default() };
+    let name = args.plates.display().to_string();
+    let result = identify_trial(
+        &model,
+        &Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench },
+        &[],
+        &trial_options,
+    )?;
+    let id = &result.identification;
+    let predicted = predict_wrench(
+        &model,
+        &aligned.trajectory.trajectory,
+        &id.base_columns,
+        &id.base_values,
+        &trial_options.gravity,
+    )?;
+
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let recognition = json!({
+        "query": r.query,
+        "recognised": {"series": best.series, "motion": best.name, "criterion_percent": best.criterion},
+        "closest_repetition": {"subject": rep.subject, "repetition": rep.repetition, "source": rep.source},
+        "query_window_s": [aligned.query_window_s.0, aligned.query_window_s.1],
+        "repetition_window_s": [aligned.repetition_window_s.0, aligned.repetition_window_s.1],
+        "ranking": r.ranking.iter().map(|s| json!({"series": s.series, "motion": s.name, "criterion_percent": s.criterion, "best_repetition": s.best_repetition})).collect::<Vec<_>>(),
+    });
+    let mut identification = id.to_json(&model, &result.layout);
+    identification["prior"] = json!(
+        args.subject_mass.map(|m| format!("builtin:human:mass={m},height={}", args.subject_height.unwrap_or(f64::NAN)))
+    );
+    let write = |name: &str, text: String| dynid::io::write_atomic(&args.out.join(name), text.as_bytes());
+    write("recognition.json", serde_json::to_string_pretty(&recognition)?)?;
+    write("identification.json", serde_json::to_string_pretty(&identification)?)?;
+    write("wrench_measured.csv", csv::wrench_to_csv(&aligned.wrench)?)?;
+    write("wrench_reconstructed.csv", csv::wrench_to_csv(&predicted)?)?;
+    println!(
+        "identified {} base parameters ({}, {} samples): {:.1} % with σ ≤ 10 %, total mass {}; results in {}",
+        id.base_values.len(),
+        method.name(),
+        id.samples,
+        id.identified_percent,
+        id.total_mass.map_or("not identifiable".to_string(), |m| format!("{m:.2} kg")),
+        args.out.display()
+    );
+    Ok(())
+}
