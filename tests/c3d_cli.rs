@@ -1,4 +1,5 @@
 //! `dynid c3d info` and `dynid c3d plates` on a shared sample file, and a bad file.
+#![allow(clippy::needless_range_loop)]
 
 use std::path::PathBuf;
 use std::process::Command;
