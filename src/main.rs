@@ -151,6 +151,9 @@ enum SimCommand {
         /// Without IMUs.
         #[arg(long)]
         no_imu: bool,
+        /// Also write each motion's plates as plates.c3d (TYPE-2 plates, the readings of plates.csv).
+        #[arg(long)]
+        c3d: bool,
         #[arg(long)]
         out: PathBuf,
     },
@@ -566,6 +569,7 @@ fn run(cli: Cli) -> Result<()> {
             repetitions,
             seed,
             no_imu,
+            c3d,
             out,
         }) => {
             use dynid::sim::subject::{Experience, SubjectProfile};
@@ -598,6 +602,7 @@ fn run(cli: Cli) -> Result<()> {
             if no_imu {
                 config.imu_errors = None;
             }
+            config.write_c3d = c3d;
             let total = config.series.len() * config.repetitions;
             let bar = indicatif::ProgressBar::new(total as u64);
             bar.set_style(

@@ -116,3 +116,59 @@ fn ground_wrench_of_written_plates_is_minus_the_sum_about_the_lab_origin() {
     }
     assert!((g.time[1] - g.time[0] - 1.0 / 500.0).abs() < 1e-12);
 }
+
+#[test]
+fn synthetic_plates_exported_to_c3d_give_back_the_labs_ground_wrench() {
+    use dynid::io::c3d::{C3d, WrenchOptions};
+    let dir = std::env::temp_dir().join(format!("dynid-c3d-lab-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = dynid(&[
+        "sim",
+        "lab",
+        "--series",
+        "warmup",
+        "--subject",
+        "S3",
+        "--repetitions",
+        "1",
+        "--no-imu",
+        "--c3d",
+        "--seed",
+        "4",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let motion = dir.join("S3/warmup/rep01/M2");
+    let c = C3d::read(motion.join("plates.c3d")).unwrap();
+    let g = c.ground_wrench(&WrenchOptions::default()).unwrap();
+    let plates_start: f64 = std::fs::read_to_string(motion.join("plates.csv"))
+        .unwrap()
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let wrench = dynid::io::csv::read_wrench(&motion.join("wrench.csv"), &Default::default()).unwrap();
+    let mut compared = 0;
+    for (t, w) in wrench.time.iter().zip(&wrench.values) {
+        let j = ((t - plates_start) * 1000.0).round() as usize;
+        if j >= g.len() {
+            continue;
+        }
+        for k in 0..6 {
+            assert!(
+                (g.values[j][k] - w[k]).abs() < 2e-3 * (1.0 + w[k].abs()),
+                "t {t} channel {k}: C3D {} vs lab {}",
+                g.values[j][k],
+                w[k]
+            );
+        }
+        compared += 1;
+    }
+    assert!(compared > 500, "{compared}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

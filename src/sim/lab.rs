@@ -10,6 +10,7 @@
 //! OUT/<subject>.urdf                    the subject's true model (builtin:human with its deviated inertias)
 //! OUT/<subject>/<series>/rep<NN>/M<k>/  one entry per cut motion:
 //!     plates.csv    1 kHz, time + plate{1,2}_{fx..mz} (foot on plate, plate frame) + plate{1,2}_cop{x,y,z}
+//!     plates.c3d    with `write_c3d`: the same readings as TYPE-2 plates (no points; time 0 = the cut's start)
 //!     wrench.csv    200 Hz, total ground-on-body wrench from the plates, world frame, about the origin
 //!     mocap.csv     200 Hz, trajectory CSV positions (joint angles, base pose) with measurement noise
 //!     truth.csv     200 Hz, the true trajectory (positions, velocities, accelerations; trajectory CSV)
@@ -53,6 +54,8 @@ pub struct LabConfig {
     pub mocap_base_noise_m: f64,
     /// `None`: no IMUs.
     pub imu_errors: Option<ImuErrors>,
+    /// Also write each motion's plates as `plates.c3d` (TYPE-2 plates, the same readings as `plates.csv`).
+    pub write_c3d: bool,
 }
 
 impl LabConfig {
@@ -73,6 +76,7 @@ impl LabConfig {
             mocap_joint_noise_rad: 0.2f64.to_radians(),
             mocap_base_noise_m: 0.5e-3,
             imu_errors: Some(ImuErrors::consumer()),
+            write_c3d: false,
         }
     }
 }
@@ -234,6 +238,10 @@ pub fn record_lab(
             std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
             let pw = plate_window(&recording, cut0, cut1);
             write_plates_csv(&dir.join("plates.csv"), &pw)?;
+            if config.write_c3d {
+                let c3d = crate::sim::plates::plates_to_c3d(&plates, &pw, config.plate_rate_hz)?;
+                crate::io::c3d::write_c3d(&dir.join("plates.c3d"), &c3d)?;
+            }
             let mw = window(&mocap, cut0, cut1);
             // The wrench seen by the plates at the mocap samples, moved to the world frame (ground on body).
             let wrench = WrenchSeries {

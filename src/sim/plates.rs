@@ -984,6 +984,51 @@ pub fn plates_to_csv(rec: &PlateRecording) -> Result<String> {
     Ok(out)
 }
 
+/// The plates and their readings as a C3D file's content (TYPE-2 plates, no points): corners and the
+/// sensor-to-surface vector from the geometry, channels = each plate's reading (foot on plate, plate axes,
+/// moment about the plate origin), exactly what a lab's plates would store. The analog rate is `rate_hz`,
+/// written as 100 point frames per second with `rate_hz / 100` analog samples each; the readings are truncated
+/// to whole frames. The C3D clock starts at the recording's first sample.
+///
+/// # Errors
+/// A rate that is not a whole multiple of 100 Hz (up to 65,500 Hz), or fewer samples than one frame.
+pub fn plates_to_c3d(
+    plates: &[PlateGeometry; 2],
+    rec: &PlateRecording,
+    rate_hz: f64,
+) -> Result<crate::io::c3d::C3dWrite> {
+    let per_frame = (rate_hz / 100.0).round();
+    if !(per_frame >= 1.0 && per_frame <= 655.0 && (per_frame * 100.0 - rate_hz).abs() < 1e-9) {
+        return Err(Error::invalid("plates to C3D", format!("the rate {rate_hz} Hz must be a multiple of 100 Hz")));
+    }
+    let per_frame = per_frame as usize;
+    let frames = rec.len() / per_frame;
+    if frames == 0 {
+        return Err(Error::invalid("plates to C3D", format!("{} samples are fewer than one frame", rec.len())));
+    }
+    let n = frames * per_frame;
+    Ok(crate::io::c3d::C3dWrite {
+        point_rate_hz: 100.0,
+        analog_samples_per_frame: per_frame as u16,
+        frames,
+        point_labels: Vec::new(),
+        points: Vec::new(),
+        analog_labels: Vec::new(),
+        analog_units: Vec::new(),
+        analog: Vec::new(),
+        plates: plates
+            .iter()
+            .zip(&rec.plates)
+            .map(|(p, readings)| crate::io::c3d::WritePlate {
+                corners: p.corners.map(|c| [c.x, c.y, c.z]),
+                origin: [p.surface_centre.x, p.surface_centre.y, p.surface_centre.z],
+                wrench: readings[..n].to_vec(),
+            })
+            .collect(),
+        processor: crate::io::c3d::Processor::Intel,
+    })
+}
+
 /// Writes [`plates_to_csv`] to `path` atomically.
 pub fn write_plates_csv(path: &Path, rec: &PlateRecording) -> Result<()> {
     crate::io::write_atomic(path, plates_to_csv(rec)?.as_bytes())
