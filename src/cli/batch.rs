@@ -162,15 +162,7 @@ pub fn batch_command(args: &BatchArgs) -> Result<()> {
         None => (0, 1),
     };
     let db = Database::open(&args.db)?;
-    let model = dynid::model::Model::load(
-        &args.model,
-        &dynid::model::UrdfOptions { floating_base: args.floating_base, ..Default::default() },
-    )?;
-    if let Some(info) = db.model()
-        && info.fingerprint != dynid::model::fingerprint(&model)
-    {
-        bail!("--model {} is not the model the database was built for ({})", args.model, info.name);
-    }
+    let model = super::database_model(&db, &args.model, args.floating_base)?;
     let backend = match args.backend.clone().or_else(|| std::env::var(dynid::compute::BACKEND_ENV).ok()).as_deref() {
         None | Some("auto") | Some("") => Backend::cpu(),
         Some(n) => Backend::from_name(n)?,

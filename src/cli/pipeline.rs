@@ -63,15 +63,7 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
             WRENCH_CHANNELS.join(", ")
         );
     }
-    let model = dynid::model::Model::load(
-        &args.model,
-        &dynid::model::UrdfOptions { floating_base: args.floating_base, ..Default::default() },
-    )?;
-    if let Some(info) = db.model()
-        && info.fingerprint != dynid::model::fingerprint(&model)
-    {
-        bail!("--model {} is not the model the database was built for ({})", args.model, info.name);
-    }
+    let model = super::database_model(&db, &args.model, args.floating_base)?;
     let is_c3d = args.plates.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d"));
     let wrench: WrenchSeries = if is_c3d {
         dynid::io::c3d::C3d::read(&args.plates)?.ground_wrench(&Default::default())?
