@@ -240,7 +240,7 @@ pub fn record_lab(
             write_plates_csv(&dir.join("plates.csv"), &pw)?;
             if config.write_c3d {
                 let c3d = crate::sim::plates::plates_to_c3d(&plates, &pw, config.plate_rate_hz)?;
-                crate::io::c3d::write_c3d(&dir.join("plates.c3d"), &c3d)?;
+                crate::io::c3d::write_c3d(dir.join("plates.c3d"), &c3d)?;
             }
             let mw = window(&mocap, cut0, cut1);
             // The wrench seen by the plates at the mocap samples, moved to the world frame (ground on body).

@@ -998,7 +998,7 @@ pub fn plates_to_c3d(
     rate_hz: f64,
 ) -> Result<crate::io::c3d::C3dWrite> {
     let per_frame = (rate_hz / 100.0).round();
-    if !(per_frame >= 1.0 && per_frame <= 655.0 && (per_frame * 100.0 - rate_hz).abs() < 1e-9) {
+    if !((1.0..=655.0).contains(&per_frame) && (per_frame * 100.0 - rate_hz).abs() < 1e-9) {
         return Err(Error::invalid("plates to C3D", format!("the rate {rate_hz} Hz must be a multiple of 100 Hz")));
     }
     let per_frame = per_frame as usize;
