@@ -163,5 +163,56 @@ fn bench_criteria(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_criteria);
+/// The GPU twin through resident blocks (`CriteriaBlocks`: the database uploaded once, upload timed apart), at
+/// the report's size and at 100,000 repetitions, beside the CPU in the same run. Runs only with
+/// `DYNID_BENCH_GPU=1` and an adapter: on llvmpipe (CI's software Vulkan) the figures measure the CPU again and
+/// say nothing about a GPU. Every timed call waits for the queue (the counts are read back).
+fn bench_criteria_gpu(c: &mut Criterion) {
+    if std::env::var("DYNID_BENCH_GPU").as_deref() != Ok("1") {
+        eprintln!("criteria_gpu: skipped (set DYNID_BENCH_GPU=1 to run it)");
+        return;
+    }
+    let gpu = match Backend::gpu() {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("criteria_gpu: skipped: {e}");
+            return;
+        }
+    };
+    eprintln!("{}", gpu.describe());
+    let queries = random(BATCH * REP_LEN, 17);
+    for (name, n_reps) in [("report_702", MOTIONS * REPS_PER_MOTION), ("large_100000", LARGE_REPS)] {
+        let block = random(n_reps * REP_LEN, 5);
+        for backend in [Backend::cpu(), gpu.clone()] {
+            let started = Instant::now();
+            let blocks =
+                dynid::compute::CriteriaBlocks::new(&backend, CHANNELS, vec![(&block, n_reps, LEN)]).expect("upload");
+            let upload = started.elapsed().as_secs_f64();
+            let mut group = c.benchmark_group(format!("criteria_{}_{name}", backend.name()));
+            group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
+            for n_queries in [1, BATCH] {
+                let run = || {
+                    black_box(blocks.counts(0, &queries[..n_queries * REP_LEN], n_queries, EPS).expect("counts"));
+                };
+                group.throughput(Throughput::Elements((n_queries * n_reps * REP_LEN) as u64));
+                group.bench_function(format!("queries_{n_queries}"), |b| b.iter(run));
+                summary(
+                    &format!("{} {name}, {n_queries} queries", backend.name()),
+                    median_seconds(3, run),
+                    n_queries,
+                    n_reps,
+                );
+            }
+            group.finish();
+            eprintln!(
+                "SUMMARY {} {name}: upload {:.3} s ({} bytes on the device)",
+                backend.name(),
+                upload,
+                blocks.device_bytes()
+            );
+        }
+    }
+}
+
+criterion_group!(benches, bench_criteria, bench_criteria_gpu);
 criterion_main!(benches);

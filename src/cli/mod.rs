@@ -14,8 +14,7 @@ pub fn database_model(
     spec: &str,
     floating_base: bool,
 ) -> anyhow::Result<dynid::model::Model> {
-    let model =
-        dynid::model::Model::load(spec, &dynid::model::UrdfOptions { floating_base, ..Default::default() })?;
+    let model = dynid::model::Model::load(spec, &dynid::model::UrdfOptions { floating_base, ..Default::default() })?;
     if let Some(info) = db.model()
         && info.fingerprint != dynid::model::fingerprint(&model)
     {
