@@ -29,6 +29,12 @@ pub use self_check::{SelfCheck, self_check};
 use crate::{Error, Result};
 use std::sync::Arc;
 
+/// The number of threads dynid's CPU work uses (`std::thread::available_parallelism`, read once per process: on
+/// Linux each call of it reads the cgroup quota files, ~40 µs).
+pub fn available_threads() -> usize {
+    cpu::available_threads()
+}
+
 /// Name of the environment variable read by [`Backend::auto`]: `cpu`, `gpu` or `auto`.
 pub const BACKEND_ENV: &str = "DYNID_BACKEND";
 

@@ -254,5 +254,5 @@ pub(crate) fn sample_error(e: Error, i: usize, t: f64) -> Error {
 
 /// Number of threads to use by default: the available parallelism.
 pub fn default_threads() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    crate::compute::available_threads()
 }

@@ -823,7 +823,7 @@ pub fn ik_batch(
         });
     }
     check_options(options)?;
-    let threads = std::thread::available_parallelism().map_or(1, usize::from).clamp(1, inputs.len().max(1));
+    let threads = crate::compute::available_threads().clamp(1, inputs.len().max(1));
     let block = inputs.len().div_ceil(threads).max(1);
     let mut results: Vec<Option<Result<IkOutput>>> = (0..inputs.len()).map(|_| None).collect();
     std::thread::scope(|s| {

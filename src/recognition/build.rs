@@ -184,7 +184,7 @@ pub fn build_database(
         None => first.sample_rate()?,
     };
     // Read every recording (threads over contiguous ranges), keeping manifest order.
-    let threads = std::thread::available_parallelism().map_or(1, usize::from).min(entries.len());
+    let threads = crate::compute::available_threads().min(entries.len());
     let chunk = entries.len().div_ceil(threads);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let recordings: Vec<Result<(DMatrix<f64>, f64, f64)>> = std::thread::scope(|scope| {

@@ -54,7 +54,7 @@ pub fn elastic_counts(
     if n_queries == 0 {
         return Ok(counts);
     }
-    let threads = std::thread::available_parallelism().map_or(1, usize::from).min(n_reps);
+    let threads = crate::compute::available_threads().min(n_reps);
     let reps_per_thread = n_reps.div_ceil(threads);
     // Each thread owns a range of repetitions and writes `[query][rep][channel]` entries of its range only; the
     // results are gathered afterwards.

@@ -33,7 +33,7 @@ pub fn labelled_queries(
     lab_file: &str,
     leave_one_out: bool,
 ) -> Result<Vec<LabelledQuery>> {
-    let threads = std::thread::available_parallelism().map_or(1, usize::from).min(entries.len().max(1));
+    let threads = crate::compute::available_threads().min(entries.len().max(1));
     let chunk = entries.len().div_ceil(threads).max(1);
     let read: Vec<Result<LabelledQuery>> = std::thread::scope(|scope| {
         let handles: Vec<_> = entries

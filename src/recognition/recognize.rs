@@ -171,7 +171,7 @@ pub fn prepare_queries(db: &Database, queries: &[Query], series: Option<&str>) -
             format!("`{}` is not in the database (series: {})", series.unwrap_or(""), known.join(", ")),
         ));
     }
-    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let threads = crate::compute::available_threads();
     let mut blocks = Vec::with_capacity(motions.len());
     let mut windows_s = Vec::with_capacity(motions.len());
     for &k in &motions {

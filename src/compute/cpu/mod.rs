@@ -9,9 +9,12 @@ pub(crate) mod row_reduce;
 /// Below this many elements per thread, spawning costs more than it saves.
 pub(crate) const MIN_ELEMENTS_PER_THREAD: usize = 1 << 16;
 
-/// Threads the CPU backend uses: `std::thread::available_parallelism`, or 1 when unknown.
+/// Threads the CPU backend uses: `std::thread::available_parallelism`, or 1 when unknown. Read once per process:
+/// on Linux each query of `available_parallelism` reads the cgroup quota files, which cost ~40 µs — as much as a
+/// whole report-sized criteria call.
 pub(crate) fn available_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, usize::from)
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, usize::from))
 }
 
 /// Rows per block when `rows` rows of `cols` elements are shared by at most `threads` threads, keeping at least
