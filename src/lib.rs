@@ -18,6 +18,7 @@
 //! - [`model`]: kinematic trees (MDH tables, URDF, built-ins), forward kinematics, Jacobians, pseudo-inverses.
 //! - [`linalg`]: SVD (one-sided Jacobi), pseudo-inverse, damped least squares.
 //! - [`compute`]: the CPU / GPU [`compute::Backend`] and the data-parallel kernels with their CPU twins.
+//! - [`report`]: result directories with JSON, CSV, SVG and PNG plots and an `index.html`.
 
 // `!(x > 0.0)` is how inputs are checked throughout: it is also true for NaN, which must be rejected.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -32,6 +33,7 @@ pub mod io;
 pub mod linalg;
 pub mod model;
 pub mod recognition;
+pub mod report;
 pub mod signal;
 pub mod sim;
 

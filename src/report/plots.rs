@@ -1,0 +1,568 @@
+//! The report's figures, each drawn once for any plotters backend and rendered to `stem.svg` and `stem.png`.
+
+use super::{ClosestRepetition, JointAngles, WrenchComparison};
+use crate::dynamics::identify::{Class, Identification};
+use crate::recognition::recognize::Recognition;
+use crate::{Error, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Pixel size of every figure (the SVG's user units are the same pixels).
+pub const FIGURE_SIZE: (u32, u32) = (1000, 600);
+
+/// The font family every text uses; [`register_font`] maps it to the bundled DejaVu Sans.
+const FONT: &str = "sans-serif";
+
+/// DejaVu Sans (Bitstream Vera licence, `assets/fonts/LICENSE-DejaVu.txt`): PNG text needs no system fonts.
+static DEJAVU_SANS: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Registers the bundled font with plotters (once per process).
+fn register_font() -> Result<()> {
+    static REGISTERED: std::sync::OnceLock<std::result::Result<(), String>> = std::sync::OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic, FontStyle::Oblique] {
+                plotters::style::register_font(FONT, style, DEJAVU_SANS)
+                    .map_err(|_| "the bundled DejaVu Sans font cannot be parsed".to_string())?;
+            }
+            Ok(())
+        })
+        .clone()
+        .map_err(|m| Error::invalid("report font", m))
+}
+
+type DrawResult<DB> = std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// One figure, drawable on any backend.
+pub(super) trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
+}
+
+fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::invalid(format!("report plot {}", path.display()), e.to_string())
+}
+
+/// Renders `figure` to `stem.svg` and `stem.png`, each written to a temporary file first and renamed, so
+/// neither is ever left half-written. Returns the two paths.
+pub(super) fn render(figure: &impl Figure, stem: &Path) -> Result<[PathBuf; 2]> {
+    register_font()?;
+    let svg_path = stem.with_extension("svg");
+    let png_path = stem.with_extension("png");
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, FIGURE_SIZE).into_drawing_area();
+        figure.draw(&root).map_err(|e| plot_error(&svg_path, e))?;
+        root.present().map_err(|e| plot_error(&svg_path, e))?;
+    }
+    let name = png_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    // The bitmap backend picks its encoder from the extension, so the temporary file ends in `.png`.
+    let tmp = png_path.with_file_name(format!(".{name}.tmp{}.png", std::process::id()));
+    let png = (|| -> Result<()> {
+        let root = BitMapBackend::new(&tmp, FIGURE_SIZE).into_drawing_area();
+        figure.draw(&root).map_err(|e| plot_error(&png_path, e))?;
+        root.present().map_err(|e| plot_error(&png_path, e))?;
+        drop(root);
+        std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(|e| Error::io(&png_path, e))?;
+        std::fs::rename(&tmp, &png_path).map_err(|e| Error::io(&png_path, e))
+    })();
+    if png.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    png?;
+    crate::io::write_atomic(&svg_path, svg.as_bytes())?;
+    Ok([svg_path, png_path])
+}
+
+/// `[lo, hi]` of the finite values, widened by 5 % (and to a unit interval around a constant); `None` when
+/// no value is finite.
+fn finite_range(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) = values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if !(lo <= hi) {
+        return None;
+    }
+    if hi - lo < 1e-12 * hi.abs().max(1.0) {
+        return Some((lo - 0.5 * lo.abs().max(1.0), hi + 0.5 * hi.abs().max(1.0)));
+    }
+    let pad = 0.05 * (hi - lo);
+    Some((lo - pad, hi + pad))
+}
+
+const QUERY_COLOUR: RGBColor = RGBColor(31, 119, 180);
+const OTHER_COLOUR: RGBColor = RGBColor(255, 127, 14);
+const BEST_COLOUR: RGBColor = RGBColor(214, 39, 40);
+const GREY: RGBColor = RGBColor(110, 110, 110);
+
+fn class_colour(class: Class) -> RGBColor {
+    match class {
+        Class::Below5 => RGBColor(44, 160, 44),
+        Class::From5To10 => RGBColor(255, 127, 14),
+        Class::Above10 => RGBColor(214, 39, 40),
+        Class::Negligible => RGBColor(127, 127, 127),
+    }
+}
+
+fn class_legend(class: Class) -> &'static str {
+    match class {
+        Class::Below5 => "σ < 5 %",
+        Class::From5To10 => "5 % ≤ σ ≤ 10 %",
+        Class::Above10 => "σ > 10 %",
+        Class::Negligible => "negligible |value|",
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// 1. Criteria of every repetition (report Figures 16–19)
+// ---------------------------------------------------------------------------------------------------------------
+
+pub(super) struct CriteriaFigure<'a> {
+    pub recognition: &'a Recognition,
+}
+
+impl CriteriaFigure<'_> {
+    /// The candidates in database order (series stay grouped), with their finite criteria.
+    fn motions(&self) -> Vec<(&crate::recognition::recognize::MotionScore, Vec<(usize, f64)>)> {
+        let mut v: Vec<_> = self
+            .recognition
+            .ranking
+            .iter()
+            .map(|m| {
+                let finite: Vec<(usize, f64)> =
+                    m.per_repetition.iter().copied().enumerate().filter(|(_, c)| c.is_finite()).collect();
+                (m, finite)
+            })
+            .filter(|(_, f)| !f.is_empty())
+            .collect();
+        v.sort_by_key(|(m, _)| m.motion);
+        v
+    }
+
+    pub fn check(&self) -> Result<()> {
+        if self.motions().is_empty() {
+            return Err(Error::invalid(
+                format!("report of query {}", self.recognition.query),
+                "no candidate motion with a finite criterion to plot",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Figure for CriteriaFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let motions = self.motions();
+        let n = motions.len();
+        let recognised = self.recognition.best().map(|b| b.motion);
+        let labels: Vec<String> = motions.iter().map(|(m, _)| format!("{}/{}", m.series, m.name)).collect();
+        let rotate = n > 8 || labels.iter().map(|l| l.chars().count()).sum::<usize>() > 90;
+        let title = match self.recognition.best() {
+            Some(b) => format!(
+                "Criterion of every repetition — query {} → {}/{} ({:.1} %)",
+                self.recognition.query, b.series, b.name, b.criterion
+            ),
+            None => format!("Criterion of every repetition — query {}", self.recognition.query),
+        };
+        let (lo, hi) = finite_range(motions.iter().flat_map(|(_, f)| f.iter().map(|p| p.1))).unwrap_or((0.0, 100.0));
+        let (lo, hi) = ((lo - 2.0).max(0.0), (hi + 2.0).min(100.0).max(lo + 1.0));
+        let label_space = if rotate { 40 + 7 * labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) } else { 50 };
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 22))
+            .margin(15)
+            .x_label_area_size(label_space.min(220) as u32)
+            .y_label_area_size(70)
+            .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), lo..hi)?;
+        let label_of = |x: &f64| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n { labels[i as usize].clone() } else { String::new() }
+        };
+        let x_style = if rotate {
+            TextStyle::from((FONT, 14).into_font()).transform(FontTransform::Rotate90)
+        } else {
+            TextStyle::from((FONT, 14).into_font())
+        };
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n.max(1))
+            .x_label_formatter(&label_of)
+            .x_label_style(x_style)
+            .x_desc("candidate motion (series/motion)")
+            .y_desc("criterion (%)")
+            .axis_desc_style((FONT, 18))
+            .label_style((FONT, 14))
+            .draw()?;
+        if let Some(i) = motions.iter().position(|(m, _)| Some(m.motion) == recognised) {
+            let x = i as f64;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x - 0.45, lo), (x + 0.45, hi)],
+                    BEST_COLOUR.mix(0.12).filled(),
+                )))?
+                .label("recognised motion")
+                .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], BEST_COLOUR.mix(0.25).filled()));
+        }
+        let mut first = true;
+        for (i, (m, finite)) in motions.iter().enumerate() {
+            let spread = 0.6 / (m.per_repetition.len().max(2) - 1) as f64;
+            let x_of = |r: usize| {
+                i as f64
+                    + if m.per_repetition.len() > 1 { -0.3 + spread * r as f64 } else { 0.0 }
+            };
+            let s = chart.draw_series(
+                finite
+                    .iter()
+                    .filter(|(r, _)| *r != m.best_repetition)
+                    .map(|&(r, c)| Circle::new((x_of(r), c), 4, QUERY_COLOUR.mix(0.7).filled())),
+            )?;
+            if first {
+                s.label("repetition").legend(|(x, y)| Circle::new((x + 10, y), 4, QUERY_COLOUR.filled()));
+            }
+            let c = m.criterion;
+            if c.is_finite() {
+                let s = chart.draw_series(std::iter::once(TriangleMarker::new(
+                    (x_of(m.best_repetition), c),
+                    8,
+                    BEST_COLOUR.filled(),
+                )))?;
+                if first {
+                    s.label("best repetition of the motion")
+                        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 7, BEST_COLOUR.filled()));
+                }
+            }
+            first = false;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT, 15))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Shared: a grid of time-series subplots
+// ---------------------------------------------------------------------------------------------------------------
+
+/// One line of a subplot.
+struct Line<'a> {
+    label: &'a str,
+    colour: RGBColor,
+    dashed: bool,
+    points: Vec<(f64, f64)>,
+}
+
+/// Draws one subplot per `(title, y label, lines)` on a `cols`-wide grid below a title, with the legend in the
+/// first subplot.
+fn draw_grid<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    x_desc: &str,
+    cols: usize,
+    panels: &[(String, String, Vec<Line>)],
+) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let area = root.titled(title, (FONT, 22))?;
+    let rows = panels.len().div_ceil(cols);
+    let cells = area.split_evenly((rows, cols));
+    let (x0, x1) = finite_range(panels.iter().flat_map(|p| p.2.iter().flat_map(|l| l.points.iter().map(|q| q.0))))
+        .unwrap_or((0.0, 1.0));
+    for (k, (cell, (name, y_desc, lines))) in cells.iter().zip(panels).enumerate() {
+        let (y0, y1) =
+            finite_range(lines.iter().flat_map(|l| l.points.iter().map(|q| q.1))).unwrap_or((-1.0, 1.0));
+        let mut chart = ChartBuilder::on(cell)
+            .caption(name, (FONT, 16))
+            .margin(6)
+            .x_label_area_size(if k + cols >= panels.len() { 38 } else { 22 })
+            .y_label_area_size(62)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        let mut mesh = chart.configure_mesh();
+        mesh.x_labels(6).y_labels(5).label_style((FONT, 12)).axis_desc_style((FONT, 13)).y_desc(y_desc.as_str());
+        // The x description only under the bottom row of subplots.
+        if k + cols >= panels.len() {
+            mesh.x_desc(x_desc);
+        }
+        mesh.draw()?;
+        for line in lines {
+            let pts = line.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite());
+            let style = line.colour.stroke_width(if line.dashed { 2 } else { 1 });
+            let colour = line.colour;
+            let dashed = line.dashed;
+            let legend = move |(x, y): (i32, i32)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(if dashed { 2 } else { 1 }))
+            };
+            if line.dashed {
+                let s = chart.draw_series(DashedLineSeries::new(pts.collect::<Vec<_>>(), 6, 4, style))?;
+                if k == 0 {
+                    s.label(line.label).legend(legend);
+                }
+            } else {
+                let s = chart.draw_series(LineSeries::new(pts, style))?;
+                if k == 0 {
+                    s.label(line.label).legend(legend);
+                }
+            }
+        }
+        if k == 0 {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .label_font((FONT, 12))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()?;
+        }
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// 2. The query over the closest repetition (report Figure 20)
+// ---------------------------------------------------------------------------------------------------------------
+
+pub(super) struct ClosestFigure<'a, 'b> {
+    pub closest: &'b ClosestRepetition<'a>,
+}
+
+impl Figure for ClosestFigure<'_, '_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let c = self.closest;
+        let len = c.length;
+        let panels: Vec<(String, String, Vec<Line>)> = (0..c.channels.len())
+            .map(|ch| {
+                let series = |data: &[f32]| -> Vec<(f64, f64)> {
+                    data[ch * len..(ch + 1) * len].iter().enumerate().map(|(s, &v)| (s as f64, v as f64)).collect()
+                };
+                (
+                    c.channels[ch].clone(),
+                    "normalised (−)".to_string(),
+                    vec![
+                        Line { label: "query (prepared)", colour: QUERY_COLOUR, dashed: false, points: series(c.query) },
+                        Line {
+                            label: "closest repetition",
+                            colour: OTHER_COLOUR,
+                            dashed: true,
+                            points: series(c.repetition),
+                        },
+                    ],
+                )
+            })
+            .collect();
+        let title = format!("Query over the closest repetition: {} ({:.1} %)", c.label, c.criterion);
+        draw_grid(root, &title, "sample (of the motion's length)", 3, &panels)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// 3. Identified base parameters with their classes (report Figure 21)
+// ---------------------------------------------------------------------------------------------------------------
+
+pub(super) struct ParametersFigure<'a> {
+    pub identification: &'a Identification,
+}
+
+impl ParametersFigure<'_> {
+    pub fn check(&self) -> Result<()> {
+        let id = self.identification;
+        let n = id.base_values.len();
+        if n == 0 {
+            return Err(Error::invalid("report: identification", "has no base parameters to plot"));
+        }
+        for (what, len) in [("names", id.base_names.len()), ("relative std", id.relative_std.len()), ("classes", id.classes.len())]
+        {
+            if len != n {
+                return Err(Error::shape(format!("report: identification base parameter {what}"), n, len));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Figure for ParametersFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let id = self.identification;
+        let n = id.base_values.len();
+        root.fill(&WHITE)?;
+        let area = root.titled(
+            &format!(
+                "Identified base parameters ({}, {} of {} with σ ≤ 10 %)",
+                id.method.name(),
+                id.classes.iter().filter(|c| !matches!(c, Class::Above10)).count(),
+                n
+            ),
+            (FONT, 22),
+        )?;
+        let (top, bottom) = area.split_vertically((56).percent());
+        let floor = 1e-6f64;
+        let abs: Vec<f64> = id.base_values.iter().map(|v| v.abs().max(floor)).collect();
+        let sigma: Vec<f64> =
+            (0..n).map(|i| if id.relative_std[i].is_finite() { id.relative_std[i] / 100.0 * abs[i] } else { f64::NAN }).collect();
+        let hi = abs.iter().zip(&sigma).map(|(a, s)| if s.is_finite() { a + s } else { *a }).fold(floor, f64::max);
+        let (ylo, yhi) = (floor * 0.5, 10f64.powf(hi.log10().ceil() + 0.2));
+        let names = &id.base_names;
+        let label_of = |x: &f64| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n { names[i as usize].clone() } else { String::new() }
+        };
+        let xr = -0.5f64..(n as f64 - 0.5);
+        {
+            let mut chart = ChartBuilder::on(&top)
+                .margin(10)
+                .x_label_area_size(10)
+                .y_label_area_size(80)
+                .build_cartesian_2d(xr.clone(), (ylo..yhi).log_scale())?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(0)
+                .y_desc("|value| (kg, kg·m, kg·m²)")
+                .axis_desc_style((FONT, 15))
+                .label_style((FONT, 13))
+                .y_label_formatter(&|y| format!("{y:.0e}"))
+                .draw()?;
+            // Error bars ±σ (the lower end clamped to the axis).
+            chart.draw_series((0..n).filter(|&i| sigma[i].is_finite()).map(|i| {
+                let x = i as f64;
+                PathElement::new(
+                    vec![(x, (abs[i] - sigma[i]).max(ylo)), (x, abs[i] + sigma[i])],
+                    class_colour(id.classes[i]).stroke_width(2),
+                )
+            }))?;
+            for class in [Class::Below5, Class::From5To10, Class::Above10, Class::Negligible] {
+                let colour = class_colour(class);
+                let pts: Vec<usize> = (0..n).filter(|&i| id.classes[i] == class).collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                chart
+                    .draw_series(pts.iter().map(|&i| {
+                        let style = if id.base_values[i] < 0.0 { colour.stroke_width(2) } else { colour.filled() };
+                        Circle::new((i as f64, abs[i]), 5, style)
+                    }))?
+                    .label(class_legend(class))
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+            }
+            chart
+                .draw_series(std::iter::once(Circle::new((-10.0, 1.0), 5, GREY.stroke_width(2))))?
+                .label("hollow: negative value")
+                .legend(|(x, y)| Circle::new((x + 10, y), 5, GREY.stroke_width(2)));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .label_font((FONT, 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        let rel: Vec<f64> = id.relative_std.iter().map(|r| if r.is_finite() { r.max(1e-3) } else { f64::NAN }).collect();
+        let rhi = rel.iter().copied().filter(|r| r.is_finite()).fold(20.0, f64::max);
+        let rlo = rel.iter().copied().filter(|r| r.is_finite()).fold(1.0, f64::min);
+        let (rlo, rhi) = (10f64.powf(rlo.log10().floor()), 10f64.powf(rhi.log10().ceil()));
+        let rotate = n > 10 || names.iter().map(|s| s.chars().count()).sum::<usize>() > 80;
+        let longest = names.iter().map(|s| s.chars().count()).max().unwrap_or(0);
+        let mut chart = ChartBuilder::on(&bottom)
+            .margin(10)
+            .x_label_area_size(if rotate { (30 + 7 * longest).min(150) as u32 } else { 45 })
+            .y_label_area_size(80)
+            .build_cartesian_2d(xr, (rlo..rhi).log_scale())?;
+        let x_style = if rotate {
+            TextStyle::from((FONT, 12).into_font()).transform(FontTransform::Rotate90)
+        } else {
+            TextStyle::from((FONT, 12).into_font())
+        };
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n)
+            .x_label_formatter(&label_of)
+            .x_label_style(x_style)
+            .x_desc("base parameter")
+            .y_desc("relative σ (%)")
+            .axis_desc_style((FONT, 15))
+            .label_style((FONT, 13))
+            .y_label_formatter(&|y| if *y >= 1.0 { format!("{y:.0}") } else { format!("{y}") })
+            .draw()?;
+        for (limit, label) in [(5.0, "5 %"), (10.0, "10 %")] {
+            if limit > rlo && limit < rhi {
+                chart.draw_series(DashedLineSeries::new(
+                    vec![(-0.5, limit), (n as f64 - 0.5, limit)],
+                    6,
+                    4,
+                    GREY.stroke_width(1),
+                ))?;
+                chart.draw_series(std::iter::once(Text::new(label, (n as f64 - 0.5, limit), (FONT, 12))))?;
+            }
+        }
+        chart.draw_series(
+            (0..n).filter(|&i| rel[i].is_finite()).map(|i| Circle::new((i as f64, rel[i]), 5, class_colour(id.classes[i]).filled())),
+        )?;
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// 4. Reconstructed against measured wrench (report Figure 22)
+// ---------------------------------------------------------------------------------------------------------------
+
+pub(super) struct WrenchFigure<'a, 'b> {
+    pub wrench: &'b WrenchComparison<'a>,
+}
+
+const WRENCH_NAMES: [&str; 6] = ["Fx", "Fy", "Fz", "Mx", "My", "Mz"];
+
+impl Figure for WrenchFigure<'_, '_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let (m, r) = (self.wrench.measured, self.wrench.reconstructed);
+        let panels: Vec<(String, String, Vec<Line>)> = (0..6)
+            .map(|c| {
+                let pts = |w: &crate::io::csv::WrenchSeries| -> Vec<(f64, f64)> {
+                    w.time.iter().zip(&w.values).map(|(&t, v)| (t, v[c])).collect()
+                };
+                (
+                    WRENCH_NAMES[c].to_string(),
+                    if c < 3 { "force (N)" } else { "moment (N·m)" }.to_string(),
+                    vec![
+                        Line { label: "measured", colour: QUERY_COLOUR, dashed: false, points: pts(m) },
+                        Line { label: "reconstructed (YB1 ΦB)", colour: OTHER_COLOUR, dashed: true, points: pts(r) },
+                    ],
+                )
+            })
+            .collect();
+        draw_grid(root, "Reconstructed against measured wrench (ground on body, world frame)", "time (s)", 3, &panels)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// 5. Joint angles over time (report Figures 28–29)
+// ---------------------------------------------------------------------------------------------------------------
+
+pub(super) struct JointsFigure<'a, 'b> {
+    pub joints: &'b JointAngles<'a>,
+}
+
+impl Figure for JointsFigure<'_, '_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let j = self.joints;
+        let deg = |series: &[f64]| -> Vec<(f64, f64)> {
+            j.time.iter().zip(series).map(|(&t, &a)| (t, a.to_degrees())).collect()
+        };
+        let panels: Vec<(String, String, Vec<Line>)> = (0..j.names.len())
+            .map(|k| {
+                let mut lines =
+                    vec![Line { label: j.estimate_label, colour: QUERY_COLOUR, dashed: false, points: deg(&j.angles_rad[k]) }];
+                if let Some(truth) = j.truth_rad {
+                    lines.push(Line { label: "truth", colour: GREY, dashed: true, points: deg(&truth[k]) });
+                }
+                (j.names[k].clone(), "angle (deg)".to_string(), lines)
+            })
+            .collect();
+        let cols = if panels.len() <= 2 { panels.len() } else if panels.len() <= 4 { 2 } else { 3 };
+        draw_grid(root, j.title, "time (s)", cols.max(1), &panels)
+    }
+}
