@@ -1,0 +1,346 @@
+//! Report directories (src/report): every file written, PNGs decode at the figure size, SVGs carry their titles
+//! and axis labels, index.html links every plot, results.json round-trips, excluded repetitions are skipped,
+//! empty inputs are errors. Set `DYNID_KEEP_REPORT=1` to keep the written directories (their paths are printed)
+//! and look at the plots.
+
+use dynid::dynamics::identify::{ChannelStats, Class, Identification, Method};
+use dynid::io::csv::WrenchSeries;
+use dynid::recognition::recognize::{MotionScore, Recognition};
+use dynid::report::{
+    ClosestRepetition, FIGURE_SIZE, JointAngles, RecognitionReport, WrenchComparison, criteria_csv, plot_criteria,
+    plot_joints, write_recognition_report,
+};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// A fresh directory under the system temporary directory, removed on drop unless `DYNID_KEEP_REPORT` is set.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> Self {
+        let p = std::env::temp_dir().join(format!("dynid-report-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if std::env::var_os("DYNID_KEEP_REPORT").is_some() {
+            eprintln!("kept {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn score(motion: usize, series: &str, name: &str, per_repetition: Vec<f64>) -> MotionScore {
+    let (best_repetition, criterion) = per_repetition
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, c)| !c.is_nan())
+        .fold((0, f64::NEG_INFINITY), |b, (r, c)| if c > b.1 { (r, c) } else { b });
+    MotionScore {
+        motion,
+        series: series.into(),
+        name: name.into(),
+        best_repetition,
+        criterion,
+        per_repetition,
+        query_window_s: (0.25, 2.5),
+    }
+}
+
+/// Four candidates in two series; motion 1's repetition 2 is excluded (NaN).
+fn recognition() -> Recognition {
+    let mut ranking = vec![
+        score(0, "S1", "squat", vec![61.0, 58.5, 63.2, 60.1, 59.7]),
+        score(1, "S1", "lunge", vec![82.4, 79.9, f64::NAN, 85.1, 80.3]),
+        score(2, "S2", "jump", vec![40.2, 44.8, 38.0, 42.9]),
+        score(3, "S2", "gait", vec![70.3, 71.9, 69.4, 72.2, 68.8, 70.0]),
+    ];
+    ranking.sort_by(|a, b| b.criterion.total_cmp(&a.criterion));
+    Recognition { query: "S2/lunge_rep1.csv".into(), ranking }
+}
+
+fn channels() -> Vec<String> {
+    ["Fx", "Fy", "Fz", "Mx", "My", "Mz"].map(String::from).to_vec()
+}
+
+/// `[channel][sample]` normalised curves, and a slightly shifted copy.
+fn closest_data(len: usize) -> (Vec<f32>, Vec<f32>) {
+    let curve = |c: usize, s: usize, shift: f32| {
+        let t = s as f32 / len as f32;
+        ((2.0 * std::f32::consts::PI * (t + shift) * (1.0 + c as f32 * 0.5)).sin() * (0.5 + 0.1 * c as f32)).clamp(-1.0, 1.0)
+    };
+    let q = (0..6).flat_map(|c| (0..len).map(move |s| curve(c, s, 0.0))).collect();
+    let r = (0..6).flat_map(|c| (0..len).map(move |s| curve(c, s, 0.02) * 0.95)).collect();
+    (q, r)
+}
+
+fn identification() -> Identification {
+    let names: Vec<String> = ["m", "mSx", "mSy", "mSz", "XXR1", "YYR1", "ZZ1", "XY1", "XZ1", "YZ1", "mSx2R", "ZZ2R"]
+        .map(String::from)
+        .to_vec();
+    let values = vec![72.4, 3.1, -0.42, 61.8, 9.2, 8.7, 0.53, -0.011, 0.004, 0.00005, 1.9, 0.12];
+    let rel = vec![0.3, 2.1, 7.5, 0.4, 3.3, 4.1, 8.9, 35.0, 120.0, f64::NAN, 6.0, 15.0];
+    let classes = vec![
+        Class::Below5,
+        Class::Below5,
+        Class::From5To10,
+        Class::Below5,
+        Class::Below5,
+        Class::Below5,
+        Class::From5To10,
+        Class::Above10,
+        Class::Above10,
+        Class::Negligible,
+        Class::From5To10,
+        Class::Above10,
+    ];
+    Identification {
+        method: Method::Ols,
+        base_columns: names.clone(),
+        base_names: names,
+        base_values: values,
+        relative_std: rel,
+        classes,
+        identified_percent: 75.0,
+        condition_number: 1234.5,
+        total_mass: Some(72.4),
+        residual: dynid::dynamics::identify::CHANNELS
+            .iter()
+            .map(|&name| ChannelStats { name, rms: 3.2, normalized_rms: 0.05, measured_std: 64.0 })
+            .collect(),
+        sigma2: 10.2,
+        samples: 600,
+        standard: None,
+        standard_names: Vec::new(),
+        lambda: None,
+        unconstrained_base_values: None,
+        warnings: Vec::new(),
+    }
+}
+
+fn wrenches(n: usize) -> (WrenchSeries, WrenchSeries) {
+    let time: Vec<f64> = (0..n).map(|i| i as f64 / 100.0).collect();
+    let w = |t: f64, k: f64| {
+        let s = (2.0 * std::f64::consts::PI * 0.8 * t).sin();
+        [20.0 * s + k, -15.0 * s, 710.0 + 250.0 * s + 3.0 * k, 30.0 * s, 45.0 + 12.0 * s * k, 4.0 * s]
+    };
+    let measured = WrenchSeries { time: time.clone(), values: time.iter().map(|&t| w(t, (7.0 * t).sin())).collect() };
+    let reconstructed = WrenchSeries { time: time.clone(), values: time.iter().map(|&t| w(t, 0.0)).collect() };
+    (measured, reconstructed)
+}
+
+fn joints(n: usize) -> (Vec<f64>, Vec<String>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let time: Vec<f64> = (0..n).map(|i| i as f64 / 100.0).collect();
+    let names = ["hip flexion", "knee flexion", "ankle flexion", "elbow flexion"].map(String::from).to_vec();
+    let truth: Vec<Vec<f64>> =
+        (0..4).map(|k| time.iter().map(|t| (0.3 + 0.2 * k as f64) * (2.0 * t + k as f64).sin()).collect()).collect();
+    let estimate = truth.iter().map(|s| s.iter().enumerate().map(|(i, a)| a + 0.02 * (i as f64 * 0.05).sin()).collect()).collect();
+    (time, names, estimate, truth)
+}
+
+/// Checks the PNG signature and the IHDR size, then decodes the whole image.
+fn check_png(path: &Path) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", path.display());
+    assert_eq!(&bytes[12..16], b"IHDR", "{}", path.display());
+    let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+    assert_eq!((w, h), FIGURE_SIZE, "{}", path.display());
+    let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png).unwrap();
+    assert_eq!((img.width(), img.height()), FIGURE_SIZE);
+    // Not a blank canvas: text and lines leave dark pixels.
+    let rgb = img.to_rgb8();
+    let dark = rgb.pixels().filter(|p| p.0.iter().all(|&v| v < 100)).count();
+    assert!(dark > 500, "{}: only {dark} dark pixels", path.display());
+}
+
+fn check_svg(path: &Path, texts: &[&str]) {
+    let svg = std::fs::read_to_string(path).unwrap();
+    assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{}", path.display());
+    for t in texts {
+        assert!(svg.contains(t), "{} lacks {t:?}", path.display());
+    }
+}
+
+#[test]
+fn full_report_writes_every_file() {
+    let dir = TempDir::new("full");
+    let out = dir.0.join("report");
+    let rec = recognition();
+    let chans = channels();
+    let (q, r) = closest_data(240);
+    let closest = ClosestRepetition {
+        channels: &chans,
+        length: 240,
+        query: &q,
+        repetition: &r,
+        label: "S1/lunge, repetition 4 (subject P01)".into(),
+        criterion: 85.1,
+    };
+    let id = identification();
+    let (measured, reconstructed) = wrenches(400);
+    let (time, names, estimate, truth) = joints(300);
+    let input = RecognitionReport {
+        recognition: &rec,
+        closest: Some(&closest),
+        identification: Some(&id),
+        wrench: Some(WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
+        joints: Some(JointAngles {
+            title: "Joint angles from the IMUs (S2/lunge_rep1)",
+            time: &time,
+            names: &names,
+            angles_rad: &estimate,
+            estimate_label: "IMU inverse kinematics",
+            truth_rad: Some(&truth),
+        }),
+    };
+    let files = write_recognition_report(&out, &input).unwrap();
+    assert_eq!(files.plots, ["criteria", "closest", "parameters", "wrench", "joints"]);
+    let mut expected: Vec<String> = files.plots.iter().flat_map(|p| [format!("{p}.svg"), format!("{p}.png")]).collect();
+    expected.extend(["results.json", "criteria.csv", "parameters.csv", "index.html"].map(String::from));
+    let mut listed: Vec<String> = files.files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into()).collect();
+    assert_eq!(listed.last().map(String::as_str), Some("index.html"));
+    let mut on_disk: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+    listed.sort();
+    on_disk.sort();
+    expected.sort();
+    assert_eq!(listed, expected);
+    assert_eq!(on_disk, expected, "no staging folder or temporary file is left behind");
+
+    for p in &files.plots {
+        check_png(&out.join(format!("{p}.png")));
+    }
+    check_svg(&out.join("criteria.svg"), &["Criterion of every repetition", "criterion (%)", "candidate motion", "S1/lunge"]);
+    check_svg(&out.join("closest.svg"), &["closest repetition", "normalised", "sample", "Fz", "Mz", "query (prepared)"]);
+    check_svg(&out.join("parameters.svg"), &["Identified base parameters", "relative σ (%)", "kg·m²", "σ &lt; 5 %"]);
+    check_svg(&out.join("wrench.svg"), &["Reconstructed against measured wrench", "force (N)", "moment (N·m)", "time (s)"]);
+    check_svg(&out.join("joints.svg"), &["Joint angles", "angle (deg)", "time (s)", "knee flexion", "truth"]);
+
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    for p in &files.plots {
+        assert!(html.contains(&format!("src=\"{p}.svg\"")), "index.html does not show {p}.svg");
+        assert!(html.contains(&format!("href=\"{p}.png\"")), "index.html does not link {p}.png");
+    }
+    assert!(html.contains("Recognised motion: <strong>S1/lunge</strong>"));
+    assert!(html.contains("<td class=\"l\">mSx2R</td>"));
+    assert!(!html.contains("<script"));
+
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(json["format"], "dynid-report");
+    assert_eq!(json["query"], rec.query);
+    assert_eq!(json["recognised"]["motion"], "lunge");
+    let ranking = json["ranking"].as_array().unwrap();
+    assert_eq!(ranking.len(), rec.ranking.len());
+    for (j, m) in ranking.iter().zip(&rec.ranking) {
+        assert_eq!(j["motion_index"], m.motion);
+        assert_eq!(j["best_repetition"], m.best_repetition);
+        assert_eq!(j["criterion_percent"].as_f64().unwrap(), m.criterion);
+        let per: Vec<Option<f64>> = j["per_repetition_percent"].as_array().unwrap().iter().map(Value::as_f64).collect();
+        let expected: Vec<Option<f64>> = m.per_repetition.iter().map(|&c| (!c.is_nan()).then_some(c)).collect();
+        assert_eq!(per, expected);
+    }
+    let params = json["identification"]["base_parameters"].as_array().unwrap();
+    assert_eq!(params.len(), id.base_values.len());
+    for (i, p) in params.iter().enumerate() {
+        assert_eq!(p["name"], id.base_names[i]);
+        assert_eq!(p["value"].as_f64().unwrap(), id.base_values[i]);
+        assert_eq!(p["class"], id.classes[i].label());
+    }
+    assert!(params[9]["relative_std_percent"].is_null());
+
+    let csv = std::fs::read_to_string(out.join("parameters.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + id.base_values.len());
+    assert!(csv.contains("YZ1,YZ1,0.00005,,negligible"));
+
+    // A second report into the same directory replaces the files.
+    let files2 = write_recognition_report(&out, &RecognitionReport::new(&rec)).unwrap();
+    assert_eq!(files2.plots, ["criteria"]);
+}
+
+#[test]
+fn excluded_repetitions_are_skipped() {
+    let rec = recognition();
+    let csv = criteria_csv(&rec);
+    let total: usize = rec.ranking.iter().map(|m| m.per_repetition.len()).sum();
+    assert_eq!(csv.lines().count(), 1 + total - 1, "one header, every finite criterion, no NaN row");
+    assert!(!csv.to_lowercase().contains("nan"));
+    assert!(csv.contains("S1,lunge,1,3,85.1,true,true"));
+    assert!(!csv.contains("S1,lunge,1,2,"));
+    let dir = TempDir::new("nan");
+    let [svg, png] = plot_criteria(&rec, &dir.0.join("criteria")).unwrap();
+    check_png(&png);
+    assert!(!std::fs::read_to_string(svg).unwrap().contains("NaN"));
+}
+
+#[test]
+fn empty_inputs_are_errors() {
+    let dir = TempDir::new("empty");
+    let out = dir.0.join("report");
+    let empty = Recognition { query: "q.csv".into(), ranking: Vec::new() };
+    let e = write_recognition_report(&out, &RecognitionReport::new(&empty)).unwrap_err();
+    assert!(matches!(e, dynid::Error::InvalidInput { .. }), "{e}");
+    assert!(e.to_string().contains("q.csv"), "{e}");
+    assert!(!out.exists(), "nothing is written for an invalid input");
+
+    let all_nan = Recognition { query: "q.csv".into(), ranking: vec![score(0, "S1", "squat", vec![f64::NAN; 3])] };
+    assert!(write_recognition_report(&out, &RecognitionReport::new(&all_nan)).is_err());
+
+    let rec = recognition();
+    let empty_wrench = WrenchSeries::default();
+    let (measured, _) = wrenches(10);
+    let input = RecognitionReport {
+        wrench: Some(WrenchComparison { measured: &measured, reconstructed: &empty_wrench }),
+        ..RecognitionReport::new(&rec)
+    };
+    let e = write_recognition_report(&out, &input).unwrap_err();
+    assert!(e.to_string().contains("reconstructed wrench"), "{e}");
+    assert!(!out.exists());
+
+    let chans = channels();
+    let (q, _) = closest_data(50);
+    let short = vec![0f32; 10];
+    let closest =
+        ClosestRepetition { channels: &chans, length: 50, query: &q, repetition: &short, label: "x".into(), criterion: 1.0 };
+    let e = write_recognition_report(&out, &RecognitionReport { closest: Some(&closest), ..RecognitionReport::new(&rec) })
+        .unwrap_err();
+    assert!(matches!(e, dynid::Error::Shape { .. }), "{e}");
+
+    let mut id = identification();
+    id.classes.pop();
+    let e = write_recognition_report(&out, &RecognitionReport { identification: Some(&id), ..RecognitionReport::new(&rec) })
+        .unwrap_err();
+    assert!(matches!(e, dynid::Error::Shape { .. }), "{e}");
+
+    let (time, names, estimate, _) = joints(20);
+    let e = plot_joints(
+        &JointAngles {
+            title: "t",
+            time: &time[..0],
+            names: &names,
+            angles_rad: &estimate,
+            estimate_label: "e",
+            truth_rad: None,
+        },
+        &dir.0.join("joints"),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("nothing to plot"), "{e}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn an_unwritable_directory_is_an_io_error() {
+    let dir = TempDir::new("unwritable");
+    let file = dir.0.join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let rec = recognition();
+    let e = write_recognition_report(&file.join("report"), &RecognitionReport::new(&rec)).unwrap_err();
+    assert!(matches!(e, dynid::Error::Io { .. }), "{e}");
+}
