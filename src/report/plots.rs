@@ -114,6 +114,48 @@ fn class_legend(class: Class) -> &'static str {
     }
 }
 
+/// A legend entry drawn in a strip under a figure's title: a line (solid or dashed) or a dot, and its label.
+struct LegendEntry<'a> {
+    label: &'a str,
+    colour: RGBColor,
+    kind: Mark,
+}
+
+#[derive(Clone, Copy)]
+enum Mark {
+    Solid,
+    Dashed,
+    Dot,
+    HollowDot,
+}
+
+/// Draws `entries` left to right, centred, in `strip` (pixel coordinates).
+fn draw_legend_strip<DB: DrawingBackend>(strip: &DrawingArea<DB, Shift>, entries: &[LegendEntry]) -> DrawResult<DB> {
+    let font = TextStyle::from((FONT, 15).into_font());
+    let widths: Vec<i32> = entries
+        .iter()
+        .map(|e| strip.estimate_text_size(e.label, &font).map(|(w, _)| w as i32 + 60))
+        .collect::<std::result::Result<_, _>>()?;
+    let (w, h) = strip.dim_in_pixel();
+    let mut x = ((w as i32 - widths.iter().sum::<i32>()) / 2).max(5);
+    let y = h as i32 / 2;
+    for (e, width) in entries.iter().zip(widths) {
+        match e.kind {
+            Mark::Solid => strip.draw(&PathElement::new(vec![(x, y), (x + 30, y)], e.colour.stroke_width(2)))?,
+            Mark::Dashed => {
+                for k in 0..3 {
+                    strip.draw(&PathElement::new(vec![(x + 12 * k, y), (x + 12 * k + 7, y)], e.colour.stroke_width(3)))?;
+                }
+            }
+            Mark::Dot => strip.draw(&Circle::new((x + 15, y), 5, e.colour.filled()))?,
+            Mark::HollowDot => strip.draw(&Circle::new((x + 15, y), 5, e.colour.stroke_width(2)))?,
+        }
+        strip.draw(&Text::new(e.label, (x + 38, y - 8), font.clone()))?;
+        x += width;
+    }
+    Ok(())
+}
+
 // ---------------------------------------------------------------------------------------------------------------
 // 1. Criteria of every repetition (report Figures 16–19)
 // ---------------------------------------------------------------------------------------------------------------
@@ -269,54 +311,55 @@ fn draw_grid<DB: DrawingBackend>(
 ) -> DrawResult<DB> {
     root.fill(&WHITE)?;
     let area = root.titled(title, (FONT, 22))?;
+    let (strip, area) = area.split_vertically(26);
+    if let Some(first) = panels.first() {
+        let entries: Vec<LegendEntry> = first
+            .2
+            .iter()
+            .map(|l| LegendEntry { label: l.label, colour: l.colour, kind: if l.dashed { Mark::Dashed } else { Mark::Solid } })
+            .collect();
+        draw_legend_strip(&strip, &entries)?;
+    }
+    let area = area.margin(0, 0, 0, 18);
     let rows = panels.len().div_ceil(cols);
     let cells = area.split_evenly((rows, cols));
-    let (x0, x1) = finite_range(panels.iter().flat_map(|p| p.2.iter().flat_map(|l| l.points.iter().map(|q| q.0))))
-        .unwrap_or((0.0, 1.0));
+    let (x0, x1) = panels
+        .iter()
+        .flat_map(|p| p.2.iter().flat_map(|l| l.points.iter().map(|q| q.0)))
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
+    let (x0, x1) = if x0 < x1 { (x0, x1) } else { (x0 - 1.0, x0 + 1.0) };
+    let integer_x = panels.iter().all(|p| p.2.iter().all(|l| l.points.iter().all(|q| q.0.fract() == 0.0)));
     for (k, (cell, (name, y_desc, lines))) in cells.iter().zip(panels).enumerate() {
         let (y0, y1) =
             finite_range(lines.iter().flat_map(|l| l.points.iter().map(|q| q.1))).unwrap_or((-1.0, 1.0));
+        let bottom_row = k + cols >= panels.len();
         let mut chart = ChartBuilder::on(cell)
             .caption(name, (FONT, 16))
             .margin(6)
-            .x_label_area_size(if k + cols >= panels.len() { 38 } else { 22 })
+            .x_label_area_size(if bottom_row { 38 } else { 22 })
             .y_label_area_size(62)
             .build_cartesian_2d(x0..x1, y0..y1)?;
         let mut mesh = chart.configure_mesh();
-        mesh.x_labels(6).y_labels(5).label_style((FONT, 12)).axis_desc_style((FONT, 13)).y_desc(y_desc.as_str());
+        let x_format = |x: &f64| if integer_x { format!("{x:.0}") } else { format!("{x}") };
+        mesh.x_labels(6)
+            .y_labels(5)
+            .x_label_formatter(&x_format)
+            .label_style((FONT, 12))
+            .axis_desc_style((FONT, 13))
+            .y_desc(y_desc.as_str());
         // The x description only under the bottom row of subplots.
-        if k + cols >= panels.len() {
+        if bottom_row {
             mesh.x_desc(x_desc);
         }
         mesh.draw()?;
         for line in lines {
             let pts = line.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite());
-            let style = line.colour.stroke_width(if line.dashed { 2 } else { 1 });
-            let colour = line.colour;
-            let dashed = line.dashed;
-            let legend = move |(x, y): (i32, i32)| {
-                PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(if dashed { 2 } else { 1 }))
-            };
             if line.dashed {
-                let s = chart.draw_series(DashedLineSeries::new(pts.collect::<Vec<_>>(), 6, 4, style))?;
-                if k == 0 {
-                    s.label(line.label).legend(legend);
-                }
+                chart.draw_series(DashedLineSeries::new(pts.collect::<Vec<_>>(), 6, 4, line.colour.stroke_width(2)))?;
             } else {
-                let s = chart.draw_series(LineSeries::new(pts, style))?;
-                if k == 0 {
-                    s.label(line.label).legend(legend);
-                }
+                chart.draw_series(LineSeries::new(pts, line.colour.stroke_width(1)))?;
             }
-        }
-        if k == 0 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .label_font((FONT, 12))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()?;
         }
     }
     Ok(())
@@ -398,7 +441,18 @@ impl Figure for ParametersFigure<'_> {
             ),
             (FONT, 22),
         )?;
-        let (top, bottom) = area.split_vertically((56).percent());
+        let (strip, area) = area.split_vertically(26);
+        let mut entries: Vec<LegendEntry> = [Class::Below5, Class::From5To10, Class::Above10, Class::Negligible]
+            .into_iter()
+            .filter(|c| id.classes.contains(c))
+            .map(|c| LegendEntry { label: class_legend(c), colour: class_colour(c), kind: Mark::Dot })
+            .collect();
+        if id.base_values.iter().any(|v| *v < 0.0) {
+            entries.push(LegendEntry { label: "hollow: negative value", colour: GREY, kind: Mark::HollowDot });
+        }
+        entries.push(LegendEntry { label: "bar: ±σ", colour: GREY, kind: Mark::Solid });
+        draw_legend_strip(&strip, &entries)?;
+        let (top, bottom) = area.split_vertically((55).percent());
         let floor = 1e-6f64;
         let abs: Vec<f64> = id.base_values.iter().map(|v| v.abs().max(floor)).collect();
         let sigma: Vec<f64> =
@@ -434,31 +488,11 @@ impl Figure for ParametersFigure<'_> {
                     class_colour(id.classes[i]).stroke_width(2),
                 )
             }))?;
-            for class in [Class::Below5, Class::From5To10, Class::Above10, Class::Negligible] {
-                let colour = class_colour(class);
-                let pts: Vec<usize> = (0..n).filter(|&i| id.classes[i] == class).collect();
-                if pts.is_empty() {
-                    continue;
-                }
-                chart
-                    .draw_series(pts.iter().map(|&i| {
-                        let style = if id.base_values[i] < 0.0 { colour.stroke_width(2) } else { colour.filled() };
-                        Circle::new((i as f64, abs[i]), 5, style)
-                    }))?
-                    .label(class_legend(class))
-                    .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
-            }
-            chart
-                .draw_series(std::iter::once(Circle::new((-10.0, 1.0), 5, GREY.stroke_width(2))))?
-                .label("hollow: negative value")
-                .legend(|(x, y)| Circle::new((x + 10, y), 5, GREY.stroke_width(2)));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()?;
+            chart.draw_series((0..n).map(|i| {
+                let colour = class_colour(id.classes[i]);
+                let style = if id.base_values[i] < 0.0 { colour.stroke_width(2) } else { colour.filled() };
+                Circle::new((i as f64, abs[i]), 5, style)
+            }))?;
         }
         let rel: Vec<f64> = id.relative_std.iter().map(|r| if r.is_finite() { r.max(1e-3) } else { f64::NAN }).collect();
         let rhi = rel.iter().copied().filter(|r| r.is_finite()).fold(20.0, f64::max);
@@ -496,7 +530,7 @@ impl Figure for ParametersFigure<'_> {
                     4,
                     GREY.stroke_width(1),
                 ))?;
-                chart.draw_series(std::iter::once(Text::new(label, (n as f64 - 0.5, limit), (FONT, 12))))?;
+                chart.draw_series(std::iter::once(Text::new(label, (-0.45, limit * 1.12), (FONT, 12))))?;
             }
         }
         chart.draw_series(
