@@ -73,7 +73,8 @@ fn channels() -> Vec<String> {
 fn closest_data(len: usize) -> (Vec<f32>, Vec<f32>) {
     let curve = |c: usize, s: usize, shift: f32| {
         let t = s as f32 / len as f32;
-        ((2.0 * std::f32::consts::PI * (t + shift) * (1.0 + c as f32 * 0.5)).sin() * (0.5 + 0.1 * c as f32)).clamp(-1.0, 1.0)
+        ((2.0 * std::f32::consts::PI * (t + shift) * (1.0 + c as f32 * 0.5)).sin() * (0.5 + 0.1 * c as f32))
+            .clamp(-1.0, 1.0)
     };
     let q = (0..6).flat_map(|c| (0..len).map(move |s| curve(c, s, 0.0))).collect();
     let r = (0..6).flat_map(|c| (0..len).map(move |s| curve(c, s, 0.02) * 0.95)).collect();
@@ -140,7 +141,8 @@ fn joints(n: usize) -> (Vec<f64>, Vec<String>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let names = ["hip flexion", "knee flexion", "ankle flexion", "elbow flexion"].map(String::from).to_vec();
     let truth: Vec<Vec<f64>> =
         (0..4).map(|k| time.iter().map(|t| (0.3 + 0.2 * k as f64) * (2.0 * t + k as f64).sin()).collect()).collect();
-    let estimate = truth.iter().map(|s| s.iter().enumerate().map(|(i, a)| a + 0.02 * (i as f64 * 0.05).sin()).collect()).collect();
+    let estimate =
+        truth.iter().map(|s| s.iter().enumerate().map(|(i, a)| a + 0.02 * (i as f64 * 0.05).sin()).collect()).collect();
     (time, names, estimate, truth)
 }
 
@@ -217,10 +219,19 @@ fn full_report_writes_every_file() {
     for p in &files.plots {
         check_png(&out.join(format!("{p}.png")));
     }
-    check_svg(&out.join("criteria.svg"), &["Criterion of every repetition", "criterion (%)", "candidate motion", "S1/lunge"]);
-    check_svg(&out.join("closest.svg"), &["closest repetition", "normalised", "sample", "Fz", "Mz", "query (prepared)"]);
+    check_svg(
+        &out.join("criteria.svg"),
+        &["Criterion of every repetition", "criterion (%)", "candidate motion", "S1/lunge"],
+    );
+    check_svg(
+        &out.join("closest.svg"),
+        &["closest repetition", "normalised", "sample", "Fz", "Mz", "query (prepared)"],
+    );
     check_svg(&out.join("parameters.svg"), &["Identified base parameters", "relative σ (%)", "kg·m²", "σ &lt; 5 %"]);
-    check_svg(&out.join("wrench.svg"), &["Reconstructed against measured wrench", "force (N)", "moment (N·m)", "time (s)"]);
+    check_svg(
+        &out.join("wrench.svg"),
+        &["Reconstructed against measured wrench", "force (N)", "moment (N·m)", "time (s)"],
+    );
     check_svg(&out.join("joints.svg"), &["Joint angles", "angle (deg)", "time (s)", "knee flexion", "truth"]);
 
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
@@ -306,16 +317,26 @@ fn empty_inputs_are_errors() {
     let chans = channels();
     let (q, _) = closest_data(50);
     let short = vec![0f32; 10];
-    let closest =
-        ClosestRepetition { channels: &chans, length: 50, query: &q, repetition: &short, label: "x".into(), criterion: 1.0 };
-    let e = write_recognition_report(&out, &RecognitionReport { closest: Some(&closest), ..RecognitionReport::new(&rec) })
-        .unwrap_err();
+    let closest = ClosestRepetition {
+        channels: &chans,
+        length: 50,
+        query: &q,
+        repetition: &short,
+        label: "x".into(),
+        criterion: 1.0,
+    };
+    let e =
+        write_recognition_report(&out, &RecognitionReport { closest: Some(&closest), ..RecognitionReport::new(&rec) })
+            .unwrap_err();
     assert!(matches!(e, dynid::Error::Shape { .. }), "{e}");
 
     let mut id = identification();
     id.classes.pop();
-    let e = write_recognition_report(&out, &RecognitionReport { identification: Some(&id), ..RecognitionReport::new(&rec) })
-        .unwrap_err();
+    let e = write_recognition_report(
+        &out,
+        &RecognitionReport { identification: Some(&id), ..RecognitionReport::new(&rec) },
+    )
+    .unwrap_err();
     assert!(matches!(e, dynid::Error::Shape { .. }), "{e}");
 
     let (time, names, estimate, _) = joints(20);

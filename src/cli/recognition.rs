@@ -108,6 +108,10 @@ pub struct RecognizeArgs {
     /// The file read in a synthetic-lab directory query.
     #[arg(long, default_value = "wrench.csv")]
     lab_file: String,
+    /// Write a report directory (results.json, criteria.csv, SVG/PNG plots, index.html) for the one --query;
+    /// with --identify it includes the identified parameters.
+    #[arg(long, requires = "query")]
+    report: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -389,6 +393,30 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         let mut out = recognition_json(&r, &db, args.top);
         if args.identify {
             out["identification"] = identify_after(&db, &r, args, t0)?;
+        }
+        if let Some(dir) = &args.report {
+            let best = r.best().context("no motion was recognised, so there is nothing to report")?;
+            let closest = dynid::report::ClosestRepetition::from_prepared(&db, &prepared, 0, best)?;
+            let identification = match (args.identify, &args.out) {
+                (true, Some(path)) => {
+                    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+                    let v: Value =
+                        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+                    Some(dynid::report::identification_from_json(&v, &path.display().to_string())?)
+                }
+                _ => None,
+            };
+            let input = dynid::report::RecognitionReport {
+                closest: Some(&closest),
+                identification: identification.as_ref(),
+                ..dynid::report::RecognitionReport::new(&r)
+            };
+            let files = dynid::report::write_recognition_report(dir, &input)
+                .with_context(|| format!("writing the report {}", dir.display()))?;
+            out["report"] = json!({ "dir": dir.display().to_string(), "plots": files.plots });
+            if !args.json {
+                eprintln!("report written to {}", dir.join("index.html").display());
+            }
         }
         if args.json {
             println!("{}", serde_json::to_string_pretty(&out)?);

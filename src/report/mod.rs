@@ -109,7 +109,11 @@ impl<'a> ClosestRepetition<'a> {
             return Err(Error::shape("report: closest repetition: query [channel][sample]", n, self.query.len()));
         }
         if self.repetition.len() != n {
-            return Err(Error::shape("report: closest repetition: repetition [channel][sample]", n, self.repetition.len()));
+            return Err(Error::shape(
+                "report: closest repetition: repetition [channel][sample]",
+                n,
+                self.repetition.len(),
+            ));
         }
         Ok(())
     }
@@ -129,7 +133,11 @@ impl WrenchComparison<'_> {
                 return Err(Error::invalid(format!("report: {what} wrench"), "is empty"));
             }
             if w.time.len() != w.values.len() {
-                return Err(Error::shape(format!("report: {what} wrench: values per time"), w.time.len(), w.values.len()));
+                return Err(Error::shape(
+                    format!("report: {what} wrench: values per time"),
+                    w.time.len(),
+                    w.values.len(),
+                ));
             }
         }
         Ok(())
@@ -174,7 +182,11 @@ impl JointAngles<'_> {
             }
             for (k, s) in set.iter().enumerate() {
                 if s.len() != n {
-                    return Err(Error::shape(format!("report: joint {what} of {}: samples", self.names[k]), n, s.len()));
+                    return Err(Error::shape(
+                        format!("report: joint {what} of {}: samples", self.names[k]),
+                        n,
+                        s.len(),
+                    ));
                 }
             }
         }
@@ -445,9 +457,7 @@ fn index_html(input: &RecognitionReport, plots: &[String]) -> String {
              <figcaption>{caption} — <a href=\"{stem}.svg\">SVG</a>, <a href=\"{stem}.png\">PNG</a></figcaption></figure>"
         );
     }
-    h.push_str(
-        "<p>Data: <a href=\"results.json\">results.json</a>, <a href=\"criteria.csv\">criteria.csv</a>",
-    );
+    h.push_str("<p>Data: <a href=\"results.json\">results.json</a>, <a href=\"criteria.csv\">criteria.csv</a>");
     if input.identification.is_some() {
         h.push_str(", <a href=\"parameters.csv\">parameters.csv</a>");
     }
@@ -539,4 +549,70 @@ pub fn write_recognition_report(dir: &Path, input: &RecognitionReport) -> Result
         let _ = d.sync_all();
     }
     Ok(ReportFiles { dir: dir.to_path_buf(), files, plots: plot_names })
+}
+
+/// Reads back the base parameters of an identification JSON (`dynid-identification`, as written by
+/// [`Identification::to_json`]) for a report: names, columns, values, relative σ, classes, residuals and the
+/// summary numbers; the standard parameters and warnings are left out.
+///
+/// # Errors
+/// [`Error::InvalidInput`] naming `source` and the field that is missing or malformed.
+pub fn identification_from_json(v: &Value, source: &str) -> Result<Identification> {
+    use crate::dynamics::identify::{CHANNELS, ChannelStats, Class, Method};
+    let bad =
+        |field: &str| Error::invalid(format!("identification {source}"), format!("missing or malformed `{field}`"));
+    if v["format"] != "dynid-identification" {
+        return Err(bad("format"));
+    }
+    let method = Method::parse(v["method"].as_str().ok_or_else(|| bad("method"))?)?;
+    let params = v["base_parameters"].as_array().ok_or_else(|| bad("base_parameters"))?;
+    let (mut names, mut columns, mut values, mut rel, mut classes) = (vec![], vec![], vec![], vec![], vec![]);
+    for p in params {
+        names.push(p["name"].as_str().ok_or_else(|| bad("base_parameters[].name"))?.to_string());
+        columns.push(p["column"].as_str().unwrap_or_default().to_string());
+        values.push(p["value"].as_f64().ok_or_else(|| bad("base_parameters[].value"))?);
+        rel.push(p["relative_std_percent"].as_f64().unwrap_or(f64::NAN));
+        classes.push(match p["class"].as_str() {
+            Some("<5%") => Class::Below5,
+            Some("5-10%") => Class::From5To10,
+            Some(">10%") => Class::Above10,
+            Some("negligible") => Class::Negligible,
+            _ => return Err(bad("base_parameters[].class")),
+        });
+    }
+    let residual = v["residual"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|c| {
+                    let name = CHANNELS.iter().find(|&&n| Some(n) == c["channel"].as_str())?;
+                    Some(ChannelStats {
+                        name,
+                        rms: c["rms"].as_f64().unwrap_or(f64::NAN),
+                        normalized_rms: c["normalized_rms"].as_f64().unwrap_or(f64::NAN),
+                        measured_std: c["measured_std"].as_f64().unwrap_or(f64::NAN),
+                    })
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok(Identification {
+        method,
+        base_names: names,
+        base_columns: columns,
+        base_values: values,
+        relative_std: rel,
+        classes,
+        identified_percent: v["identified_percent"].as_f64().unwrap_or(f64::NAN),
+        condition_number: v["condition_number"].as_f64().unwrap_or(f64::NAN),
+        total_mass: v["total_mass"].as_f64(),
+        residual,
+        sigma2: v["sigma2"].as_f64().unwrap_or(f64::NAN),
+        samples: v["samples"].as_u64().unwrap_or(0) as usize,
+        standard: None,
+        standard_names: Vec::new(),
+        lambda: v["lambda"].as_f64(),
+        unconstrained_base_values: None,
+        warnings: Vec::new(),
+    })
 }

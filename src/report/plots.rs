@@ -144,7 +144,10 @@ fn draw_legend_strip<DB: DrawingBackend>(strip: &DrawingArea<DB, Shift>, entries
             Mark::Solid => strip.draw(&PathElement::new(vec![(x, y), (x + 30, y)], e.colour.stroke_width(2)))?,
             Mark::Dashed => {
                 for k in 0..3 {
-                    strip.draw(&PathElement::new(vec![(x + 12 * k, y), (x + 12 * k + 7, y)], e.colour.stroke_width(3)))?;
+                    strip.draw(&PathElement::new(
+                        vec![(x + 12 * k, y), (x + 12 * k + 7, y)],
+                        e.colour.stroke_width(3),
+                    ))?;
                 }
             }
             Mark::Dot => strip.draw(&Circle::new((x + 15, y), 5, e.colour.filled()))?,
@@ -210,7 +213,8 @@ impl Figure for CriteriaFigure<'_> {
         };
         let (lo, hi) = finite_range(motions.iter().flat_map(|(_, f)| f.iter().map(|p| p.1))).unwrap_or((0.0, 100.0));
         let (lo, hi) = ((lo - 2.0).max(0.0), (hi + 2.0).min(100.0).max(lo + 1.0));
-        let label_space = if rotate { 40 + 7 * labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) } else { 50 };
+        let label_space =
+            if rotate { 40 + 7 * labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) } else { 50 };
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT, 22))
             .margin(15)
@@ -219,7 +223,11 @@ impl Figure for CriteriaFigure<'_> {
             .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), lo..hi)?;
         let label_of = |x: &f64| {
             let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n { labels[i as usize].clone() } else { String::new() }
+            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n {
+                labels[i as usize].clone()
+            } else {
+                String::new()
+            }
         };
         let x_style = if rotate {
             TextStyle::from((FONT, 14).into_font()).transform(FontTransform::Rotate90)
@@ -250,10 +258,7 @@ impl Figure for CriteriaFigure<'_> {
         let mut first = true;
         for (i, (m, finite)) in motions.iter().enumerate() {
             let spread = 0.6 / (m.per_repetition.len().max(2) - 1) as f64;
-            let x_of = |r: usize| {
-                i as f64
-                    + if m.per_repetition.len() > 1 { -0.3 + spread * r as f64 } else { 0.0 }
-            };
+            let x_of = |r: usize| i as f64 + if m.per_repetition.len() > 1 { -0.3 + spread * r as f64 } else { 0.0 };
             let s = chart.draw_series(
                 finite
                     .iter()
@@ -316,7 +321,11 @@ fn draw_grid<DB: DrawingBackend>(
         let entries: Vec<LegendEntry> = first
             .2
             .iter()
-            .map(|l| LegendEntry { label: l.label, colour: l.colour, kind: if l.dashed { Mark::Dashed } else { Mark::Solid } })
+            .map(|l| LegendEntry {
+                label: l.label,
+                colour: l.colour,
+                kind: if l.dashed && l.points.len() <= 400 { Mark::Dashed } else { Mark::Solid },
+            })
             .collect();
         draw_legend_strip(&strip, &entries)?;
     }
@@ -331,8 +340,7 @@ fn draw_grid<DB: DrawingBackend>(
     let (x0, x1) = if x0 < x1 { (x0, x1) } else { (x0 - 1.0, x0 + 1.0) };
     let integer_x = panels.iter().all(|p| p.2.iter().all(|l| l.points.iter().all(|q| q.0.fract() == 0.0)));
     for (k, (cell, (name, y_desc, lines))) in cells.iter().zip(panels).enumerate() {
-        let (y0, y1) =
-            finite_range(lines.iter().flat_map(|l| l.points.iter().map(|q| q.1))).unwrap_or((-1.0, 1.0));
+        let (y0, y1) = finite_range(lines.iter().flat_map(|l| l.points.iter().map(|q| q.1))).unwrap_or((-1.0, 1.0));
         let bottom_row = k + cols >= panels.len();
         let mut chart = ChartBuilder::on(cell)
             .caption(name, (FONT, 16))
@@ -355,10 +363,14 @@ fn draw_grid<DB: DrawingBackend>(
         mesh.draw()?;
         for line in lines {
             let pts = line.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite());
-            if line.dashed {
+            // Dashes only show on smooth, short series; long ones are drawn solid (the repetition under the query).
+            if line.dashed && line.points.len() <= 400 {
                 chart.draw_series(DashedLineSeries::new(pts.collect::<Vec<_>>(), 6, 4, line.colour.stroke_width(2)))?;
             } else {
-                chart.draw_series(LineSeries::new(pts, line.colour.stroke_width(1)))?;
+                chart.draw_series(LineSeries::new(
+                    pts,
+                    line.colour.mix(if line.dashed { 0.8 } else { 1.0 }).stroke_width(1),
+                ))?;
             }
         }
     }
@@ -386,12 +398,17 @@ impl Figure for ClosestFigure<'_, '_> {
                     c.channels[ch].clone(),
                     "normalised (−)".to_string(),
                     vec![
-                        Line { label: "query (prepared)", colour: QUERY_COLOUR, dashed: false, points: series(c.query) },
                         Line {
                             label: "closest repetition",
                             colour: OTHER_COLOUR,
                             dashed: true,
                             points: series(c.repetition),
+                        },
+                        Line {
+                            label: "query (prepared)",
+                            colour: QUERY_COLOUR,
+                            dashed: false,
+                            points: series(c.query),
                         },
                     ],
                 )
@@ -417,7 +434,8 @@ impl ParametersFigure<'_> {
         if n == 0 {
             return Err(Error::invalid("report: identification", "has no base parameters to plot"));
         }
-        for (what, len) in [("names", id.base_names.len()), ("relative std", id.relative_std.len()), ("classes", id.classes.len())]
+        for (what, len) in
+            [("names", id.base_names.len()), ("relative std", id.relative_std.len()), ("classes", id.classes.len())]
         {
             if len != n {
                 return Err(Error::shape(format!("report: identification base parameter {what}"), n, len));
@@ -455,8 +473,9 @@ impl Figure for ParametersFigure<'_> {
         let (top, bottom) = area.split_vertically((55).percent());
         let floor = 1e-6f64;
         let abs: Vec<f64> = id.base_values.iter().map(|v| v.abs().max(floor)).collect();
-        let sigma: Vec<f64> =
-            (0..n).map(|i| if id.relative_std[i].is_finite() { id.relative_std[i] / 100.0 * abs[i] } else { f64::NAN }).collect();
+        let sigma: Vec<f64> = (0..n)
+            .map(|i| if id.relative_std[i].is_finite() { id.relative_std[i] / 100.0 * abs[i] } else { f64::NAN })
+            .collect();
         let hi = abs.iter().zip(&sigma).map(|(a, s)| if s.is_finite() { a + s } else { *a }).fold(floor, f64::max);
         let (ylo, yhi) = (floor * 0.5, 10f64.powf(hi.log10().ceil() + 0.2));
         let names = &id.base_names;
@@ -494,15 +513,19 @@ impl Figure for ParametersFigure<'_> {
                 Circle::new((i as f64, abs[i]), 5, style)
             }))?;
         }
-        let rel: Vec<f64> = id.relative_std.iter().map(|r| if r.is_finite() { r.max(1e-3) } else { f64::NAN }).collect();
+        let rel: Vec<f64> =
+            id.relative_std.iter().map(|r| if r.is_finite() { r.max(1e-3) } else { f64::NAN }).collect();
         let rhi = rel.iter().copied().filter(|r| r.is_finite()).fold(20.0, f64::max);
         let rlo = rel.iter().copied().filter(|r| r.is_finite()).fold(1.0, f64::min);
         let (rlo, rhi) = (10f64.powf(rlo.log10().floor()), 10f64.powf(rhi.log10().ceil()));
-        let rotate = n > 10 || names.iter().map(|s| s.chars().count()).sum::<usize>() > 80;
+        // More than 40 parameters: their names would overlap, so the axis shows indices (parameters.csv and
+        // index.html list the names in the same order).
+        let many = n > 40;
+        let rotate = !many && (n > 10 || names.iter().map(|s| s.chars().count()).sum::<usize>() > 80);
         let longest = names.iter().map(|s| s.chars().count()).max().unwrap_or(0);
         let mut chart = ChartBuilder::on(&bottom)
             .margin(10)
-            .x_label_area_size(if rotate { (30 + 7 * longest).min(150) as u32 } else { 45 })
+            .x_label_area_size(if rotate { (30 + 7 * longest).min(120) as u32 } else { 45 })
             .y_label_area_size(80)
             .build_cartesian_2d(xr, (rlo..rhi).log_scale())?;
         let x_style = if rotate {
@@ -513,10 +536,10 @@ impl Figure for ParametersFigure<'_> {
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_labels(n)
-            .x_label_formatter(&label_of)
+            .x_labels(if many { 12 } else { n })
+            .x_label_formatter(&|x: &f64| if many { format!("{x:.0}") } else { label_of(x) })
             .x_label_style(x_style)
-            .x_desc("base parameter")
+            .x_desc(if many { "base parameter (index, in the order of parameters.csv)" } else { "base parameter" })
             .y_desc("relative σ (%)")
             .axis_desc_style((FONT, 15))
             .label_style((FONT, 13))
@@ -534,7 +557,9 @@ impl Figure for ParametersFigure<'_> {
             }
         }
         chart.draw_series(
-            (0..n).filter(|&i| rel[i].is_finite()).map(|i| Circle::new((i as f64, rel[i]), 5, class_colour(id.classes[i]).filled())),
+            (0..n)
+                .filter(|&i| rel[i].is_finite())
+                .map(|i| Circle::new((i as f64, rel[i]), 5, class_colour(id.classes[i]).filled())),
         )?;
         Ok(())
     }
@@ -588,15 +613,25 @@ impl Figure for JointsFigure<'_, '_> {
         };
         let panels: Vec<(String, String, Vec<Line>)> = (0..j.names.len())
             .map(|k| {
-                let mut lines =
-                    vec![Line { label: j.estimate_label, colour: QUERY_COLOUR, dashed: false, points: deg(&j.angles_rad[k]) }];
+                let mut lines = vec![Line {
+                    label: j.estimate_label,
+                    colour: QUERY_COLOUR,
+                    dashed: false,
+                    points: deg(&j.angles_rad[k]),
+                }];
                 if let Some(truth) = j.truth_rad {
                     lines.push(Line { label: "truth", colour: GREY, dashed: true, points: deg(&truth[k]) });
                 }
                 (j.names[k].clone(), "angle (deg)".to_string(), lines)
             })
             .collect();
-        let cols = if panels.len() <= 2 { panels.len() } else if panels.len() <= 4 { 2 } else { 3 };
+        let cols = if panels.len() <= 2 {
+            panels.len()
+        } else if panels.len() <= 4 {
+            2
+        } else {
+            3
+        };
         draw_grid(root, j.title, "time (s)", cols.max(1), &panels)
     }
 }
