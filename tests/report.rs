@@ -136,7 +136,10 @@ fn wrenches(n: usize) -> (WrenchSeries, WrenchSeries) {
     (measured, reconstructed)
 }
 
-fn joints(n: usize) -> (Vec<f64>, Vec<String>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+/// Times, joint names, estimated and true angles `[joint][sample]` (rad).
+type Joints = (Vec<f64>, Vec<String>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+fn joints(n: usize) -> Joints {
     let time: Vec<f64> = (0..n).map(|i| i as f64 / 100.0).collect();
     let names = ["hip flexion", "knee flexion", "ankle flexion", "elbow flexion"].map(String::from).to_vec();
     let truth: Vec<Vec<f64>> =
@@ -364,4 +367,48 @@ fn an_unwritable_directory_is_an_io_error() {
     let rec = recognition();
     let e = write_recognition_report(&file.join("report"), &RecognitionReport::new(&rec)).unwrap_err();
     assert!(matches!(e, dynid::Error::Io { .. }), "{e}");
+}
+
+/// Many candidates and long base-parameter names: rotated labels, representative columns on the axis.
+#[test]
+fn many_candidates_and_long_names_still_plot() {
+    let dir = TempDir::new("many");
+    let ranking: Vec<MotionScore> = (0..14)
+        .map(|k| {
+            let per = (0..6).map(|r| 30.0 + ((k * 7 + r * 3) % 40) as f64).collect();
+            score(k, if k < 7 { "taisou1" } else { "taisou2" }, &format!("M{}", k % 7 + 1), per)
+        })
+        .collect();
+    let mut ranking = ranking;
+    ranking.sort_by(|a, b| b.criterion.total_cmp(&a.criterion));
+    let rec = Recognition { query: "S2/taisou1/rep01/M3".into(), ranking };
+    let mut id = identification();
+    for _ in 0..1 {
+        let k = id.base_names.len();
+        for i in 0..k {
+            let (n, c, v, r, cl) = (
+                id.base_names[i].clone(),
+                id.base_columns[i].clone(),
+                id.base_values[i],
+                id.relative_std[i],
+                id.classes[i],
+            );
+            id.base_names.push(format!("{n}_l_forearm + 0.0123 m_l_hand"));
+            id.base_columns.push(format!("{c}_l_forearm"));
+            id.base_values.push(v * 0.5);
+            id.relative_std.push(r * 1.5);
+            id.classes.push(cl);
+        }
+    }
+    let out = dir.0.join("report");
+    let files = write_recognition_report(
+        &out,
+        &RecognitionReport { identification: Some(&id), ..RecognitionReport::new(&rec) },
+    )
+    .unwrap();
+    for p in &files.plots {
+        check_png(&out.join(format!("{p}.png")));
+    }
+    check_svg(&out.join("parameters.svg"), &["index, in the order of parameters.csv"]);
+    check_svg(&out.join("criteria.svg"), &["series above each group", "taisou2", "M7"]);
 }

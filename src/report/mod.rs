@@ -414,22 +414,24 @@ fn index_html(input: &RecognitionReport, plots: &[String]) -> String {
         let _ = writeln!(
             h,
             "<h2>Identified base parameters</h2>\n<p>Method {}, {} samples, {:.1} % of the base parameters with σ ≤ 10 %, \
-             condition number {:.3e}{}.</p>",
+             condition number {}{}.</p>",
             id.method.name(),
             id.samples,
             id.identified_percent,
-            id.condition_number,
+            if id.condition_number.is_finite() { format!("{:.3e}", id.condition_number) } else { "–".to_string() },
             id.total_mass.map(|m| format!(", total mass {m:.3} kg")).unwrap_or_default()
         );
         h.push_str(
-            "<table>\n<tr><th class=\"l\">parameter</th><th>value (SI)</th><th>relative σ (%)</th><th class=\"l\">class</th></tr>\n",
+            "<table>\n<tr><th class=\"l\">#</th><th class=\"l\">parameter</th><th class=\"l\">column</th><th>value (SI)</th><th>relative σ (%)</th><th class=\"l\">class</th></tr>\n",
         );
         for i in 0..id.base_values.len() {
             let rel = id.relative_std[i];
             let _ = writeln!(
                 h,
-                "<tr><td class=\"l\">{}</td><td>{:.6e}</td><td>{}</td><td class=\"l\">{}</td></tr>",
+                "<tr><td class=\"l\">{i}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{:.6e}</td><td>{}</td>\
+                 <td class=\"l\">{}</td></tr>",
                 html_escape(&id.base_names[i]),
+                html_escape(id.base_columns.get(i).map_or("", |c| c.as_str())),
                 id.base_values[i],
                 if rel.is_finite() { format!("{rel:.2}") } else { "–".to_string() },
                 html_escape(id.classes[i].label())

@@ -127,6 +127,8 @@ enum Mark {
     Dashed,
     Dot,
     HollowDot,
+    Triangle,
+    Band,
 }
 
 /// Draws `entries` left to right, centred, in `strip` (pixel coordinates).
@@ -152,6 +154,10 @@ fn draw_legend_strip<DB: DrawingBackend>(strip: &DrawingArea<DB, Shift>, entries
             }
             Mark::Dot => strip.draw(&Circle::new((x + 15, y), 5, e.colour.filled()))?,
             Mark::HollowDot => strip.draw(&Circle::new((x + 15, y), 5, e.colour.stroke_width(2)))?,
+            Mark::Triangle => strip.draw(&TriangleMarker::new((x + 15, y), 7, e.colour.filled()))?,
+            Mark::Band => {
+                strip.draw(&Rectangle::new([(x + 3, y - 7), (x + 27, y + 7)], e.colour.mix(0.25).filled()))?
+            }
         }
         strip.draw(&Text::new(e.label, (x + 38, y - 8), font.clone()))?;
         x += width;
@@ -202,8 +208,24 @@ impl Figure for CriteriaFigure<'_> {
         let motions = self.motions();
         let n = motions.len();
         let recognised = self.recognition.best().map(|b| b.motion);
-        let labels: Vec<String> = motions.iter().map(|(m, _)| format!("{}/{}", m.series, m.name)).collect();
-        let rotate = n > 8 || labels.iter().map(|l| l.chars().count()).sum::<usize>() > 90;
+        // Tick labels must fit their slot (about 8 px a character at 14 px): series/motion, else the motion's
+        // name with the series written above each group, else the motion's database index (criteria.csv's
+        // motion_index). Rotated text is not drawn rotated by the PNG backend, so labels stay horizontal.
+        let slot = 880.0 / n.max(1) as f64;
+        let fits = |ls: &[String]| ls.iter().all(|l| l.chars().count() as f64 * 8.0 + 8.0 <= slot);
+        let full: Vec<String> = motions.iter().map(|(m, _)| format!("{}/{}", m.series, m.name)).collect();
+        let short: Vec<String> = motions.iter().map(|(m, _)| m.name.clone()).collect();
+        let (labels, x_desc, mark_series) = if fits(&full) {
+            (full, "candidate motion (series/motion)", false)
+        } else if fits(&short) {
+            (short, "candidate motion (series above each group)", true)
+        } else {
+            (
+                motions.iter().map(|(m, _)| m.motion.to_string()).collect(),
+                "candidate motion (database index, as in criteria.csv; series above each group)",
+                true,
+            )
+        };
         let title = match self.recognition.best() {
             Some(b) => format!(
                 "Criterion of every repetition — query {} → {}/{} ({:.1} %)",
@@ -211,14 +233,21 @@ impl Figure for CriteriaFigure<'_> {
             ),
             None => format!("Criterion of every repetition — query {}", self.recognition.query),
         };
+        let area = root.titled(&title, (FONT, 22))?;
+        let (strip, area) = area.split_vertically(26);
+        draw_legend_strip(
+            &strip,
+            &[
+                LegendEntry { label: "recognised motion", colour: BEST_COLOUR, kind: Mark::Band },
+                LegendEntry { label: "repetition", colour: QUERY_COLOUR, kind: Mark::Dot },
+                LegendEntry { label: "best repetition of each motion", colour: BEST_COLOUR, kind: Mark::Triangle },
+            ],
+        )?;
         let (lo, hi) = finite_range(motions.iter().flat_map(|(_, f)| f.iter().map(|p| p.1))).unwrap_or((0.0, 100.0));
-        let (lo, hi) = ((lo - 2.0).max(0.0), (hi + 2.0).min(100.0).max(lo + 1.0));
-        let label_space =
-            if rotate { 40 + 7 * labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) } else { 50 };
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, (FONT, 22))
+        let (lo, hi) = ((lo - 2.0).max(0.0), (hi + if mark_series { 6.0 } else { 2.0 }).min(100.0).max(lo + 1.0));
+        let mut chart = ChartBuilder::on(&area)
             .margin(15)
-            .x_label_area_size(label_space.min(220) as u32)
+            .x_label_area_size(50)
             .y_label_area_size(70)
             .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), lo..hi)?;
         let label_of = |x: &f64| {
@@ -229,66 +258,61 @@ impl Figure for CriteriaFigure<'_> {
                 String::new()
             }
         };
-        let x_style = if rotate {
-            TextStyle::from((FONT, 14).into_font()).transform(FontTransform::Rotate90)
-        } else {
-            TextStyle::from((FONT, 14).into_font())
-        };
         chart
             .configure_mesh()
             .disable_x_mesh()
             .x_labels(n.max(1))
             .x_label_formatter(&label_of)
-            .x_label_style(x_style)
-            .x_desc("candidate motion (series/motion)")
+            .x_desc(x_desc)
             .y_desc("criterion (%)")
             .axis_desc_style((FONT, 18))
             .label_style((FONT, 14))
             .draw()?;
+        if mark_series {
+            let mut start = 0;
+            for i in 1..=n {
+                if i == n || motions[i].0.series != motions[start].0.series {
+                    chart.draw_series(std::iter::once(Text::new(
+                        motions[start].0.series.clone(),
+                        (start as f64 - 0.4, hi),
+                        (FONT, 14),
+                    )))?;
+                    if i < n {
+                        chart.draw_series(DashedLineSeries::new(
+                            vec![(i as f64 - 0.5, lo), (i as f64 - 0.5, hi)],
+                            6,
+                            4,
+                            GREY.stroke_width(1),
+                        ))?;
+                    }
+                    start = i;
+                }
+            }
+        }
         if let Some(i) = motions.iter().position(|(m, _)| Some(m.motion) == recognised) {
             let x = i as f64;
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(x - 0.45, lo), (x + 0.45, hi)],
-                    BEST_COLOUR.mix(0.12).filled(),
-                )))?
-                .label("recognised motion")
-                .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], BEST_COLOUR.mix(0.25).filled()));
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x - 0.45, lo), (x + 0.45, hi)],
+                BEST_COLOUR.mix(0.12).filled(),
+            )))?;
         }
-        let mut first = true;
         for (i, (m, finite)) in motions.iter().enumerate() {
             let spread = 0.6 / (m.per_repetition.len().max(2) - 1) as f64;
             let x_of = |r: usize| i as f64 + if m.per_repetition.len() > 1 { -0.3 + spread * r as f64 } else { 0.0 };
-            let s = chart.draw_series(
+            chart.draw_series(
                 finite
                     .iter()
                     .filter(|(r, _)| *r != m.best_repetition)
                     .map(|&(r, c)| Circle::new((x_of(r), c), 4, QUERY_COLOUR.mix(0.7).filled())),
             )?;
-            if first {
-                s.label("repetition").legend(|(x, y)| Circle::new((x + 10, y), 4, QUERY_COLOUR.filled()));
-            }
-            let c = m.criterion;
-            if c.is_finite() {
-                let s = chart.draw_series(std::iter::once(TriangleMarker::new(
-                    (x_of(m.best_repetition), c),
+            if m.criterion.is_finite() {
+                chart.draw_series(std::iter::once(TriangleMarker::new(
+                    (x_of(m.best_repetition), m.criterion),
                     8,
                     BEST_COLOUR.filled(),
                 )))?;
-                if first {
-                    s.label("best repetition of the motion")
-                        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 7, BEST_COLOUR.filled()));
-                }
             }
-            first = false;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
         Ok(())
     }
 }
@@ -478,7 +502,14 @@ impl Figure for ParametersFigure<'_> {
             .collect();
         let hi = abs.iter().zip(&sigma).map(|(a, s)| if s.is_finite() { a + s } else { *a }).fold(floor, f64::max);
         let (ylo, yhi) = (floor * 0.5, 10f64.powf(hi.log10().ceil() + 0.2));
-        let names = &id.base_names;
+        // A base parameter's name is often a long linear combination: the axis shows its representative
+        // standard parameter (its regressor column) instead; index.html and parameters.csv give both.
+        let names: Vec<String> = (0..n)
+            .map(|i| match id.base_columns.get(i) {
+                Some(c) if !c.is_empty() && id.base_names[i].chars().count() > 16 => c.clone(),
+                _ => id.base_names[i].clone(),
+            })
+            .collect();
         let label_of = |x: &f64| {
             let i = x.round();
             if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n { names[i as usize].clone() } else { String::new() }
@@ -518,27 +549,22 @@ impl Figure for ParametersFigure<'_> {
         let rhi = rel.iter().copied().filter(|r| r.is_finite()).fold(20.0, f64::max);
         let rlo = rel.iter().copied().filter(|r| r.is_finite()).fold(1.0, f64::min);
         let (rlo, rhi) = (10f64.powf(rlo.log10().floor()), 10f64.powf(rhi.log10().ceil()));
-        // More than 40 parameters: their names would overlap, so the axis shows indices (parameters.csv and
-        // index.html list the names in the same order).
-        let many = n > 40;
-        let rotate = !many && (n > 10 || names.iter().map(|s| s.chars().count()).sum::<usize>() > 80);
-        let longest = names.iter().map(|s| s.chars().count()).max().unwrap_or(0);
+        // Names that do not fit their slot (about 7 px a character at 12 px) would overlap: the axis then shows
+        // indices (parameters.csv and index.html list the names in the same order). Rotated text is not drawn
+        // rotated by the PNG backend, so labels stay horizontal.
+        let slot = 900.0 / n as f64;
+        let many = names.iter().any(|l| l.chars().count() as f64 * 7.0 + 6.0 > slot);
         let mut chart = ChartBuilder::on(&bottom)
             .margin(10)
-            .x_label_area_size(if rotate { (30 + 7 * longest).min(120) as u32 } else { 45 })
+            .x_label_area_size(45)
             .y_label_area_size(80)
             .build_cartesian_2d(xr, (rlo..rhi).log_scale())?;
-        let x_style = if rotate {
-            TextStyle::from((FONT, 12).into_font()).transform(FontTransform::Rotate90)
-        } else {
-            TextStyle::from((FONT, 12).into_font())
-        };
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_labels(if many { 12 } else { n })
+            .x_labels(if many { n.min(25) } else { n })
             .x_label_formatter(&|x: &f64| if many { format!("{x:.0}") } else { label_of(x) })
-            .x_label_style(x_style)
+            .x_label_style((FONT, 12))
             .x_desc(if many { "base parameter (index, in the order of parameters.csv)" } else { "base parameter" })
             .y_desc("relative σ (%)")
             .axis_desc_style((FONT, 15))
