@@ -110,7 +110,7 @@ pub struct RecognizeArgs {
     lab_file: String,
     /// Write a report directory (results.json, criteria.csv, SVG/PNG plots, index.html) for the one --query;
     /// with --identify it includes the identified parameters.
-    #[arg(long, requires = "query")]
+    #[arg(long, conflicts_with = "queries")]
     report: Option<PathBuf>,
 }
 
