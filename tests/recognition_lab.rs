@@ -412,7 +412,18 @@ fn the_pipeline_recognises_and_identifies_one_new_subject() {
     args.extend(["--plates", plates.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     let o = dynid(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["recognition.json", "identification.json", "wrench_measured.csv", "wrench_reconstructed.csv"] {
+    for f in [
+        "recognition.json",
+        "identification.json",
+        "wrench_measured.csv",
+        "wrench_reconstructed.csv",
+        "report/index.html",
+        "report/wrench.png",
+        "report/wrench.svg",
+        "report/criteria.svg",
+        "report/closest.png",
+        "report/parameters.png",
+    ] {
         assert!(out.join(f).exists(), "{f}");
     }
     let id: serde_json::Value =

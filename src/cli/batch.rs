@@ -184,7 +184,7 @@ pub fn batch_command(args: &BatchArgs) -> Result<()> {
             .progress_chars("=> "),
     );
     bar.set_message("analysing");
-    let jobs = args.jobs.unwrap_or_else(|| dynid::compute::available_threads()).max(1);
+    let jobs = args.jobs.unwrap_or_else(dynid::compute::available_threads).max(1);
     let next = AtomicUsize::new(0);
     let failures: Vec<String> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..jobs.min(todo.len().max(1)))

@@ -1,5 +1,6 @@
 //! `dynid pipeline`: the report's method for one new subject — force plates (C3D or CSV) → recognition against
-//! a motion database → identification with the closest repetition's regressor → results directory.
+//! a motion database → identification with the closest repetition's regressor → results directory with a
+//! report (plots and index.html).
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -10,7 +11,7 @@ use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial, predict_wrench
 use dynid::io::csv::{self, WrenchSeries};
 use dynid::recognition::database::Database;
 use dynid::recognition::identify::align_for_identification;
-use dynid::recognition::recognize::{Matching, Query, RecognizeOptions, recognize};
+use dynid::recognition::recognize::{Matching, Query, RecognizeOptions, prepare_queries, score};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -48,7 +49,8 @@ pub struct PipelineArgs {
     /// Elastic matching with this band (fraction of a motion's length).
     #[arg(long)]
     elastic: Option<f64>,
-    /// Output directory (recognition.json, identification.json, wrench_measured.csv, wrench_reconstructed.csv).
+    /// Output directory (recognition.json, identification.json, wrench_measured.csv and wrench_reconstructed.csv —
+    /// both on the filtered samples the identification used — and report/ with the plots and index.html).
     #[arg(long)]
     out: PathBuf,
 }
@@ -82,7 +84,8 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         None => Matching::Plain,
     };
     let options = RecognizeOptions { eps: args.eps, weights: None, matching };
-    let r = recognize(&db, &Backend::cpu(), &[query], args.series.as_deref(), &options)?.remove(0);
+    let prepared = prepare_queries(&db, std::slice::from_ref(&query), args.series.as_deref())?;
+    let r = score(&db, &Backend::cpu(), &prepared, &options)?.remove(0);
     let best = r.best().context("no candidate motion")?;
     let rep = &db.motion(best.motion).repetitions[best.best_repetition];
     println!(
@@ -114,14 +117,19 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         &trial_options,
     )?;
     let id = &result.identification;
-    let predicted = predict_wrench(
+    // Figure 22 on the data the identification saw: the same zero-phase filter on kinematics and wrench, the
+    // filter's spoilt ends dropped.
+    let filtered = dynid::dynamics::trial::prepare(
         &model,
-        &aligned.trajectory.trajectory,
-        &id.base_columns,
-        &id.base_values,
-        &trial_options.gravity,
+        &Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench },
+        trial_options.filter,
     )?;
-
+    let measured = WrenchSeries {
+        time: filtered.trajectory.time.clone(),
+        values: filtered.wrench.as_slice().chunks_exact(6).map(|c| [c[0], c[1], c[2], c[3], c[4], c[5]]).collect(),
+    };
+    let predicted =
+        predict_wrench(&model, &filtered.trajectory, &id.base_columns, &id.base_values, &trial_options.gravity)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let recognition = json!({
         "query": r.query,
@@ -138,8 +146,18 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
     let write = |name: &str, text: String| dynid::io::write_atomic(&args.out.join(name), text.as_bytes());
     write("recognition.json", serde_json::to_string_pretty(&recognition)?)?;
     write("identification.json", serde_json::to_string_pretty(&identification)?)?;
-    write("wrench_measured.csv", csv::wrench_to_csv(&aligned.wrench)?)?;
+    write("wrench_measured.csv", csv::wrench_to_csv(&measured)?)?;
     write("wrench_reconstructed.csv", csv::wrench_to_csv(&predicted)?)?;
+    // The plots and index.html (report Figures 16–22) in OUT/report.
+    let closest = dynid::report::ClosestRepetition::from_prepared(&db, &prepared, 0, best)?;
+    let report = dynid::report::RecognitionReport {
+        recognition: &r,
+        closest: Some(&closest),
+        identification: Some(id),
+        wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &predicted }),
+        joints: None,
+    };
+    dynid::report::write_recognition_report(&args.out.join("report"), &report)?;
     println!(
         "identified {} base parameters ({}, {} samples): {:.1} % with σ ≤ 10 %, total mass {}; results in {}",
         id.base_values.len(),
