@@ -207,17 +207,22 @@ fn identification_after_recognition_uses_the_closest_repetitions_trajectory() {
     let motion = hit.0.motion.clone();
     let query = s3.join(format!("S3/warmup/rep01/{motion}"));
     let out = s3.join("id_after.json");
-    let (db_path, wrench) = (s1.join("s1.db"), query.join("wrench.csv"));
+    let (db_path, wrench, report) = (s1.join("s1.db"), query.join("wrench.csv"), s3.join("id_after_report"));
     let identify_with = |model: &str| {
         let mut args = vec!["recognize", "--db", db_path.to_str().unwrap(), "--query", query.to_str().unwrap()];
         args.extend(["--identify", "--wrench", wrench.to_str().unwrap(), "--model", model]);
         args.extend(["--out", out.to_str().unwrap(), "--backend", "cpu", "--json"]);
+        args.extend(["--report", report.to_str().unwrap()]);
         dynid(&args)
     };
     let o = identify_with(s1.join("S1.urdf").to_str().unwrap());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["recognised"]["motion"], motion.as_str(), "{v}");
+    // The report has every figure, the reconstructed wrench (Figure 22) included.
+    for f in ["index.html", "criteria.png", "closest.png", "parameters.png", "wrench.png", "wrench.svg"] {
+        assert!(report.join(f).exists(), "report/{f}");
+    }
     let id: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     let values = id["base_parameters"].as_array().unwrap_or_else(|| panic!("{id}"));
     assert!(values.len() > 50);

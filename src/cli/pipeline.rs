@@ -7,7 +7,7 @@ use clap::Args;
 use dynid::compute::Backend;
 use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::identify::{IdentifyOptions, Method};
-use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial, predict_wrench};
+use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
 use dynid::io::csv::{self, WrenchSeries};
 use dynid::recognition::database::Database;
 use dynid::recognition::identify::align_for_identification;
@@ -117,19 +117,8 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         &trial_options,
     )?;
     let id = &result.identification;
-    // Figure 22 on the data the identification saw: the same zero-phase filter on kinematics and wrench, the
-    // filter's spoilt ends dropped.
-    let filtered = dynid::dynamics::trial::prepare(
-        &model,
-        &Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench },
-        trial_options.filter,
-    )?;
-    let measured = WrenchSeries {
-        time: filtered.trajectory.time.clone(),
-        values: filtered.wrench.as_slice().chunks_exact(6).map(|c| [c[0], c[1], c[2], c[3], c[4], c[5]]).collect(),
-    };
-    let predicted =
-        predict_wrench(&model, &filtered.trajectory, &id.base_columns, &id.base_values, &trial_options.gravity)?;
+    let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
+    let (measured, predicted) = super::wrench_comparison(&model, &trial, &trial_options, id)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let recognition = json!({
         "query": r.query,

@@ -391,8 +391,11 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         let prepared = prepare_queries(&db, std::slice::from_ref(&query), args.series.as_deref())?;
         let r = score(&db, &backend, &prepared, &options)?.remove(0);
         let mut out = recognition_json(&r, &db, args.top);
+        let mut wrenches = None;
         if args.identify {
-            out["identification"] = identify_after(&db, &r, args, t0)?;
+            let (summary, measured, predicted) = identify_after(&db, &r, args, t0)?;
+            out["identification"] = summary;
+            wrenches = Some((measured, predicted));
         }
         if let Some(dir) = &args.report {
             let best = r.best().context("no motion was recognised, so there is nothing to report")?;
@@ -409,6 +412,9 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
             let input = dynid::report::RecognitionReport {
                 closest: Some(&closest),
                 identification: identification.as_ref(),
+                wrench: wrenches
+                    .as_ref()
+                    .map(|(measured, reconstructed)| dynid::report::WrenchComparison { measured, reconstructed }),
                 ..dynid::report::RecognitionReport::new(&r)
             };
             let files = dynid::report::write_recognition_report(dir, &input)
@@ -477,7 +483,13 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
     Ok(())
 }
 
-fn identify_after(db: &Database, r: &Recognition, args: &RecognizeArgs, query_start_s: f64) -> Result<Value> {
+/// The identification after recognition: its summary, and the measured and reconstructed wrench (Figure 22).
+fn identify_after(
+    db: &Database,
+    r: &Recognition,
+    args: &RecognizeArgs,
+    query_start_s: f64,
+) -> Result<(Value, dynid::io::csv::WrenchSeries, dynid::io::csv::WrenchSeries)> {
     use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
     use dynid::io::csv;
     let best = r.best().context("no motion was recognised")?;
@@ -512,19 +524,22 @@ fn identify_after(db: &Database, r: &Recognition, args: &RecognizeArgs, query_st
         db.motion(best.motion).repetitions[best.best_repetition].source
     );
     let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
-    let result = identify_trial(&model, &trial, &[], &TrialOptions::default())?;
+    let options = TrialOptions::default();
+    let result = identify_trial(&model, &trial, &[], &options)?;
+    let (measured, predicted) = super::wrench_comparison(&model, &trial, &options, &result.identification)?;
     let mut json = result.identification.to_json(&model, &result.layout);
     json["recognition"] = recognition_json(r, db, 1);
     json["repetition_window_s"] = json!([aligned.repetition_window_s.0, aligned.repetition_window_s.1]);
     json["query_window_s"] = json!([aligned.query_window_s.0, aligned.query_window_s.1]);
     let out = args.out.as_ref().expect("clap requires --out");
     dynid::io::write_atomic(out, serde_json::to_string_pretty(&json)?.as_bytes())?;
-    Ok(json!({
+    let summary = json!({
         "out": out.display().to_string(),
         "n_base": result.identification.base_values.len(),
         "identified_percent": result.identification.identified_percent,
         "samples": result.identification.samples,
-    }))
+    });
+    Ok((summary, measured, predicted))
 }
 
 pub fn eval_command(cmd: EvalCommand) -> Result<()> {
