@@ -185,8 +185,9 @@ pub fn criteria_from_counts(
         .collect())
 }
 
-/// Shapes, ε and the queries' values; returns the shape for the CPU twin.
-fn check_inputs(
+/// Shapes, ε and the queries' values; returns the shape for the CPU twin. Shared by every kernel with this layout
+/// (the elastic variant in `recognition::elastic` too).
+pub(crate) fn check_inputs(
     block: &[f32],
     n_reps: usize,
     queries: &[f32],

@@ -12,7 +12,7 @@
 //! The dynamic programme runs on the band `|i − j| ≤ δ` only: `O(len · (2δ + 1))` per channel pair, two rows of
 //! `len + 1` counters per thread.
 
-use crate::{Error, Result};
+use crate::Result;
 
 /// LCSS counts of a batch of queries against one motion's repetitions, in the layouts of
 /// [`crate::compute::criteria_counts`]: `block` `[rep][channel][sample]`, `queries` `[query][channel][sample]`,
@@ -31,25 +31,8 @@ pub fn elastic_counts(
     eps: f32,
     band: usize,
 ) -> Result<Vec<u32>> {
-    if n_reps == 0 || n_channels == 0 || len == 0 {
-        return Err(Error::invalid("elastic criteria", "n_reps, n_channels and len must be at least 1"));
-    }
+    crate::compute::check_criteria_inputs(block, n_reps, queries, n_queries, n_channels, len, eps)?;
     let per = n_channels * len;
-    if block.len() != n_reps * per {
-        return Err(Error::shape("elastic criteria: block length", n_reps * per, block.len()));
-    }
-    if queries.len() != n_queries * per {
-        return Err(Error::shape("elastic criteria: queries length", n_queries * per, queries.len()));
-    }
-    if !(eps.is_finite() && eps.is_normal() && eps > 0.0) {
-        return Err(Error::invalid(
-            "elastic criteria: eps",
-            format!("must be a finite, normal number > 0, got {eps:e}"),
-        ));
-    }
-    if let Some(i) = queries.iter().position(|x| !x.is_finite()) {
-        return Err(Error::invalid("elastic criteria: queries", format!("entry {i} is {}", queries[i])));
-    }
     let mut counts = vec![0u32; n_queries * n_reps * n_channels];
     if n_queries == 0 {
         return Ok(counts);
