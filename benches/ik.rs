@@ -31,6 +31,7 @@ fn input(case: &ArmCase, seed: u64) -> IkInput {
         initial_q: case.motion.q0.clone(),
         sensor: case.sensor,
         report_frames: None,
+        parent: None,
     }
 }
 

@@ -23,6 +23,7 @@ fn simulate(case: &ArmCase, motion: &ArmMotion, duration_s: f64, errors: &ImuErr
         initial_q: motion.q0.clone(),
         sensor: case.sensor,
         report_frames: None,
+        parent: None,
     };
     (truth, input)
 }
@@ -142,7 +143,8 @@ fn rank_drop_at_the_aligned_shoulder_of_arm6() {
         acc: vec![(r.inverse() * Vector3::new(0.0, 0.0, 9.81)).into(); n],
         mag: None,
     };
-    let input = IkInput { imu, initial_q: q0.clone(), sensor: Isometry3::identity(), report_frames: None };
+    let input =
+        IkInput { imu, initial_q: q0.clone(), sensor: Isometry3::identity(), report_frames: None, parent: None };
     let options = IkOptions { rows: IkRows::Full, rest_window: Some((0.0, 0.5)), ..IkOptions::default() };
     let out = ik(&model, &chain, &input, &options).unwrap();
     assert_eq!(out.rank_drops.len(), n);
@@ -194,6 +196,7 @@ fn batch_matches_single_runs_and_gpu_is_refused() {
             initial_q: case.motion.q0.clone(),
             sensor: case.sensor,
             report_frames: None,
+            parent: None,
         });
     }
     let options = eval::evaluation_options(&case, IkMode::Default);
@@ -474,7 +477,8 @@ fn leg_hip_swing_from_a_thigh_imu() {
     };
     let gravity = Vector3::new(0.0, 0.0, -9.81);
     let rec = simulate_imu(&model, &traj, &placement, &ImuErrors::none(), &gravity, &mut SimRng::new(5)).unwrap();
-    let input = IkInput { imu: ImuRecording::from_sim(&rec), initial_q: q_neutral, sensor, report_frames: None };
+    let input =
+        IkInput { imu: ImuRecording::from_sim(&rec), initial_q: q_neutral, sensor, report_frames: None, parent: None };
     let options = IkOptions { correction: DriftCorrection::None, position_limit: None, ..IkOptions::default() };
     let out = ik(&model, &chain, &input, &options).unwrap();
     assert_eq!(out.trajectory.nq, nq);

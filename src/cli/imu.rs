@@ -186,7 +186,7 @@ pub fn imu_command(cmd: ImuCommand) -> Result<()> {
                 gravity: three(&gravity, "gravity")?.unwrap_or_else(|| Vector3::new(0.0, 0.0, -9.81)),
                 ..IkOptions::default()
             };
-            let input = IkInput { imu: rec, initial_q: q0, sensor, report_frames: None };
+            let input = IkInput { imu: rec, initial_q: q0, sensor, report_frames: None, parent: None };
             let result = ik(&m, &chain, &input, &options)
                 .with_context(|| format!("{}: IK of chain {} of model {}", imu.display(), chain.name, m.name()))?;
             dynid::io::csv::write_trajectory(&out, &m, &result.trajectory)?;

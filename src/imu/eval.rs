@@ -223,6 +223,7 @@ pub fn evaluate_case(
         initial_q: case.motion.q0.clone(),
         sensor: case.sensor,
         report_frames: None,
+        parent: None,
     };
     let out = ik(&case.model, &case.chain, &input, &evaluation_options(case, mode))?;
     let (above_pct, rms_deg, max_deg) = joint_errors(&truth, &out.trajectory, &case.chain)?;

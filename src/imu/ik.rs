@@ -57,7 +57,7 @@
 //! let rec = simulate_imu(&case.model, &truth, &case.placement(), &ImuErrors::none(), &case.gravity,
 //!     &mut SimRng::new(1)).unwrap();
 //! let input = IkInput { imu: ImuRecording::from_sim(&rec), initial_q: case.motion.q0.clone(),
-//!     sensor: case.sensor, report_frames: None };
+//!     sensor: case.sensor, report_frames: None, parent: None };
 //! let options = IkOptions { mode: IkMode::Default, rest_window: Some((0.0, 1.5)), gravity: case.gravity,
 //!     ..IkOptions::default() };
 //! let out = ik(&case.model, &case.chain, &input, &options).unwrap();
@@ -72,7 +72,9 @@
 //! cores (`std::thread::scope`, one [`Workspace`] per thread, contiguous blocks of inputs), the time loop
 //! sequential inside each trajectory. The GPU twin is a later issue.
 
-use super::orientation::{ImuRecording, OrientationMethod, OrientationOptions, estimate_orientation};
+use super::orientation::{
+    ImuRecording, OrientationMethod, OrientationOptions, SAMPLE_STEP_TOLERANCE, estimate_orientation,
+};
 use super::report::{ReportFrames, ReportOptions, report_process};
 use crate::compute::Backend;
 use crate::linalg::{Damping, damped_pseudo_inverse, pseudo_inverse};
@@ -303,6 +305,19 @@ pub struct IkInput {
     /// Report mode: the constant sensor-to-model rotations of Algorithm 4. `None`: the model's
     /// world-from-sensor rotation at `initial_q` (the change of frame the report measured by hand).
     pub report_frames: Option<ReportFrames>,
+    /// A second IMU strapped to the chain's `from` frame, which then may move: the chain is solved for the
+    /// motion of `to` relative to `from` (module docs, "Two sensors"). `None`: `from` is fixed.
+    pub parent: Option<ParentSensor>,
+}
+
+/// The IMU on the chain's `from` frame ([`IkInput::parent`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParentSensor {
+    /// Its readings (its own sensor axes), at the same times as the chain's sensor (within
+    /// [`super::orientation::SAMPLE_STEP_TOLERANCE`] of a sample period).
+    pub imu: ImuRecording,
+    /// `from_frame_from_sensor`: the sensor frame in the chain's `from` frame (misalignment and offset, m).
+    pub sensor: Isometry3<f64>,
 }
 
 /// A step where the Jacobian was near-singular.
@@ -344,10 +359,23 @@ struct Targets {
     orientation: Option<Vec<UnitQuaternion<f64>>>,
     /// Earth-from-model-world rotation (with `orientation`).
     earth_from_world: UnitQuaternion<f64>,
+    /// With a parent sensor: its angular velocity (its axes, bias removed), its orientation estimates and their
+    /// earth-from-model-world rotation.
+    parent: Option<ParentTargets>,
+    /// The drift correction in effect (with a parent sensor, [`DriftCorrection::Gravity`] becomes an
+    /// estimate's inclination: module docs, "Two sensors").
+    correction: DriftCorrection,
     /// Whether the linear rows are solved.
     use_linear: bool,
     /// Report mode: Algorithm 5's cutoff, Hz.
     cutoff_hz: Option<f64>,
+}
+
+/// The parent sensor's per-sample inputs.
+struct ParentTargets {
+    angular: Vec<Vector3<f64>>,
+    orientation: Vec<UnitQuaternion<f64>>,
+    earth_from_world: UnitQuaternion<f64>,
 }
 
 /// Per-thread scratch of the IK.
@@ -481,6 +509,9 @@ fn prepare(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions, w
     forward_kinematics(model, ws, &input.initial_q)?;
     let r0 = sensor_pose(model, ws, chain, &input.sensor)?.rotation;
     let use_linear = use_linear(options, chain);
+    if let Some(p) = &input.parent {
+        check_parent(chain, imu, p, options, use_linear)?;
+    }
     match options.mode {
         IkMode::Report => {
             let frames = input.report_frames.unwrap_or_else(|| ReportFrames::same(*r0.to_rotation_matrix().matrix()));
@@ -495,36 +526,164 @@ fn prepare(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions, w
                 acc: Vec::new(),
                 orientation: None,
                 earth_from_world: UnitQuaternion::identity(),
+                parent: None,
+                correction: options.correction,
                 use_linear,
                 cutoff_hz: s.cutoff_hz,
             })
         }
         IkMode::Default => {
-            // Biases over the rest window: the gyroscope reads zero there, the accelerometer −R(q₀)ᵀ g.
-            let (gyro_bias, acc_bias) = match options.rest_window {
-                Some(w) => (
-                    mean_over(&imu.time, &imu.gyro, w, "gyroscope bias")?,
-                    mean_over(&imu.time, &imu.acc, w, "accelerometer bias")? + r0.inverse() * options.gravity,
-                ),
-                None => (Vector3::zeros(), Vector3::zeros()),
+            let (angular, acc) = remove_biases(imu, r0, options)?;
+            let correction = match (options.correction, &input.parent) {
+                (DriftCorrection::Gravity, Some(_)) => {
+                    DriftCorrection::Estimate { method: OrientationMethod::Vqf, heading: false }
+                }
+                (c, _) => c,
             };
-            let angular = imu.gyro.iter().map(|g| Vector3::from(*g) - gyro_bias).collect();
-            let acc = imu.acc.iter().map(|a| Vector3::from(*a) - acc_bias).collect();
-            let (orientation, earth_from_world) = match options.correction {
-                DriftCorrection::Estimate { method, .. } => {
-                    let o = OrientationOptions { use_magnetometer: false, ..OrientationOptions::default() };
-                    let q: Vec<UnitQuaternion<f64>> = estimate_orientation(imu, method, &o)?
-                        .iter()
-                        .map(|q| UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])))
-                        .collect();
-                    let w = q[0] * r0.inverse();
+            let (orientation, earth_from_world) = match correction {
+                DriftCorrection::Estimate { method, heading } => {
+                    let q = orientation_estimates(imu, method, heading)?;
+                    let w = heading_alignment(&q[0], &r0, &options.gravity);
                     (Some(q), w)
                 }
                 _ => (None, UnitQuaternion::identity()),
             };
-            Ok(Targets { angular, linear: None, acc, orientation, earth_from_world, use_linear, cutoff_hz: None })
+            let parent = match &input.parent {
+                None => None,
+                Some(p) => {
+                    let from = chain.from.ok_or_else(|| {
+                        Error::invalid(
+                            format!("IK of chain {}", chain.name),
+                            "a parent sensor needs a chain that starts at a frame of the model, not at world",
+                        )
+                    })?;
+                    let rp0 = (frame_pose(model, ws, from)? * p.sensor).rotation;
+                    let (angular, _) = remove_biases(&p.imu, rp0, options)?;
+                    let DriftCorrection::Estimate { method, heading } = correction else {
+                        return Err(Error::invalid(
+                            format!("IK of chain {}", chain.name),
+                            "with a parent sensor the drift correction must be gravity or estimate, not none \
+                             (the relative heading would be the two gyroscopes' difference alone)",
+                        ));
+                    };
+                    let orientation = orientation_estimates(&p.imu, method, heading)?;
+                    let earth_from_world = heading_alignment(&orientation[0], &rp0, &options.gravity);
+                    Some(ParentTargets { angular, orientation, earth_from_world })
+                }
+            };
+            Ok(Targets {
+                angular,
+                linear: None,
+                acc,
+                orientation,
+                earth_from_world,
+                parent,
+                correction,
+                use_linear,
+                cutoff_hz: None,
+            })
         }
     }
+}
+
+/// A parent sensor is solved in default mode on the angular rows, at the chain sensor's sample times.
+fn check_parent(
+    chain: &Chain,
+    imu: &ImuRecording,
+    parent: &ParentSensor,
+    options: &IkOptions,
+    use_linear: bool,
+) -> Result<()> {
+    let what = || format!("IK of chain {} with a parent sensor", chain.name);
+    if options.mode == IkMode::Report {
+        return Err(Error::invalid(what(), "report mode has one sensor; use the default mode"));
+    }
+    if use_linear {
+        return Err(Error::invalid(
+            what(),
+            format!(
+                "the chain has {} joints between the two sensors; the relative orientation determines at most 3 \
+                 (angular rows): place a sensor in between",
+                chain.dof()
+            ),
+        ));
+    }
+    let dt = imu.sample_period()?;
+    parent.imu.sample_period()?;
+    if parent.imu.len() != imu.len() {
+        return Err(Error::shape(format!("{}: parent sensor samples", what()), imu.len(), parent.imu.len()));
+    }
+    if let Some(k) = (0..imu.len()).find(|&k| (parent.imu.time[k] - imu.time[k]).abs() > SAMPLE_STEP_TOLERANCE * dt) {
+        return Err(Error::invalid(
+            what(),
+            format!(
+                "sample {k}: the parent sensor's time {} s differs from the chain sensor's {} s (the two recordings \
+                 must share their clock and samples)",
+                parent.imu.time[k], imu.time[k]
+            ),
+        ));
+    }
+    if !parent.sensor.translation.vector.iter().all(|x| x.is_finite())
+        || !parent.sensor.rotation.coords.iter().all(|x| x.is_finite())
+    {
+        return Err(Error::invalid(what(), "the parent sensor's placement is not finite"));
+    }
+    Ok(())
+}
+
+/// The gyroscope's and accelerometer's readings with their biases over the rest window removed: the gyroscope
+/// reads zero there, the accelerometer `−R(q₀)ᵀ g` (`r0`: world-from-sensor at the initial configuration).
+fn remove_biases(
+    imu: &ImuRecording,
+    r0: UnitQuaternion<f64>,
+    options: &IkOptions,
+) -> Result<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)> {
+    let (gyro_bias, acc_bias) = match options.rest_window {
+        Some(w) => (
+            mean_over(&imu.time, &imu.gyro, w, "gyroscope bias")?,
+            mean_over(&imu.time, &imu.acc, w, "accelerometer bias")? + r0.inverse() * options.gravity,
+        ),
+        None => (Vector3::zeros(), Vector3::zeros()),
+    };
+    let angular = imu.gyro.iter().map(|g| Vector3::from(*g) - gyro_bias).collect();
+    let acc = imu.acc.iter().map(|a| Vector3::from(*a) - acc_bias).collect();
+    Ok((angular, acc))
+}
+
+/// Earth-from-sensor estimates of `method`; the magnetometer is used when the recording has one and `heading`
+/// is asked for (the heading is then magnetic, not the gyroscope's).
+fn orientation_estimates(
+    imu: &ImuRecording,
+    method: OrientationMethod,
+    heading: bool,
+) -> Result<Vec<UnitQuaternion<f64>>> {
+    let o = OrientationOptions { use_magnetometer: heading, ..OrientationOptions::default() };
+    Ok(estimate_orientation(imu, method, &o)?
+        .iter()
+        .map(|q| UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])))
+        .collect())
+}
+
+/// The earth-from-model-world rotation that maps the model world's up (−`gravity`) to the earth's z and best
+/// matches the estimate `earth_from_sensor` with the model's `world_from_sensor` at the first sample: only a
+/// rotation about the vertical is taken from the first sample (the twist of the residual), so an error of the
+/// initial configuration's inclination is corrected by the estimate instead of being frozen into the frame.
+fn heading_alignment(
+    earth_from_sensor: &UnitQuaternion<f64>,
+    world_from_sensor: &UnitQuaternion<f64>,
+    gravity: &Vector3<f64>,
+) -> UnitQuaternion<f64> {
+    let up = if gravity.norm() > 0.0 { -gravity.normalize() } else { Vector3::z() };
+    let level = UnitQuaternion::rotation_between(&up, &Vector3::z())
+        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
+    let residual = earth_from_sensor * world_from_sensor.inverse() * level.inverse();
+    let (w, z) = (residual.w, residual.k);
+    let twist = if w.hypot(z) > 1e-9 {
+        UnitQuaternion::from_quaternion(Quaternion::new(w, 0.0, 0.0, z))
+    } else {
+        UnitQuaternion::identity()
+    };
+    twist * level
 }
 
 /// Time constant of the smoothing of the model's sensor acceleration in [`DriftCorrection::Gravity`], s.
@@ -582,11 +741,20 @@ fn solve(
         }
     }
     let mut w_target = targets.angular[k];
+    // With a parent sensor: the model's parent sensor, and the child's angular velocity relative to it.
+    let world_from_parent = match (&input.parent, &targets.parent, chain.from) {
+        (Some(p), Some(pt), Some(from)) => {
+            let r = (frame_pose(model, &scratch.ws, from)? * p.sensor).rotation;
+            w_target -= world_from_sensor.inverse() * r * pt.angular[k];
+            Some(r)
+        }
+        _ => None,
+    };
     let mut acc_measured = Vector3::zeros();
     if !report {
         acc_measured = world_from_sensor * targets.acc[k] + options.gravity;
         let gain = options.correction_gain;
-        match options.correction {
+        match targets.correction {
             DriftCorrection::None => {}
             DriftCorrection::Gravity => {
                 let g2 = options.gravity.norm_squared();
@@ -600,12 +768,21 @@ fn solve(
                 if let Some(o) = &targets.orientation
                     && gain > 0.0
                 {
-                    let r_m = targets.earth_from_world * world_from_sensor;
-                    let mut err = (r_m.inverse() * o[k]).scaled_axis();
-                    if !heading {
-                        let mut e_earth = r_m * err;
-                        e_earth.z = 0.0;
-                        err = r_m.inverse() * e_earth;
+                    // The model's world-from-sensor (relative to the parent's estimate when there is one) against
+                    // the estimate, both in the model world; the error in sensor axes.
+                    let model = match (world_from_parent, &targets.parent) {
+                        (Some(r), Some(pt)) => {
+                            pt.earth_from_world.inverse() * pt.orientation[k] * r.inverse() * world_from_sensor
+                        }
+                        _ => world_from_sensor,
+                    };
+                    let estimate = targets.earth_from_world.inverse() * o[k];
+                    let mut err = (model.inverse() * estimate).scaled_axis();
+                    if !heading && options.gravity.norm() > 0.0 {
+                        let up = -options.gravity.normalize();
+                        let mut e_world = model * err;
+                        e_world -= up * up.dot(&e_world);
+                        err = model.inverse() * e_world;
                     }
                     w_target += gain * err;
                 }
