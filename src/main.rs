@@ -151,6 +151,9 @@ enum SimCommand {
         /// Without IMUs.
         #[arg(long)]
         no_imu: bool,
+        /// Which IMUs: `report` (right wrist, right palm, left foot, waist) or `suit` (one per segment, 15).
+        #[arg(long, default_value = "report")]
+        imu_set: String,
         /// Also write each motion's plates as plates.c3d (TYPE-2 plates, the readings of plates.csv).
         #[arg(long)]
         c3d: bool,
@@ -570,6 +573,7 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             no_imu,
             c3d,
+            imu_set,
             out,
         }) => {
             use dynid::sim::subject::{Experience, SubjectProfile};
@@ -603,6 +607,7 @@ fn run(cli: Cli) -> Result<()> {
                 config.imu_errors = None;
             }
             config.write_c3d = c3d;
+            config.imu_set = imu_set.parse()?;
             let total = config.series.len() * config.repetitions;
             let bar = indicatif::ProgressBar::new(total as u64);
             bar.set_style(

@@ -167,6 +167,14 @@ pub struct EvalIdentifyArgs {
     out: Option<PathBuf>,
     #[arg(long, default_value = "wrench.csv")]
     lab_file: String,
+    /// The IMU placements (`imu::body` placement CSV, e.g. the sim lab's imu_sensors.csv): each query's
+    /// `imu_<name>.csv` files correct the recognised regressor (report 3.1.3), scored as a third regressor.
+    #[arg(long)]
+    imu_sensors: Option<PathBuf>,
+    /// With --imu-sensors: also give each replaced left/right joint's counterpart the mirrored values (the
+    /// report's proposal for symmetric motions; joints observed on both sides keep their own).
+    #[arg(long)]
+    imu_mirror: bool,
 }
 
 #[derive(Args)]
@@ -659,13 +667,24 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
         ..Default::default()
     };
     let negligible = trial_options.identify.negligible;
+    let sensors = match &args.imu_sensors {
+        Some(p) => Some(dynid::imu::body::read_sensor_placements(p)?),
+        None => None,
+    };
+    let ik_options = dynid::imu::ik::IkOptions {
+        velocity_limit: None,
+        position_limit: None,
+        correction_gain: 1.0,
+        ..Default::default()
+    };
     let entries = read_manifest(&args.queries, true)?;
     let queries = labelled_queries(&db, &entries, &args.lab_file, false)?;
     let started = std::time::Instant::now();
     let bar = progress_bar(queries.len(), "identifying");
     let mut rows = Vec::new();
+    let mut poses: Vec<(f64, f64)> = Vec::new();
     let mut csv_text = String::from(
-        "query,series,motion,recognised,correct,crossed_identified_percent,crossed_within_10_percent,crossed_median_relative_error,crossed_mass_error_percent,own_identified_percent,own_within_10_percent,own_median_relative_error,own_mass_error_percent\n",
+        "query,series,motion,recognised,correct,crossed_identified_percent,crossed_within_10_percent,crossed_median_relative_error,crossed_mass_error_percent,own_identified_percent,own_within_10_percent,own_median_relative_error,own_mass_error_percent,crossed_pose_error_deg,imu_identified_percent,imu_within_10_percent,imu_median_relative_error,imu_mass_error_percent,imu_pose_error_deg,imu_joints,imu_rest_window\n",
     );
     for (e, q) in entries.iter().zip(&queries) {
         let prepared = prepare_queries(&db, std::slice::from_ref(&q.query), Some(&q.series))?;
@@ -690,6 +709,62 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
             &trial_options,
         )?;
         let crossed = score_identification(&crossed, &truth, true_mass, negligible)?;
+        let dir =
+            if e.path.is_dir() { e.path.clone() } else { e.path.parent().map(Path::to_path_buf).unwrap_or_default() };
+        let true_motion = {
+            let p = dir.join("truth.csv");
+            if p.is_file() {
+                Some(csv::read_trajectory(&p, &truth_model, &csv::TrajectoryReadOptions::default())?.trajectory)
+            } else {
+                None
+            }
+        };
+        let pose_error = |t: &dynid::model::Trajectory| -> Result<f64> {
+            match &true_motion {
+                Some(truth) => Ok(dynid::recognition::identify::pose_error_deg(
+                    &truth_model,
+                    t,
+                    truth,
+                    aligned.repetition_window_s,
+                    aligned.query_window_s,
+                )?),
+                None => Ok(f64::NAN),
+            }
+        };
+        let crossed_pose = pose_error(&aligned.trajectory.trajectory)?;
+        let mut corrected = None;
+        if let Some(sensors) = &sensors {
+            let mut recordings = Vec::with_capacity(sensors.len());
+            for s in sensors {
+                let p = dir.join(format!("imu_{}.csv", s.name));
+                recordings.push(dynid::imu::csv::read_imu_csv(&p).with_context(|| {
+                    format!("query {}: the IMU recording of sensor {} (from --imu-sensors)", q.query.source, s.name)
+                })?);
+            }
+            let c = dynid::recognition::identify::imu_corrected_trial(
+                &model,
+                &aligned,
+                sensors,
+                &recordings,
+                &ik_options,
+                args.imu_mirror,
+            )
+            .with_context(|| format!("query {}: IMU-corrected regressor", q.query.source))?;
+            let name = format!("{} (crossed + IMU)", q.query.source);
+            let result = identify_trial(
+                &model,
+                &Trial { name: &name, trajectory: &c.trajectory, wrench: &aligned.wrench },
+                &[],
+                &trial_options,
+            )?;
+            let pose = pose_error(&c.trajectory.trajectory)?;
+            corrected = Some((
+                score_identification(&result, &truth, true_mass, negligible)?,
+                pose,
+                c.splice.replaced.len() + c.splice.mirrored.len(),
+                c.rest_window_s.is_some(),
+            ));
+        }
         let own = match &e.trajectory {
             Some(t) => {
                 let traj = csv::read_trajectory(t, &truth_model, &csv::TrajectoryReadOptions::default())?;
@@ -722,7 +797,21 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
             f(&own, |s| s.median_relative_error),
             f(&own, |s| s.mass_error_percent),
         ));
-        rows.push((correct, crossed, own));
+        let imu_score = corrected.as_ref().map(|c| c.0.clone());
+        csv_text.truncate(csv_text.len() - 1);
+        csv_text.push_str(&format!(
+            ",{:.3},{:.2},{:.2},{:.4},{:.3},{:.3},{},{}\n",
+            crossed_pose,
+            f(&imu_score, |s| s.identified_percent),
+            f(&imu_score, |s| s.within_10_percent),
+            f(&imu_score, |s| s.median_relative_error),
+            f(&imu_score, |s| s.mass_error_percent),
+            corrected.as_ref().map_or(f64::NAN, |c| c.1),
+            corrected.as_ref().map_or(0, |c| c.2),
+            corrected.as_ref().is_some_and(|c| c.3),
+        ));
+        poses.push((crossed_pose, corrected.as_ref().map_or(f64::NAN, |c| c.1)));
+        rows.push((correct, crossed, own, imu_score));
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -730,7 +819,7 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
         let xs: Vec<f64> = xs.into_iter().filter(|x| x.is_finite()).collect();
         xs.iter().sum::<f64>() / xs.len().max(1) as f64
     };
-    type Row = (bool, IdentificationScore, Option<IdentificationScore>);
+    type Row = (bool, IdentificationScore, Option<IdentificationScore>, Option<IdentificationScore>);
     let summary = |pick: &dyn Fn(&Row) -> Option<IdentificationScore>| {
         let s: Vec<IdentificationScore> = rows.iter().filter_map(pick).collect();
         json!({
@@ -752,6 +841,14 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
         "crossed_all": summary(&|r| Some(r.1.clone())),
         "crossed_correctly_recognised": summary(&|r| r.0.then(|| r.1.clone())),
         "own_mocap": summary(&|r| r.2.clone()),
+        "crossed_imu": summary(&|r| r.3.clone()),
+        "crossed_imu_correctly_recognised": summary(&|r| if r.0 { r.3.clone() } else { None }),
+        "pose_error_deg": {
+            "crossed": mean(poses.iter().map(|p| p.0).collect()),
+            "crossed_imu": mean(poses.iter().map(|p| p.1).collect()),
+        },
+        "imu_sensors": args.imu_sensors.as_ref().map(|p| p.display().to_string()),
+        "imu_mirror": args.imu_mirror,
         "seconds": started.elapsed().as_secs_f64(),
     });
     if let Some(dir) = &args.out {
@@ -768,7 +865,12 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
         ("crossed (recognition)", "crossed_all"),
         ("crossed, correctly recognised", "crossed_correctly_recognised"),
         ("own motion capture", "own_mocap"),
+        ("crossed + IMU", "crossed_imu"),
+        ("crossed + IMU, correctly recog.", "crossed_imu_correctly_recognised"),
     ] {
+        if report[key]["n"].as_u64() == Some(0) {
+            continue;
+        }
         let s = &report[key];
         println!(
             "{:<32} {:>4} {:>10.1} % {:>12.1} % {:>14.3} {:>10.2} %",
@@ -779,6 +881,14 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
             s["median_relative_error"].as_f64().unwrap_or(f64::NAN),
             s["abs_mass_error_percent"].as_f64().unwrap_or(f64::NAN)
         );
+    }
+    let pe = &report["pose_error_deg"];
+    if let Some(c) = pe["crossed"].as_f64().filter(|x| x.is_finite()) {
+        print!("pose error vs the true motion (RMS of segment orientations relative to the pelvis): crossed {c:.2}°");
+        if let Some(i) = pe["crossed_imu"].as_f64().filter(|x| x.is_finite()) {
+            print!(", crossed + IMU {i:.2}°");
+        }
+        println!();
     }
     Ok(())
 }

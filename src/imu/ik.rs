@@ -38,6 +38,20 @@
 //!   accelerometer integrated twice; on the simulated 6-DOF arm this diverges even with ideal data (see
 //!   [`super::eval`]): such chains need a second sensor or constraints.
 //!
+//! ## Two sensors
+//! With [`IkInput::parent`], a second IMU is strapped to `FROM_FRAME`, which may then move (a limb segment, the
+//! trunk): the chain is solved for the motion of `TO_FRAME` **relative to** `FROM_FRAME` (default mode, angular
+//! rows: at most 3 joints between the two sensors). The target is the relative angular velocity in the chain
+//! sensor's axes, `ω_c − R_cᵀ R_p ω_p` (both gyroscopes, biases removed over the rest window; `R_c`, `R_p` the
+//! model's world-from-sensor rotations at the current q, whose product depends only on the chain's joints).
+//! Drift is corrected toward both sensors' orientation estimates ([`estimate_orientation`], each aligned with
+//! the model at the first sample by a rotation about the vertical only): the model's child orientation is
+//! taken as the parent's estimate times the model's relative rotation, and the error against the child's
+//! estimate turns the chain ([`DriftCorrection::Estimate`]; [`DriftCorrection::Gravity`] means VQF there, as
+//! one sensor's accelerometer cannot tell its own inclination from its parent's motion). Without a
+//! magnetometer (or with `heading: false`) the error's vertical component is dropped: rotations about the
+//! vertical rest on the two gyroscopes. [`super::body`] derives the chains of a whole sensor set.
+//!
 //! In both modes the report's continuity limit (a joint velocity above [`IkOptions::velocity_limit`], 90°/s,
 //! is replaced by the previous one) and joint limit (a joint value beyond ±[`IkOptions::position_limit`], 90°,
 //! is replaced by the previous one) are parameters, `None` to disable. The inverse is damped least squares

@@ -10,12 +10,14 @@
 //!   (`time, qw, qx, qy, qz`).
 //! - [`report`]: the report's processing (Algorithms 4–7: change of frame, gravity, cutoff, offsets, integration).
 //! - [`ik`]: inverse kinematics over time (Algorithm 2), report mode and the default sensor-frame mode, batch.
+//! - [`body`]: a whole body from a set of sensors: which joints each pair of sensors determines, and their IK.
 //! - [`eval`]: the report's Table 6 on simulated arms with ground truth.
 //!
 //! Conventions for the whole module: sensor frame readings (gyroscope rad/s, accelerometer m/s² specific force,
 //! magnetometer any unit), quaternions (w, x, y, z) mapping sensor coordinates to earth coordinates, earth frame
 //! z-up and ENU (x east, y north, z up; magnetic) when a magnetometer gives the heading.
 
+pub mod body;
 pub mod csv;
 pub mod eval;
 pub mod ik;

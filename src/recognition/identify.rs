@@ -145,18 +145,9 @@ pub fn score_identification(
     })
 }
 
-/// Joint trajectories of some joints over time, in the query's clock: what IMU-based inverse kinematics gives
-/// (report 3.1.3). `q`, `v`, `a` are `[sample][joint]`, rad, rad/s, rad/s² (m for prismatic joints).
-#[derive(Clone, Debug, PartialEq)]
-pub struct JointSeries {
-    /// Joint names of the model, one per column.
-    pub joints: Vec<String>,
-    /// Seconds, increasing, on the query's clock.
-    pub time: Vec<f64>,
-    pub q: Vec<Vec<f64>>,
-    pub v: Vec<Vec<f64>>,
-    pub a: Vec<Vec<f64>>,
-}
+/// Joint trajectories of some joints over time (IMU-based inverse kinematics, report 3.1.3), on the query's
+/// clock here.
+pub use crate::imu::body::JointSeries;
 
 /// The left/right counterpart of each single-DOF joint of `model` (names `l_…` ↔ `r_…`) and the sign that maps
 /// one's angle to the other's under the mirror through the sagittal plane (world y → −y at the neutral
@@ -306,4 +297,93 @@ pub fn splice_joints(
         }
     }
     Ok(SpliceReport { replaced: source.joints.clone(), mirrored })
+}
+
+/// The IMU-corrected regressor's trajectory (report 3.1.3 and 4.3): the closest repetition's trajectory
+/// (`aligned`) with the joints the query's IMUs determine replaced by theirs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImuCorrection {
+    /// The aligned trajectory with the IMU joints spliced in (and mirrored, when asked).
+    pub trajectory: TrajectoryFile,
+    pub splice: SpliceReport,
+    /// The IK of every chain of the sensor set.
+    pub body: crate::imu::body::BodyIk,
+    /// The rest window the gyroscope biases were taken over (query clock), if one was found.
+    pub rest_window_s: Option<(f64, f64)>,
+}
+
+/// Runs the body IK of the query's sensors (`recordings`, one per placement, on the query's clock) and splices
+/// its joints into the closest repetition's aligned trajectory ([`splice_joints`]). The IK starts at the
+/// recordings' first sample from the repetition's pose at the corresponding time (the nearest sample of its
+/// window); the gyroscope biases are taken over the quiet samples at the start of the recordings
+/// ([`crate::imu::body::leading_rest`]) when there are at least [`crate::imu::body::MIN_REST_S`] of them.
+///
+/// # Errors
+/// Those of [`crate::imu::body::body_ik`] and [`splice_joints`].
+pub fn imu_corrected_trial(
+    model: &Model,
+    aligned: &AlignedTrial,
+    placements: &[crate::imu::body::SensorPlacement],
+    recordings: &[crate::imu::ImuRecording],
+    options: &crate::imu::ik::IkOptions,
+    mirror: bool,
+) -> Result<ImuCorrection> {
+    use crate::imu::body::{body_ik, leading_rest};
+    let first = recordings.first().ok_or_else(|| Error::invalid("IMU-corrected regressor", "no IMU recording"))?;
+    let t_imu0 = *first.time.first().ok_or_else(|| Error::invalid("IMU-corrected regressor", "empty IMU recording"))?;
+    let (ts, te) = aligned.repetition_window_s;
+    let (qa, qb) = aligned.query_window_s;
+    let t_rep = ts + (t_imu0 - qa) * (te - ts) / (qb - qa);
+    let traj = &aligned.trajectory.trajectory;
+    let nearest = (0..traj.len())
+        .min_by(|&a, &b| (traj.time[a] - t_rep).abs().total_cmp(&(traj.time[b] - t_rep).abs()))
+        .ok_or_else(|| Error::invalid("IMU-corrected regressor", "the aligned trajectory is empty"))?;
+    let initial_q = traj.q[nearest * traj.nq..(nearest + 1) * traj.nq].to_vec();
+    let rest_window_s = leading_rest(recordings, crate::imu::body::REST_GYRO_RAD_S);
+    let options = crate::imu::ik::IkOptions { rest_window: rest_window_s.or(options.rest_window), ..options.clone() };
+    let body = body_ik(model, placements, recordings, &initial_q, &options)?;
+    let mut trajectory = aligned.trajectory.clone();
+    let splice = splice_joints(model, &mut trajectory.trajectory, &body.series, (ts, te), (qa, qb), mirror)?;
+    Ok(ImuCorrection { trajectory, splice, body, rest_window_s })
+}
+
+/// How far a trajectory on the repetition's clock (`trajectory`, e.g. an [`AlignedTrial`]'s) is from the
+/// query's true motion (`truth`, on the query's clock): the RMS over samples and massive bodies of the angle
+/// between each body's orientation **relative to the base** in the two (degrees), the truth interpolated at the
+/// warped times (nearest sample). Relative to the base, because neither the recognition nor the IMUs replace
+/// the base's motion; angles of bodies, not joints, because a spherical joint through its gimbal lock may take
+/// an equivalent branch of Euler angles that is the same pose.
+pub fn pose_error_deg(
+    model: &Model,
+    trajectory: &Trajectory,
+    truth: &Trajectory,
+    repetition_window_s: (f64, f64),
+    query_window_s: (f64, f64),
+) -> Result<f64> {
+    use crate::model::{Workspace, forward_kinematics};
+    if truth.is_empty() || trajectory.is_empty() {
+        return Err(Error::invalid("pose error", "empty trajectory"));
+    }
+    let (ts, te) = repetition_window_s;
+    let (qa, qb) = query_window_s;
+    let k = (qb - qa) / (te - ts);
+    let massive: Vec<usize> = (1..model.bodies().len()).filter(|&b| model.bodies()[b].inertia.is_some()).collect();
+    let (mut wa, mut wb) = (Workspace::new(model), Workspace::new(model));
+    let (mut sq, mut count) = (0.0, 0usize);
+    for i in 0..trajectory.len() {
+        let tq = qa + (trajectory.time[i] - ts) * k;
+        let j = truth.time.partition_point(|&x| x < tq).min(truth.len() - 1);
+        let j = if j > 0 && (truth.time[j - 1] - tq).abs() < (truth.time[j] - tq).abs() { j - 1 } else { j };
+        forward_kinematics(model, &mut wa, &trajectory.q[i * trajectory.nq..(i + 1) * trajectory.nq])?;
+        forward_kinematics(model, &mut wb, &truth.q[j * truth.nq..(j + 1) * truth.nq])?;
+        let (ba, bb) = (wa.body_poses[0].rotation, wb.body_poses[0].rotation);
+        for &b in &massive {
+            let ra = ba.inverse() * wa.body_poses[b].rotation;
+            let rb = bb.inverse() * wb.body_poses[b].rotation;
+            let e = ra.angle_to(&rb).to_degrees();
+            sq += e * e;
+            count += 1;
+        }
+    }
+    Ok((sq / count.max(1) as f64).sqrt())
 }

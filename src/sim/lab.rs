@@ -8,6 +8,8 @@
 //! OUT/manifest.csv                      path, series, motion, subject, repetition, trajectory
 //! OUT/truth.json                        subject parameters, true and manual cut points, plates, sensors
 //! OUT/<subject>.urdf                    the subject's true model (builtin:human with its deviated inertias)
+//! OUT/imu_sensors.csv                   with IMUs: their placements (`imu::body`'s placement CSV: the exact
+//!                                       sensor-to-segment calibration)
 //! OUT/<subject>/<series>/rep<NN>/M<k>/  one entry per cut motion:
 //!     plates.csv    1 kHz, time + plate{1,2}_{fx..mz} (foot on plate, plate frame) + plate{1,2}_cop{x,y,z}
 //!     plates.c3d    with `write_c3d`: the same readings as TYPE-2 plates (no points; time 0 = the cut's start)
@@ -22,13 +24,14 @@
 //! quantisation, temperature and timing jitter, and clocks that are not synchronised.
 
 use super::SimRng;
-use super::imu::{ImuErrors, default_placements, placement_json, sensor_errors_json, simulate_imu, write_imu_csv};
+use super::imu::{ImuErrors, placement_json, sensor_errors_json, simulate_imu, write_imu_csv};
 use super::motion::{Variation, generate_series, series, stance};
 use super::plates::{
     FootSize, PlateNoise, PlateRecording, ground_wrench_from_plate, lab_plates, plates_json, simulate_plates,
     write_plates_csv,
 };
 use super::subject::{SubjectProfile, make_subject};
+use super::suit::{ImuSet, sensor_placement};
 use crate::dynamics::{GRAVITY, ParameterLayout};
 use crate::io::csv::{WrenchSeries, trajectory_columns, write_wrench};
 use crate::model::{JointKind, Model, Trajectory};
@@ -56,6 +59,8 @@ pub struct LabConfig {
     pub imu_errors: Option<ImuErrors>,
     /// Also write each motion's plates as `plates.c3d` (TYPE-2 plates, the same readings as `plates.csv`).
     pub write_c3d: bool,
+    /// Which sensors are strapped on (with `imu_errors`): the report's four or a full-body suit.
+    pub imu_set: ImuSet,
 }
 
 impl LabConfig {
@@ -77,6 +82,7 @@ impl LabConfig {
             mocap_base_noise_m: 0.5e-3,
             imu_errors: Some(ImuErrors::consumer()),
             write_c3d: false,
+            imu_set: ImuSet::Report,
         }
     }
 }
@@ -185,7 +191,7 @@ pub fn record_lab(
     let st = stance(model)?;
     let plates = lab_plates(&st.left_sole, &st.right_sole);
     let feet = FootSize::for_subject(&config.subject.body)?;
-    let placements = if config.imu_errors.is_some() { default_placements(model)? } else { Vec::new() };
+    let placements = if config.imu_errors.is_some() { config.imu_set.placements(model)? } else { Vec::new() };
     let specs: Vec<Vec<super::motion::MotionSpec>> = config.series.iter().map(|s| series(s)).collect::<Result<_>>()?;
     let takes: Vec<(usize, usize)> =
         (0..config.series.len()).flat_map(|s| (1..=config.repetitions).map(move |r| (s, r))).collect();
@@ -360,6 +366,10 @@ pub fn record_lab(
     });
     // The subject's true model, for tools that want it (identification with exact kinematics, priors).
     crate::model::write_urdf(model, &out.join(format!("{}.urdf", config.subject.id)))?;
+    if !placements.is_empty() {
+        let sensors: Vec<_> = placements.iter().map(sensor_placement).collect();
+        crate::imu::body::write_sensor_placements(&out.join("imu_sensors.csv"), &sensors)?;
+    }
     let manifest_path = out.join("manifest.csv");
     crate::io::write_atomic(&manifest_path, manifest.as_bytes())?;
     let truth_path = out.join("truth.json");

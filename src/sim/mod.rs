@@ -9,5 +9,6 @@ pub mod motion;
 pub mod plates;
 pub mod rng;
 pub mod subject;
+pub mod suit;
 
 pub use rng::SimRng;

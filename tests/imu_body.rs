@@ -1,0 +1,226 @@
+//! A whole body from a set of IMUs (report 3.1.3): which joints a sensor set determines, the two-sensor IK
+//! against the synthetic lab's truth (a moving base, every chain between two sensors), placement files.
+
+use dynid::imu::body::{
+    ChainStatus, SensorPlacement, body_ik, parse_sensor_placements, sensor_chains, sensor_placements_csv,
+};
+use dynid::imu::ik::{Chain, IkInput, IkOptions, ParentSensor, ik};
+use dynid::imu::orientation::ImuRecording;
+use dynid::model::{Model, Trajectory, builtin};
+use dynid::sim::SimRng;
+use dynid::sim::imu::{ImuErrors, ImuPlacement, simulate_imu};
+use dynid::sim::motion::{Variation, generate_series, series};
+use dynid::sim::suit::{ImuSet, sensor_placement};
+
+const RATE_HZ: f64 = 60.0;
+
+/// The first motions of a series at 60 Hz and the suit's recordings of it.
+fn record(
+    model: &Model,
+    motions: usize,
+    errors: &ImuErrors,
+    seed: u64,
+) -> (Trajectory, Vec<ImuPlacement>, Vec<ImuRecording>) {
+    let specs: Vec<_> = series("taisou1").unwrap().into_iter().take(motions).collect();
+    let variations = vec![Variation::nominal(); specs.len()];
+    let (truth, _) = generate_series(model, &specs, &variations, RATE_HZ).unwrap();
+    let placements = ImuSet::Suit.placements(model).unwrap();
+    let mut rng = SimRng::new(seed);
+    let recordings = placements
+        .iter()
+        .map(|p| {
+            let rec = simulate_imu(model, &truth, p, errors, &dynid::dynamics::GRAVITY, &mut rng).unwrap();
+            ImuRecording::from_sim(&rec)
+        })
+        .collect();
+    (truth, placements, recordings)
+}
+
+fn options() -> IkOptions {
+    // Human joints move faster than the report's arm (90°/s) and beyond ±90° (the shoulders): no limits.
+    IkOptions { velocity_limit: None, position_limit: None, correction_gain: 1.0, ..IkOptions::default() }
+}
+
+/// Per joint of the series: RMS and max |error| in degrees against the truth.
+fn errors_deg(model: &Model, truth: &Trajectory, series: &dynid::imu::body::JointSeries) -> Vec<(String, f64, f64)> {
+    series
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(c, name)| {
+            let qi = model.joints()[model.joint_id(name).unwrap()].q_index;
+            let (mut sq, mut max) = (0.0f64, 0.0f64);
+            for k in 0..series.time.len() {
+                let e = (series.q[k][c] - truth.q[k * truth.nq + qi]).to_degrees();
+                sq += e * e;
+                max = max.max(e.abs());
+            }
+            (name.clone(), (sq / series.time.len() as f64).sqrt(), max)
+        })
+        .collect()
+}
+
+#[test]
+fn which_joints_a_sensor_set_determines() {
+    let model = builtin("human").unwrap();
+    let suit: Vec<SensorPlacement> = ImuSet::Suit.placements(&model).unwrap().iter().map(sensor_placement).collect();
+    let chains = sensor_chains(&model, &suit).unwrap();
+    let solved: usize =
+        chains.iter().filter(|c| c.status == ChainStatus::Solved).map(|c| c.chain.as_ref().unwrap().dof()).sum();
+    // Every joint but the base's: 30 one-DOF joints.
+    assert_eq!(solved, 30);
+    let roots: Vec<&str> =
+        chains.iter().filter(|c| c.status == ChainStatus::Root).map(|c| suit[c.sensor].name.as_str()).collect();
+    assert_eq!(roots, ["waist"]);
+    let knee = chains.iter().find(|c| suit[c.sensor].name == "l_shank").unwrap();
+    assert_eq!(suit[knee.parent.unwrap()].name, "l_thigh");
+    assert_eq!(knee.chain.as_ref().unwrap().joint_names(&model), ["l_knee"]);
+
+    // The report's set: the palm's chain from the wrist sensor (the wrist joint) is the only one determined.
+    let report: Vec<SensorPlacement> =
+        ImuSet::Report.placements(&model).unwrap().iter().map(sensor_placement).collect();
+    let chains = sensor_chains(&model, &report).unwrap();
+    let status = |name: &str| chains.iter().find(|c| report[c.sensor].name == name).unwrap().status.clone();
+    assert_eq!(status("r_palm"), ChainStatus::Solved);
+    assert_eq!(status("r_wrist"), ChainStatus::Undetermined { dof: 8 });
+    assert_eq!(status("l_foot"), ChainStatus::Undetermined { dof: 6 });
+    assert_eq!(status("waist"), ChainStatus::Root);
+}
+
+#[test]
+fn two_sensor_ik_tracks_a_moving_body_from_ideal_data() {
+    let model = builtin("human").unwrap();
+    let (truth, placements, recordings) = record(&model, 2, &ImuErrors::none(), 1);
+    let sensors: Vec<SensorPlacement> = placements.iter().map(sensor_placement).collect();
+    let q0 = truth.q[..truth.nq].to_vec();
+    let out = body_ik(&model, &sensors, &recordings, &q0, &options()).unwrap();
+    assert_eq!(out.series.joints.len(), 30);
+    let errors = errors_deg(&model, &truth, &out.series);
+    let worst = errors.iter().max_by(|a, b| a.2.total_cmp(&b.2)).unwrap();
+    let rms = (errors.iter().map(|e| e.1 * e.1).sum::<f64>() / errors.len() as f64).sqrt();
+    println!(
+        "ideal suit, {} s: joint RMS {rms:.3}°, worst max {:.3}° ({})",
+        truth.time[truth.len() - 1],
+        worst.2,
+        worst.0
+    );
+    assert!(worst.2 < 1.0, "{errors:?}");
+}
+
+/// Per massive body: RMS and max of the angle (degrees) between its world orientation with the IK's joints (the
+/// base and the unsolved joints true) and the truth. Euler-angle errors would count the equivalent branch a
+/// spherical joint may take through its gimbal lock (shoulder y = ±90°) as an error of 180°; the body's pose,
+/// which is what the regressor sees, is the same.
+fn body_errors_deg(
+    model: &Model,
+    truth: &Trajectory,
+    series: &dynid::imu::body::JointSeries,
+) -> Vec<(String, f64, f64)> {
+    use dynid::model::{Workspace, forward_kinematics};
+    let columns: Vec<usize> =
+        series.joints.iter().map(|n| model.joints()[model.joint_id(n).unwrap()].q_index).collect();
+    let (mut wt, mut wi) = (Workspace::new(model), Workspace::new(model));
+    let massive: Vec<usize> = (0..model.bodies().len()).filter(|&b| model.bodies()[b].inertia.is_some()).collect();
+    let mut acc = vec![(0.0f64, 0.0f64); massive.len()];
+    for k in 0..truth.len() {
+        let qt = &truth.q[k * truth.nq..(k + 1) * truth.nq];
+        let mut qi = qt.to_vec();
+        for (c, &i) in columns.iter().enumerate() {
+            qi[i] = series.q[k][c];
+        }
+        forward_kinematics(model, &mut wt, qt).unwrap();
+        forward_kinematics(model, &mut wi, &qi).unwrap();
+        for (m, &b) in massive.iter().enumerate() {
+            let e = wt.body_poses[b].rotation.angle_to(&wi.body_poses[b].rotation).to_degrees();
+            acc[m].0 += e * e;
+            acc[m].1 = acc[m].1.max(e);
+        }
+    }
+    massive
+        .iter()
+        .zip(acc)
+        .map(|(&b, (sq, max))| (model.bodies()[b].name.clone(), (sq / truth.len() as f64).sqrt(), max))
+        .collect()
+}
+
+#[test]
+fn two_sensor_ik_with_consumer_sensors() {
+    // Consumer gyroscopes and accelerometers (no magnetometer): the inclination of every segment is the
+    // accelerometers', the rotations about the vertical drift with the gyroscopes' residual biases.
+    let model = builtin("human").unwrap();
+    let (truth, placements, recordings) = record(&model, 2, &ImuErrors::consumer(), 2);
+    let sensors: Vec<SensorPlacement> = placements.iter().map(sensor_placement).collect();
+    let q0 = truth.q[..truth.nq].to_vec();
+    let mut results = Vec::new();
+    // Without and with the gyroscopes' biases taken over the quiet stance before the first motion.
+    for rest in [None, Some((0.0, 0.9))] {
+        let options = IkOptions { rest_window: rest, ..options() };
+        let out = body_ik(&model, &sensors, &recordings, &q0, &options).unwrap();
+        let errors = body_errors_deg(&model, &truth, &out.series);
+        let rms = (errors.iter().map(|e| e.1 * e.1).sum::<f64>() / errors.len() as f64).sqrt();
+        let worst = errors.iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap().clone();
+        println!(
+            "consumer suit, {} s, rest window {rest:?}: segment orientation RMS {rms:.2}°, worst {:.2}° ({}); {errors:.2?}",
+            truth.time[truth.len() - 1],
+            worst.1,
+            worst.0
+        );
+        results.push(rms);
+    }
+    assert!(results[0] < 10.0 && results[1] < 3.0, "{results:?}");
+}
+
+#[test]
+fn relative_chain_without_a_parent_frame_or_with_other_clocks_is_refused() {
+    let model = builtin("human").unwrap();
+    let (truth, placements, recordings) = record(&model, 1, &ImuErrors::none(), 3);
+    let q0 = truth.q[..truth.nq].to_vec();
+    let thigh = placements.iter().position(|p| p.name == "l_thigh").unwrap();
+    let waist = placements.iter().position(|p| p.name == "waist").unwrap();
+    let s = |k: usize| sensor_placement(&placements[k]).frame_from_sensor;
+    let mut input = IkInput {
+        imu: recordings[thigh].clone(),
+        initial_q: q0,
+        sensor: s(thigh),
+        report_frames: None,
+        parent: Some(ParentSensor { imu: recordings[waist].clone(), sensor: s(waist) }),
+    };
+    let chain = Chain::parse(&model, "waist:l_thigh").unwrap();
+    ik(&model, &chain, &input, &options()).unwrap();
+    // Another clock.
+    let mut shifted = recordings[waist].clone();
+    for t in &mut shifted.time {
+        *t += 0.5;
+    }
+    input.parent.as_mut().unwrap().imu = shifted;
+    let err = ik(&model, &chain, &input, &options()).unwrap_err().to_string();
+    assert!(err.contains("share their clock"), "{err}");
+    // A chain of more than three joints between the sensors.
+    input.parent.as_mut().unwrap().imu = recordings[waist].clone();
+    let long = Chain::parse(&model, "waist:l_shank").unwrap();
+    let err = ik(&model, &long, &input, &options()).unwrap_err().to_string();
+    assert!(err.contains("at most 3"), "{err}");
+}
+
+#[test]
+fn placement_files_round_trip_and_errors_name_the_line() {
+    let model = builtin("human").unwrap();
+    let suit: Vec<SensorPlacement> = ImuSet::Suit.placements(&model).unwrap().iter().map(sensor_placement).collect();
+    let text = sensor_placements_csv(&suit);
+    let back = parse_sensor_placements(&text, "suit.csv").unwrap();
+    assert_eq!(back, suit);
+    let bad = "name,frame,qw,qx,qy,qz,x,y,z\nwaist,waist,1,0,0,0,0,0,0\nthigh,l_thigh,2,0,0,0,0,0,0\n";
+    let err = parse_sensor_placements(bad, "s.csv").unwrap_err().to_string();
+    assert!(err.starts_with("s.csv:3: qw:") && err.contains("norm 2"), "{err}");
+    let err = parse_sensor_placements("name,frame,qw,qx,qy,qz,x,y\n", "s.csv").unwrap_err().to_string();
+    assert!(err.contains("z: missing column"), "{err}");
+    let err = parse_sensor_placements("name,frame,qw,qx,qy,qz,x,y,z\na,b,1,0,0,0,0,0,nan\n", "s.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("s.csv:2: z:"), "{err}");
+    // An unknown frame is named when the chains are derived.
+    let mut wrong = suit.clone();
+    wrong[0].frame = "no_such_frame".into();
+    let err = sensor_chains(&model, &wrong).unwrap_err().to_string();
+    assert!(err.contains("no_such_frame"), "{err}");
+}
