@@ -13,13 +13,18 @@ mod cli;
 #[command(
     name = "dynid",
     version,
-    about = "Identify the inertial parameters of a human body from force plates and IMUs"
+    about = "Identify the inertial parameters of a human body from force plates and IMUs",
+    after_help = "Every command: -q prints only results (no progress, no status lines), -v shows the library's log \
+records on stderr; commands that print results take --json. Exit status: 0 success, 1 failure (the error names the \
+file and field), 2 usage error.\n\nExamples:\n  dynid demo\n  dynid model info builtin:human --json\n  \
+dynid c3d info walk.c3d\n  dynid db build --manifest lab/manifest.csv --model lab/S1.urdf --out s1.db\n  \
+dynid pipeline --db s1.db --model lab/S1.urdf --plates trial.c3d --out subject1\n  dynid <command> --help"
 )]
 struct Cli {
-    /// Print only errors.
-    #[arg(short, long, global = true)]
+    /// Quiet: no progress bars, status lines or summaries; only results (and --json) on stdout, errors on stderr.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
     quiet: bool,
-    /// Print more (repeat for debug output).
+    /// Verbose: -v logs the library's info records to stderr, -vv its debug records too.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     verbose: u8,
     #[command(subcommand)]
@@ -29,7 +34,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Inspect and convert kinematic models.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Examples:\n  dynid model info builtin:arm6\n  dynid model export builtin:human:mass=72,height=1.78 --out subject.urdf"
+    )]
     Model(ModelCommand),
     /// The method end to end on built-in data: the synthetic lab records S1, S2 and S3; S1 becomes the motion
     /// database; S2's and S3's motions are recognised and their parameters identified.
@@ -46,6 +54,9 @@ enum Command {
         /// Print the report's kinematic models instead.
         #[arg(long)]
         kinematics: bool,
+        /// Print summary.json on stdout instead of the text summary.
+        #[arg(long, conflicts_with = "kinematics")]
+        json: bool,
     },
     /// Identify the base inertial parameters from a trajectory and the wrench measured with it.
     #[command(
@@ -54,7 +65,8 @@ enum Command {
     Identify(IdentifyArgs),
     /// Predict the wrench of a trajectory from identified parameters.
     #[command(
-        after_help = "Example:\n  dynid reconstruct --model builtin:human --params id.json --trajectory other.csv --out predicted.csv"
+        after_help = "Examples:\n  dynid reconstruct --model builtin:human --params id.json --trajectory other.csv --out predicted.csv\n  \
+dynid reconstruct --model subject.urdf --floating-base --params id.json --trajectory t.csv --out p.csv --json"
     )]
     Reconstruct {
         #[command(flatten)]
@@ -69,12 +81,18 @@ enum Command {
         /// Output wrench CSV (written atomically).
         #[arg(long)]
         out: PathBuf,
+        /// Machine-readable output (what was written).
+        #[arg(long)]
+        json: bool,
     },
     /// The synthetic laboratory: subjects, motion series, force plates, motion capture and IMUs with ground truth.
-    #[command(subcommand)]
+    #[command(subcommand, after_help = "Example:\n  dynid sim lab --series taisou1,warmup --subject S2 --c3d --out lab_s2")]
     Sim(SimCommand),
     /// Motion databases: build one from a manifest of recordings, describe one.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Examples:\n  dynid db build --manifest lab/manifest.csv --model lab/S1.urdf --out s1.db\n  dynid db info s1.db"
+    )]
     Db(cli::recognition::DbCommand),
     /// Recognise the motion of force-plate recordings against a database (and identify the subject).
     #[command(
@@ -82,7 +100,10 @@ enum Command {
     )]
     Recognize(cli::recognition::RecognizeArgs),
     /// Read C3D files: describe them, export force-plate wrenches.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Examples:\n  dynid c3d info walk.c3d\n  dynid c3d plates walk.c3d --out plates.csv"
+    )]
     C3d(cli::c3d::C3dCommand),
     /// Bulk reanalysis: recognition and identification of many subjects' recordings, parallel, resumable,
     /// shardable.
@@ -96,10 +117,17 @@ enum Command {
     )]
     Pipeline(cli::pipeline::PipelineArgs),
     /// Evaluations that reproduce the report's tables.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Examples:\n  dynid eval recognition --db s1.db --queries lab_s2/manifest.csv --out eval_s2\n  \
+dynid eval identify --db s1.db --queries lab_s2/manifest.csv --model lab_s1/S1.urdf --truth lab_s2/S2.urdf"
+    )]
     Eval(cli::recognition::EvalCommand),
     /// IMUs: orientation, inverse kinematics over time, the report's Table 6.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Examples:\n  dynid imu orientation --imu imu.csv --method vqf --out quat.csv\n  dynid imu table6"
+    )]
     Imu(cli::imu::ImuCommand),
     /// Show which compute backend dynid would use, and optionally check it against the CPU.
     #[command(after_help = "Examples:\n  dynid backend\n  DYNID_BACKEND=gpu dynid backend --check")]
@@ -110,6 +138,9 @@ enum Command {
         /// auto (GPU when an adapter exists, else CPU), cpu or gpu. Default: $DYNID_BACKEND, else auto.
         #[arg(long)]
         backend: Option<String>,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -156,6 +187,9 @@ enum SimCommand {
         c3d: bool,
         #[arg(long)]
         out: PathBuf,
+        /// Machine-readable output (what was written).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -222,19 +256,29 @@ struct IdentifyArgs {
 #[derive(Subcommand)]
 enum ModelCommand {
     /// Print the tree, degrees of freedom, total mass and frames.
-    #[command(after_help = "Examples:\n  dynid model info builtin:arm6\n  dynid model info robot.urdf --floating-base")]
+    #[command(
+        after_help = "Examples:\n  dynid model info builtin:arm6\n  dynid model info robot.urdf --floating-base\n  dynid model info builtin:human:mass=72,height=1.78 --json"
+    )]
     Info {
         #[command(flatten)]
         model: ModelArg,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
     },
     /// Write any model as URDF.
-    #[command(after_help = "Example:\n  dynid model export builtin:arm6:lh=0.3 --out arm6.urdf")]
+    #[command(
+        after_help = "Examples:\n  dynid model export builtin:arm6:lh=0.3 --out arm6.urdf\n  dynid model export builtin:human:mass=72,height=1.78,sex=male --out subject.urdf"
+    )]
     Export {
         #[command(flatten)]
         model: ModelArg,
         /// Output URDF path (written atomically).
         #[arg(long)]
         out: PathBuf,
+        /// Machine-readable output (what was written).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -259,8 +303,8 @@ fn init_logging(quiet: bool, verbose: u8) {
     let level = match (quiet, verbose) {
         (true, _) => log::LevelFilter::Error,
         (false, 0) => log::LevelFilter::Warn,
-        (false, 1) => log::LevelFilter::Info,
-        _ => log::LevelFilter::Debug,
+        (false, 1) => log::LevelFilter::Debug,
+        _ => log::LevelFilter::Trace,
     };
     let logger = Box::leak(Box::new(StderrLogger { level }));
     if log::set_logger(logger).is_ok() {
@@ -391,7 +435,7 @@ fn identify_command(args: &IdentifyArgs) -> Result<()> {
     dynid::io::write_atomic(&args.out, text.as_bytes())?;
     if args.json {
         println!("{text}");
-    } else {
+    } else if !cli::quiet() {
         println!(
             "identified {} base parameters of {} ({} samples, method {}, {} dropped by the filter)",
             id.base_values.len(),
@@ -428,10 +472,10 @@ fn identify_command(args: &IdentifyArgs) -> Result<()> {
                     .join(", ")
             );
         }
-        for w in &id.warnings {
-            eprintln!("warning: {w}");
-        }
         println!("wrote {}", args.out.display());
+    }
+    for w in &id.warnings {
+        log::warn!("{w}");
     }
     Ok(())
 }
@@ -442,6 +486,7 @@ fn reconstruct_command(
     trajectory: &std::path::Path,
     read: &ReadArgs,
     out: &std::path::Path,
+    json_output: bool,
 ) -> Result<()> {
     let model = load_model_opt(model_opt)?;
     let gravity = parse_gravity(&read.gravity)?;
@@ -483,8 +528,32 @@ fn reconstruct_command(
     let traj = csv::read_trajectory(trajectory, &model, &opts)?;
     let w = dynid::dynamics::trial::predict_wrench(&model, &traj.trajectory, &cols, &values, &gravity)?;
     csv::write_wrench(out, &w)?;
-    println!("wrote {} ({} samples)", out.display(), w.len());
+    if json_output {
+        cli::print_json(&serde_json::json!({"out": out.display().to_string(), "samples": w.len()}))?;
+    } else {
+        cli::status(format_args!("wrote {} ({} samples)", out.display(), w.len()));
+    }
     Ok(())
+}
+
+/// `dynid model info --json`: the tree as data (masses kg, lengths m).
+fn model_info_json(m: &Model) -> serde_json::Value {
+    serde_json::json!({
+        "name": m.name(),
+        "fingerprint": dynid::model::fingerprint(m),
+        "n_bodies": m.n_bodies(),
+        "nq": m.nq(),
+        "nv": m.nv(),
+        "total_mass_kg": m.total_mass(),
+        "q_names": m.q_names(),
+        "bodies": (0..m.n_bodies()).map(|b| serde_json::json!({
+            "name": m.bodies()[b].name,
+            "joint": m.joints()[b].name,
+            "joint_type": m.joints()[b].kind.type_name(),
+            "mass_kg": m.bodies()[b].inertia.map(|i| i.mass),
+        })).collect::<Vec<_>>(),
+        "frames": m.frames().iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
+    })
 }
 
 fn print_model_info(m: &Model) {
@@ -551,14 +620,24 @@ fn demo() -> Result<()> {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Model(ModelCommand::Info { model }) => print_model_info(&load_model(&model)?),
-        Command::Model(ModelCommand::Export { model, out }) => {
+        Command::Model(ModelCommand::Info { model, json }) => {
+            let m = load_model(&model)?;
+            if json { cli::print_json(&model_info_json(&m))? } else { print_model_info(&m) }
+        }
+        Command::Model(ModelCommand::Export { model, out, json }) => {
             let m = load_model(&model)?;
             model::write_urdf(&m, &out)?;
-            println!("wrote {} ({} bodies, {} dof)", out.display(), m.n_bodies(), m.nv());
+            if json {
+                cli::print_json(&serde_json::json!({
+                    "out": out.display().to_string(), "bodies": m.n_bodies(), "nv": m.nv(),
+                    "fingerprint": dynid::model::fingerprint(&m),
+                }))?;
+            } else {
+                cli::status(format_args!("wrote {} ({} bodies, {} dof)", out.display(), m.n_bodies(), m.nv()));
+            }
         }
         Command::Demo { kinematics: true, .. } => demo()?,
-        Command::Demo { out, repetitions, .. } => cli::demo::demo(&out, repetitions)?,
+        Command::Demo { out, repetitions, json, .. } => cli::demo::demo(&out, repetitions, json)?,
         Command::Sim(SimCommand::Lab {
             series,
             subject,
@@ -571,6 +650,7 @@ fn run(cli: Cli) -> Result<()> {
             no_imu,
             c3d,
             out,
+            json,
         }) => {
             use dynid::sim::subject::{Experience, SubjectProfile};
             let mut profile = if subject == "custom" {
@@ -604,25 +684,27 @@ fn run(cli: Cli) -> Result<()> {
             }
             config.write_c3d = c3d;
             let total = config.series.len() * config.repetitions;
-            let bar = indicatif::ProgressBar::new(total as u64);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} takes, {elapsed}, eta {eta}")
-                    .expect("valid template")
-                    .progress_chars("=> "),
-            );
-            bar.set_message("recording");
+            let bar = cli::progress_bar(total, "recording takes");
             let started = std::time::Instant::now();
             let result = dynid::sim::lab::record_lab(&config, &out, &mut |done, _| bar.set_position(done as u64));
             bar.finish_and_clear();
             let result = result?;
-            println!(
-                "recorded {} motions ({} takes) in {:.1} s: {} and {}",
-                result.entries,
-                total,
-                started.elapsed().as_secs_f64(),
-                result.manifest.display(),
-                result.truth.display()
-            );
+            if json {
+                cli::print_json(&serde_json::json!({
+                    "out": out.display().to_string(), "motions": result.entries, "takes": total,
+                    "manifest": result.manifest.display().to_string(), "truth": result.truth.display().to_string(),
+                    "seconds": started.elapsed().as_secs_f64(),
+                }))?;
+            } else {
+                cli::status(format_args!(
+                    "recorded {} motions ({} takes) in {:.1} s: {} and {}",
+                    result.entries,
+                    total,
+                    started.elapsed().as_secs_f64(),
+                    result.manifest.display(),
+                    result.truth.display()
+                ));
+            }
         }
         Command::Identify(args) => identify_command(&args)?,
         Command::Db(cmd) => cli::recognition::db_command(cmd)?,
@@ -632,28 +714,46 @@ fn run(cli: Cli) -> Result<()> {
         Command::Batch(args) => cli::batch::batch_command(&args)?,
         Command::Pipeline(args) => cli::pipeline::pipeline_command(&args)?,
         Command::Imu(cmd) => cli::imu::imu_command(cmd)?,
-        Command::Reconstruct { model, params, trajectory, read, out } => {
-            reconstruct_command(&model, &params, &trajectory, &read, &out)?
+        Command::Reconstruct { model, params, trajectory, read, out, json } => {
+            reconstruct_command(&model, &params, &trajectory, &read, &out, json)?
         }
-        Command::Backend { check, backend } => {
+        Command::Backend { check, backend, json } => {
             let b = match backend {
                 Some(name) => dynid::compute::Backend::from_name(&name)?,
                 None => dynid::compute::Backend::auto()?,
             };
-            println!("backend: {}", b.describe());
-            if check {
-                let r = dynid::compute::self_check(&b)?;
-                println!("{r}");
-                if !r.matches {
-                    anyhow::bail!("the {} backend's row_reduce results differ from the CPU's", b.name());
+            let r = if check { Some(dynid::compute::self_check(&b)?) } else { None };
+            if json {
+                cli::print_json(&serde_json::json!({
+                    "backend": b.name(),
+                    "description": b.describe(),
+                    "check": r.as_ref().map(|r| serde_json::json!({
+                        "matches": r.matches, "rows": r.rows, "cols": r.cols,
+                        "backend_seconds": r.backend_elapsed.as_secs_f64(), "cpu_seconds": r.cpu_elapsed.as_secs_f64(),
+                    })),
+                }))?;
+            } else {
+                println!("backend: {}", b.describe());
+                if let Some(r) = &r {
+                    println!("{r}");
                 }
+            }
+            if r.is_some_and(|r| !r.matches) {
+                anyhow::bail!("the {} backend's row_reduce results differ from the CPU's", b.name());
             }
         }
     }
     Ok(())
 }
 
+/// Exit codes: 0 success, 1 failure (any error, named with its file and field where it has one), 2 usage (clap's
+/// parse errors). A panic is a bug, never an answer to bad input; it is reported as such and exits 1 too, so that
+/// scripts see one failure code.
 fn main() -> ExitCode {
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!("error: internal error, a bug in dynid (please report it with the command line): {info}");
+        std::process::exit(1);
+    }));
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -662,6 +762,7 @@ fn main() -> ExitCode {
         }
     };
     init_logging(cli.quiet, cli.verbose);
+    cli::set_quiet(cli.quiet);
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

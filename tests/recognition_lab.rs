@@ -381,6 +381,11 @@ fn batch_shards_union_equals_one_full_run_and_reruns_skip_finished_rows() {
         for subject in std::fs::read_dir(out).unwrap() {
             for f in std::fs::read_dir(subject.unwrap().path()).unwrap() {
                 let p = f.unwrap().path();
+                // The rows' results; their report directories beside them are checked below.
+                if p.extension().is_none_or(|e| e != "json") {
+                    assert!(p.join("index.html").exists(), "{}: not a report directory", p.display());
+                    continue;
+                }
                 let rel = p.strip_prefix(out).unwrap().display().to_string();
                 v.push((rel, serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()));
             }

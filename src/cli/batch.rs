@@ -1,12 +1,18 @@
 //! `dynid batch`: bulk reanalysis of many subjects' recordings against one motion database — recognition, then
 //! identification with the recognised repetition's regressor — parallel, resumable and shardable.
 //!
-//! The subjects manifest is a CSV with `subject` and `path` (a recording CSV with the database's channels, or a
-//! synthetic-lab motion directory), optional `series` (compare within that series only) and `wrench` (the
-//! ground-on-body wrench CSV; default: the recording itself, or the directory's `wrench.csv`). One output file
-//! per row, `<out>/<subject>/<row>.json`, written atomically: a finished row is skipped when the batch runs again,
-//! and a killed run leaves no partial file. `--shard I/N` takes the rows whose index (0-based) is `I − 1`
-//! modulo N, so N independent jobs (a Slurm array, Kubernetes indexed jobs) cover the manifest exactly once.
+//! The subjects manifest is a CSV with `subject` and `path` (a recording CSV with the database's channels, a C3D
+//! file — its plates' ground-on-body wrench — or a synthetic-lab motion directory), optional `series` (compare
+//! within that series only) and `wrench` (the ground-on-body wrench CSV; default: the recording itself, or the
+//! directory's `wrench.csv`).
+//!
+//! Per row (0-based index `<row>`, six digits): `<out>/<subject>/<row>.json` (recognition and identification)
+//! and the report directory `<out>/<subject>/<row>/` (`index.html`, the plots of Figures 16–22, results.json,
+//! criteria.csv, parameters.csv). Both are written in `<out>/.staging-<row>` first and renamed into place, the
+//! JSON last: the JSON is the row's completion mark, so a finished row is skipped when the batch runs again, and
+//! a killed run leaves no partial output (at worst a staging directory, or a report without its JSON, both
+//! replaced when the row is run again). `--shard I/N` takes the rows whose index is `I − 1` modulo N, so N
+//! independent jobs (a Slurm array, Kubernetes indexed jobs) cover the manifest exactly once, into one `<out>`.
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -15,8 +21,8 @@ use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
 use dynid::io::csv;
 use dynid::recognition::database::Database;
 use dynid::recognition::identify::align_for_identification;
-use dynid::recognition::preprocess::read_recording;
-use dynid::recognition::recognize::{Query, RecognizeOptions, recognize};
+use dynid::recognition::build::{is_c3d, read_recording_file};
+use dynid::recognition::recognize::{Query, RecognizeOptions, prepare_queries, score};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -50,6 +56,12 @@ pub struct BatchArgs {
     /// Parallel rows (default: the available cores).
     #[arg(long)]
     jobs: Option<usize>,
+    /// Do not write the per-row report directories (plots and index.html); the JSON only.
+    #[arg(long)]
+    no_report: bool,
+    /// Machine-readable output: this shard's finished rows and failures.
+    #[arg(long)]
+    json: bool,
 }
 
 /// One manifest row.
@@ -123,27 +135,53 @@ fn read_rows(path: &Path) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
-fn analyse(db: &Database, backend: &Backend, model: &dynid::model::Model, row: &Row, eps: f32) -> Result<Value> {
+/// The ground-on-body wrench of a row: its `wrench` file, a C3D file's plates, or a wrench CSV.
+fn read_row_wrench(path: &Path) -> Result<csv::WrenchSeries> {
+    Ok(if is_c3d(path) {
+        dynid::io::c3d::C3d::read(path)?.ground_wrench(&Default::default())?
+    } else {
+        csv::read_wrench(path, &csv::WrenchReadOptions { ignore_extra_columns: true })?
+    })
+}
+
+/// Recognises and identifies one row; with `report`, writes its report directory there.
+fn analyse(
+    db: &Database,
+    backend: &Backend,
+    model: &dynid::model::Model,
+    row: &Row,
+    eps: f32,
+    report: Option<&Path>,
+) -> Result<Value> {
     let file = if row.path.is_dir() { row.path.join("wrench.csv") } else { row.path.clone() };
-    let rec = read_recording(&file, Some(db.channels()))?;
+    let rec = read_recording_file(&file, Some(db.channels()))?;
     let t0 = rec.time[0];
     let query =
         Query { source: file.display().to_string(), sample_rate_hz: rec.sample_rate()?, data: rec.data, exclude: None };
     let options = RecognizeOptions { eps, ..Default::default() };
-    let r = recognize(db, backend, &[query], row.series.as_deref(), &options)?.remove(0);
+    let prepared = prepare_queries(db, std::slice::from_ref(&query), row.series.as_deref())?;
+    let r = score(db, backend, &prepared, &options)?.remove(0);
     let best = r.best().context("no candidate motion")?;
-    let wrench = csv::read_wrench(&row.wrench, &csv::WrenchReadOptions { ignore_extra_columns: true })?;
+    let wrench = read_row_wrench(&row.wrench)?;
     let aligned = align_for_identification(db, best, model, &Default::default(), &wrench, t0)?;
     let name = format!("{} ({})", row.subject, file.display());
     let options = TrialOptions { threads: 1, ..Default::default() };
-    let result = identify_trial(
-        model,
-        &Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench },
-        &[],
-        &options,
-    )?;
+    let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
+    let result = identify_trial(model, &trial, &[], &options)?;
     let rep = &db.motion(best.motion).repetitions[best.best_repetition];
     let id = &result.identification;
+    if let Some(dir) = report {
+        let (measured, reconstructed) = super::wrench_comparison(model, &trial, &options, id)?;
+        let closest = dynid::report::ClosestRepetition::from_prepared(db, &prepared, 0, best)?;
+        let input = dynid::report::RecognitionReport {
+            closest: Some(&closest),
+            identification: Some(id),
+            wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
+            ..dynid::report::RecognitionReport::new(&r)
+        };
+        dynid::report::write_recognition_report(dir, &input)
+            .with_context(|| format!("writing the report {}", dir.display()))?;
+    }
     Ok(json!({
         "subject": row.subject,
         "row": row.index,
@@ -154,6 +192,51 @@ fn analyse(db: &Database, backend: &Backend, model: &dynid::model::Model, row: &
         "identified_percent": id.identified_percent,
         "total_mass": id.total_mass,
     }))
+}
+
+/// Runs one row into `out` through its staging directory (see the module docs for the order of the renames).
+fn run_row(
+    db: &Database,
+    backend: &Backend,
+    model: &dynid::model::Model,
+    row: &Row,
+    args: &BatchArgs,
+) -> Result<()> {
+    let stage = args.out.join(format!(".staging-{:06}", row.index));
+    // A staging directory left by a killed run of this row (rows belong to one shard: nobody else's).
+    if stage.exists() {
+        std::fs::remove_dir_all(&stage).with_context(|| format!("removing {}", stage.display()))?;
+    }
+    std::fs::create_dir_all(&stage).with_context(|| format!("creating {}", stage.display()))?;
+    let staged_report = stage.join("report");
+    let v = analyse(db, backend, model, row, args.eps, (!args.no_report).then_some(staged_report.as_path()))?;
+    let staged_json = stage.join("result.json");
+    std::fs::write(&staged_json, serde_json::to_string_pretty(&v)?)
+        .with_context(|| format!("writing {}", staged_json.display()))?;
+    let subject_dir = args.out.join(&row.subject);
+    std::fs::create_dir_all(&subject_dir).with_context(|| format!("creating {}", subject_dir.display()))?;
+    if !args.no_report {
+        let report = report_dir(&args.out, row);
+        if report.exists() {
+            // A report whose JSON never came (a run killed between the two renames).
+            std::fs::remove_dir_all(&report).with_context(|| format!("removing {}", report.display()))?;
+        }
+        std::fs::rename(&staged_report, &report).with_context(|| format!("moving the report to {}", report.display()))?;
+    }
+    let out = output(&args.out, row);
+    std::fs::rename(&staged_json, &out).with_context(|| format!("moving the result to {}", out.display()))?;
+    std::fs::remove_dir_all(&stage).with_context(|| format!("removing {}", stage.display()))?;
+    Ok(())
+}
+
+/// A row's result JSON (its completion mark).
+fn output(out: &Path, r: &Row) -> PathBuf {
+    out.join(&r.subject).join(format!("{:06}.json", r.index))
+}
+
+/// A row's report directory.
+fn report_dir(out: &Path, r: &Row) -> PathBuf {
+    out.join(&r.subject).join(format!("{:06}", r.index))
 }
 
 pub fn batch_command(args: &BatchArgs) -> Result<()> {
@@ -168,22 +251,19 @@ pub fn batch_command(args: &BatchArgs) -> Result<()> {
         Some(n) => Backend::from_name(n)?,
     };
     let rows: Vec<Row> = read_rows(&args.manifest)?.into_iter().filter(|r| r.index % shards == shard).collect();
-    let output = |r: &Row| args.out.join(&r.subject).join(format!("{:06}.json", r.index));
+    let output = |r: &Row| output(&args.out, r);
     let todo: Vec<&Row> = rows.iter().filter(|r| !output(r).exists()).collect();
-    println!(
-        "batch: {} rows in shard {}/{shards}, {} already done, {} to run",
-        rows.len(),
-        shard + 1,
-        rows.len() - todo.len(),
-        todo.len()
-    );
-    let bar = indicatif::ProgressBar::new(todo.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}, {elapsed}, eta {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_message("analysing");
+    if !args.json {
+        super::status(format_args!(
+            "batch: {} rows in shard {}/{shards}, {} already done, {} to run",
+            rows.len(),
+            shard + 1,
+            rows.len() - todo.len(),
+            todo.len()
+        ));
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let bar = super::progress_bar(todo.len(), "analysing");
     let jobs = args.jobs.unwrap_or_else(dynid::compute::available_threads).max(1);
     let next = AtomicUsize::new(0);
     let failures: Vec<String> = std::thread::scope(|scope| {
@@ -194,13 +274,7 @@ pub fn batch_command(args: &BatchArgs) -> Result<()> {
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some(row) = todo.get(i) else { break };
-                        let result = analyse(&db, &backend, &model, row, args.eps).and_then(|v| {
-                            let path = output(row);
-                            std::fs::create_dir_all(path.parent().expect("subject directory"))?;
-                            dynid::io::write_atomic(&path, serde_json::to_string_pretty(&v)?.as_bytes())?;
-                            Ok(())
-                        });
-                        if let Err(e) = result {
+                        if let Err(e) = run_row(&db, &backend, &model, row, args) {
                             failed.push(format!("{}:{} ({}): {e:#}", args.manifest.display(), row.line, row.subject));
                         }
                         bar.inc(1);
@@ -209,20 +283,41 @@ pub fn batch_command(args: &BatchArgs) -> Result<()> {
                 })
             })
             .collect();
-        workers.into_iter().flat_map(|w| w.join().expect("batch worker panicked")).collect()
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_else(|_| vec!["a batch worker stopped on an internal error".into()]))
+            .collect()
     });
     bar.finish_and_clear();
     // The summary: every finished row of this shard (this run's and earlier runs').
-    println!(
-        "{:<12} {:>6} {:<10} {:<8} {:>10} {:>11} {:>10}",
-        "subject", "row", "series", "motion", "criterion", "identified", "mass"
-    );
-    let mut done = 0;
+    let mut finished = Vec::new();
     for r in &rows {
         let Ok(text) = std::fs::read_to_string(output(r)) else { continue };
         let v: Value =
             serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", output(r).display()))?;
-        done += 1;
+        finished.push((r, v));
+    }
+    if args.json {
+        super::print_json(&json!({
+            "shard": [shard + 1, shards],
+            "rows": rows.len(),
+            "ran": todo.len(),
+            "finished": finished.iter().map(|(r, v)| json!({
+                "subject": r.subject, "row": r.index, "result": output(r).display().to_string(),
+                "report": (!args.no_report).then(|| report_dir(&args.out, r).join("index.html").display().to_string()),
+                "recognised": v["recognised"], "identified_percent": v["identified_percent"], "total_mass": v["total_mass"],
+            })).collect::<Vec<_>>(),
+            "failures": failures,
+        }))?;
+    }
+    if !args.json && !super::quiet() {
+        println!(
+            "{:<12} {:>6} {:<10} {:<8} {:>10} {:>11} {:>10}",
+            "subject", "row", "series", "motion", "criterion", "identified", "mass"
+        );
+    }
+    let done = finished.len();
+    for (r, v) in finished.iter().filter(|_| !args.json && !super::quiet()) {
         println!(
             "{:<12} {:>6} {:<10} {:<8} {:>9.1}% {:>10.1}% {:>8.2}kg",
             r.subject,
@@ -234,7 +329,14 @@ pub fn batch_command(args: &BatchArgs) -> Result<()> {
             v["total_mass"].as_f64().unwrap_or(f64::NAN)
         );
     }
-    println!("{done}/{} rows of shard {}/{shards} finished; results in {}", rows.len(), shard + 1, args.out.display());
+    if !args.json {
+        super::status(format_args!(
+            "{done}/{} rows of shard {}/{shards} finished; results and reports in {}",
+            rows.len(),
+            shard + 1,
+            args.out.display()
+        ));
+    }
     if !failures.is_empty() {
         for f in &failures {
             eprintln!("failed: {f}");

@@ -21,7 +21,8 @@ pub enum C3dCommand {
 (N·m), _copx, _copy, _copz (m). Force and moment are what the plate measures (the subject-on-plate wrench), in the \
 lab frame, the moment about the plate's origin (the centre of its surface), as ezc3d and BTK report them; the \
 ground-on-subject wrench that identification uses is its opposite. The centre of pressure is empty (NaN) when the \
-plate-normal force is below --cop-min-force.\n\nExample:\n  dynid c3d plates walk.c3d --out plates.csv"
+plate-normal force is below --cop-min-force.\n\nExamples:\n  dynid c3d plates walk.c3d --out plates.csv\n  \
+dynid c3d plates walk.c3d --out plates.csv --cop-min-force 20 --zero-baseline"
     )]
     Plates {
         file: PathBuf,
@@ -35,6 +36,9 @@ plate-normal force is below --cop-min-force.\n\nExample:\n  dynid c3d plates wal
         /// Minimum plate-normal force for a centre of pressure, N.
         #[arg(long, default_value_t = 10.0)]
         cop_min_force: f64,
+        /// Machine-readable output (what was written).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -52,63 +56,125 @@ pub fn c3d_command(cmd: C3dCommand) -> Result<()> {
                 log::info!("{}: {w}", file.display());
             }
         }
-        C3dCommand::Plates { file, out, zero_baseline, cop_min_force } => {
+        C3dCommand::Plates { file, out, zero_baseline, cop_min_force, json } => {
             let c = C3d::read(&file)?;
             let text = c.plates_csv_with(&WrenchOptions { zero_baseline, cop_min_force_n: cop_min_force })?;
             dynid::io::write_atomic(&out, text.as_bytes())?;
             let rows = text.lines().count().saturating_sub(1);
-            println!("wrote {} ({rows} samples)", out.display());
+            let plates = c.force_plates().map_or(0, |p| p.len());
+            if json {
+                super::print_json(&serde_json::json!({
+                    "file": file.display().to_string(), "out": out.display().to_string(),
+                    "samples": rows, "plates": plates, "rate_hz": c.analog().rate_hz,
+                }))?;
+            } else {
+                super::status(format_args!("wrote {} ({rows} samples, {plates} plates)", out.display()));
+            }
+            for w in c.warnings() {
+                log::info!("{}: {w}", file.display());
+            }
         }
     }
     Ok(())
 }
 
+/// The human-readable summary of `dynid c3d info` (the same facts as `--json`, fewer digits; lengths in metres).
 fn print_info(file: &std::path::Path, info: &serde_json::Value) {
-    let f = |v: &serde_json::Value| v.as_f64().map_or("?".to_string(), |x| format!("{x}"));
+    let num = |v: &serde_json::Value| match v.as_f64() {
+        Some(x) if x.fract() == 0.0 && x.abs() < 1e15 => format!("{x:.0}"),
+        Some(x) => format!("{x}"),
+        None => "?".to_string(),
+    };
     let text = |v: &serde_json::Value| v.as_str().unwrap_or("?").to_string();
     let vec3 = |v: &serde_json::Value| {
         let xs: Vec<String> =
-            v.as_array().into_iter().flatten().map(|x| format!("{:.4}", x.as_f64().unwrap_or(f64::NAN))).collect();
+            v.as_array().into_iter().flatten().map(|x| x.as_f64().map_or("?".into(), |x| format!("{x:.4}"))).collect();
         format!("({})", xs.join(", "))
+    };
+    // Labels, at most `max` of them, then how many more.
+    let list = |labels: Vec<String>, max: usize| {
+        let more = labels.len().saturating_sub(max);
+        let mut s = labels.into_iter().take(max).collect::<Vec<_>>().join(", ");
+        if more > 0 {
+            s.push_str(&format!(", … {more} more"));
+        }
+        s
     };
     println!("{}", file.display());
     println!(
-        "  processor {}, {} encoding, lengths in {}",
+        "  processor {}, {} encoding, lengths in {} (reported in metres)",
         text(&info["processor"]),
         text(&info["encoding"]),
         text(&info["length_unit"]["label"])
     );
     let p = &info["point"];
+    let frames = p["frames"].as_f64().unwrap_or(0.0);
+    let rate = p["rate_hz"].as_f64().unwrap_or(0.0);
+    let duration = if rate > 0.0 { format!(", {:.3} s", frames / rate) } else { String::new() };
     println!(
-        "  points: {} at {} Hz, frames {}..{} ({} frames)",
-        f(&p["count"]),
-        f(&p["rate_hz"]),
-        f(&p["first_frame"]),
-        f(&p["last_frame"]),
-        f(&p["frames"])
+        "  frames: {} at {} Hz{duration}, numbers {}..{}, first at {} s",
+        num(&p["frames"]),
+        num(&p["rate_hz"]),
+        num(&p["first_frame"]),
+        num(&p["last_frame"]),
+        num(&p["start_time_s"])
     );
+    let labels: Vec<String> =
+        p["labels"].as_array().into_iter().flatten().map(|l| l.as_str().unwrap_or("?").to_string()).collect();
+    if labels.is_empty() {
+        println!("  points: {}", num(&p["count"]));
+    } else {
+        println!("  points: {}: {}", num(&p["count"]), list(labels, 12));
+    }
     let a = &info["analog"];
-    let channels = a["channels"].as_array().map_or(0, Vec::len);
+    let channels: Vec<String> = a["channels"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|c| {
+            let unit = c["unit"].as_str().unwrap_or("");
+            if unit.is_empty() { text(&c["label"]) } else { format!("{} ({unit})", text(&c["label"])) }
+        })
+        .collect();
     println!(
-        "  analog: {channels} channels at {} Hz, {} samples ({} per frame)",
-        f(&a["rate_hz"]),
-        f(&a["samples"]),
-        f(&a["samples_per_frame"])
+        "  analog: {} channels at {} Hz ({} per frame, {} samples, {})",
+        channels.len(),
+        num(&a["rate_hz"]),
+        num(&a["samples_per_frame"]),
+        num(&a["samples"]),
+        text(&a["format"])
     );
+    if !channels.is_empty() {
+        println!("    {}", list(channels, 12));
+    }
     let plates = info["plates"].as_array().cloned().unwrap_or_default();
     println!("  force plates: {}", plates.len());
     for plate in &plates {
+        let chans: Vec<String> = plate["channels"].as_array().into_iter().flatten().map(num).collect();
         println!(
-            "    plate {}: type {}, channels {}, centre {} m, origin {} m (plate frame)",
-            plate["index"],
-            plate["type"],
-            plate["channels"],
-            vec3(&plate["centre_m"]),
-            vec3(&plate["origin_m"])
+            "    plate {}: TYPE {}, analog channels {}, centre {} m",
+            num(&plate["index"]),
+            num(&plate["type"]),
+            chans.join(", "),
+            vec3(&plate["centre_m"])
         );
+        let corners: Vec<String> = plate["corners_m"].as_array().into_iter().flatten().map(vec3).collect();
+        println!("      corners (lab frame, m): {}", corners.join(" "));
+        println!(
+            "      origin (plate frame, m): {}{}",
+            vec3(&plate["origin_m"]),
+            if plate["origin_sign_corrected"].as_bool() == Some(true) {
+                format!(" (stored {}, sign corrected)", vec3(&plate["origin_stored_m"]))
+            } else {
+                String::new()
+            }
+        );
+        if plate["cal_matrix"].is_array() {
+            println!("      calibration matrix: present");
+        }
     }
     if let Some(e) = info.get("plates_error").filter(|e| !e.is_null()) {
-        println!("    plates cannot be read: {e}");
+        println!("    plates cannot be read: {}", e.as_str().unwrap_or("?"));
     }
     let events = info["events"].as_array().cloned().unwrap_or_default();
     println!("  events: {}", events.len());

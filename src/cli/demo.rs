@@ -1,7 +1,8 @@
 //! `dynid demo`: the method end to end on built-in data — the synthetic lab records S1, S2 and S3, S1's
 //! recordings become the motion database, S2's and S3's motions are recognised against it and their parameters
-//! identified with the recognised repetitions' regressors (beside their own motion capture), and a summary is
-//! written.
+//! identified with the recognised repetitions' regressors, and a summary is written, with a report directory
+//! (plots of Figures 16–22 and `index.html`) for the first correctly recognised query of each series of S2 and
+//! S3, under `OUT/reports/`, and an `OUT/reports/index.html` that links them.
 
 use anyhow::{Context, Result};
 use dynid::compute::Backend;
@@ -12,7 +13,7 @@ use dynid::recognition::build::{BuildOptions, build_database, read_manifest};
 use dynid::recognition::database::Database;
 use dynid::recognition::evaluate::{evaluate, labelled_queries, matching_label};
 use dynid::recognition::identify::{align_for_identification, score_identification};
-use dynid::recognition::recognize::Matching;
+use dynid::recognition::recognize::{Matching, RecognizeOptions, prepare_queries, score};
 use dynid::sim::lab::{LabConfig, record_lab};
 use dynid::sim::subject::SubjectProfile;
 use serde_json::json;
@@ -21,14 +22,7 @@ use std::path::Path;
 const SERIES: [&str; 3] = ["taisou1", "taisou2", "warmup"];
 
 fn bar(total: u64, what: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(total);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg:<28} [{bar:30}] {pos}/{len}, {elapsed}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_message(what.to_string());
-    bar
+    super::progress_bar(total as usize, what)
 }
 
 fn record(out: &Path, subject: &str, repetitions: usize, seed: u64) -> Result<std::path::PathBuf> {
@@ -48,18 +42,31 @@ fn record(out: &Path, subject: &str, repetitions: usize, seed: u64) -> Result<st
     Ok(dir)
 }
 
-/// Runs the demo into `out` (created). `repetitions` of S1 form the database.
-pub fn demo(out: &Path, repetitions: usize) -> Result<()> {
+/// Runs the demo into `out` (created). `repetitions` of S1 form the database. With `json`, the summary is printed
+/// as JSON (summary.json's content) instead of text.
+pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
+    if repetitions < 1 {
+        anyhow::bail!("--repetitions 0: the database needs at least one repetition of each motion");
+    }
     let started = std::time::Instant::now();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    println!("dynid demo: the synthetic lab → a motion database → recognition → identification, in {}", out.display());
+    // Text lines: not with --json (stdout is the JSON) nor with -q.
+    let say = |line: std::fmt::Arguments| {
+        if !json_output {
+            super::status(line);
+        }
+    };
+    say(format_args!(
+        "dynid demo: the synthetic lab → a motion database → recognition → identification, in {}",
+        out.display()
+    ));
     let s1 = record(out, "S1", repetitions, 1)?;
     let s2 = record(out, "S2", 2, 2)?;
     let s3 = record(out, "S3", 1, 3)?;
-    println!(
+    say(format_args!(
         "  recorded S1 ({repetitions} repetitions of 3 series, 26 motions), S2 (2), S3 (1): {:.1} s",
         started.elapsed().as_secs_f64()
-    );
+    ));
 
     let db_path = out.join("s1.db");
     let entries = read_manifest(&s1.join("manifest.csv"), true)?;
@@ -69,17 +76,20 @@ pub fn demo(out: &Path, repetitions: usize) -> Result<()> {
     builder.model(urdf.display().to_string(), dynid::model::fingerprint(&model));
     builder.write(&db_path)?;
     let db = Database::open(&db_path)?;
-    println!(
+    say(format_args!(
         "  database: {} motions, {} repetitions, {:.1} MB",
         db.n_motions(),
         db.n_repetitions(),
         db.file_bytes().len() as f64 / 1e6
-    );
+    ));
 
     let backend = Backend::cpu();
     let matchings = [Matching::Plain, Matching::Elastic { band_fraction: 0.05 }];
-    let mut summary = json!({ "database": db_path.display().to_string(), "recognition": [], "identification": [] });
-    println!("  recognition (ε = 0.05, per series; plain / elastic 0.05):");
+    let mut summary = json!({
+        "database": db_path.display().to_string(), "recognition": [], "identification": [], "reports": [],
+    });
+    let mut reports: Vec<(String, String, std::path::PathBuf)> = Vec::new();
+    say(format_args!("  recognition (ε = 0.05, per series; plain / elastic 0.05):"));
     for (subject, dir) in [("S2", &s2), ("S3", &s3)] {
         let entries = read_manifest(&dir.join("manifest.csv"), true)?;
         let queries = labelled_queries(&db, &entries, "wrench.csv", false)?;
@@ -96,8 +106,8 @@ pub fn demo(out: &Path, repetitions: usize) -> Result<()> {
                 format!("{s} {} / {}", pick(matchings[0]), pick(matchings[1]))
             })
             .collect();
-        println!("    {subject}: {}", line.join(", "));
-        summary["recognition"].as_array_mut().expect("array").extend(cells.iter().map(|c| {
+        say(format_args!("    {subject}: {}", line.join(", ")));
+        summary["recognition"].as_array_mut().context("summary.recognition")?.extend(cells.iter().map(|c| {
             json!({"subject": subject, "series": c.series, "matching": matching_label(c.matching), "eps": c.eps, "correct": c.correct, "total": c.total})
         }));
 
@@ -109,19 +119,26 @@ pub fn demo(out: &Path, repetitions: usize) -> Result<()> {
         let plain: Vec<_> = answers.iter().filter(|a| a.matching == Matching::Plain && a.correct).collect();
         let b = bar(plain.len() as u64, &format!("identifying {subject}"));
         let (mut identified, mut within, mut mass_err, mut n, mut n_base) = (0.0, 0.0, 0.0, 0usize, 0usize);
+        let mut reported_series: Vec<String> = Vec::new();
         for a in plain {
             b.inc(1);
             let e = &entries[a.index];
             let wrench = csv::read_wrench(&e.path.join("wrench.csv"), &csv::WrenchReadOptions::default())?;
-            let best = a.recognition.best().expect("recognised");
+            let best = a.recognition.best().context("a correct answer has a recognised motion")?;
             let aligned = align_for_identification(&db, best, &model, &Default::default(), &wrench, wrench.time[0])?;
             let name = e.path_text.clone();
-            let result = identify_trial(
-                &model,
-                &Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench },
-                &[],
-                &TrialOptions::default(),
-            )?;
+            let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
+            let options = TrialOptions::default();
+            let result = identify_trial(&model, &trial, &[], &options)?;
+            let q = &queries[a.index];
+            // One report per series and subject (the first correctly recognised query): each costs about as
+            // much as an identification (six plots in SVG and PNG), so one per query would double the demo.
+            if !reported_series.contains(&q.series) {
+                reported_series.push(q.series.clone());
+                let dir = out.join("reports").join(subject).join(format!("{}_{}", q.series, q.motion));
+                write_report(&db, &backend, q, &model, &trial, &options, &result.identification, &dir)?;
+                reports.push((subject.to_string(), format!("{} {} ({})", q.series, q.motion, e.path_text), dir));
+            }
             let score = score_identification(&result, &truth, true_mass, 1e-4)?;
             n_base = result.identification.base_values.len();
             identified += score.identified_percent;
@@ -131,22 +148,78 @@ pub fn demo(out: &Path, repetitions: usize) -> Result<()> {
         }
         b.finish_and_clear();
         let nf = n.max(1) as f64;
-        println!(
+        say(format_args!(
             "    {subject}: identified {n} recognised motions with the database's regressors (OLS): {:.1} % of {} base parameters with σ ≤ 10 %, {:.1} % within 10 % of the truth, total mass within {:.2} %",
             identified / nf,
             n_base,
             within / nf,
             mass_err / nf
-        );
-        summary["identification"].as_array_mut().expect("array").push(json!({
+        ));
+        summary["identification"].as_array_mut().context("summary.identification")?.push(json!({
             "subject": subject, "motions": n, "identified_percent": identified / nf,
             "within_10_percent": within / nf, "abs_mass_error_percent": mass_err / nf,
         }));
     }
-    println!("  IMU-corrected regressors: not yet (see README, \"IMU inverse kinematics\")");
+    say(format_args!("  IMU-corrected regressors: not yet (see README, \"IMU inverse kinematics\")"));
+    let index = out.join("reports").join("index.html");
+    dynid::io::write_atomic(&index, reports_index(out, &reports).as_bytes())?;
+    summary["reports"] = json!(reports
+        .iter()
+        .map(|(subject, query, dir)| json!({"subject": subject, "query": query, "index": dir.join("index.html").display().to_string()}))
+        .collect::<Vec<_>>());
+    summary["reports_index"] = json!(index.display().to_string());
+    say(format_args!("  reports: {} ({} query reports)", index.display(), reports.len()));
     let path = out.join("summary.json");
     summary["seconds"] = json!(started.elapsed().as_secs_f64());
     dynid::io::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
-    println!("  summary: {} ({:.1} s in all)", path.display(), started.elapsed().as_secs_f64());
+    say(format_args!("  summary: {} ({:.1} s in all)", path.display(), started.elapsed().as_secs_f64()));
+    if json_output {
+        super::print_json(&summary)?;
+    }
     Ok(())
+}
+
+/// One query's report directory: its recognition (re-scored with the candidates of its series, the same
+/// criterion as the evaluation's plain cell), the closest repetition, the identification and its wrench.
+#[allow(clippy::too_many_arguments)]
+fn write_report(
+    db: &Database,
+    backend: &Backend,
+    q: &dynid::recognition::evaluate::LabelledQuery,
+    model: &dynid::model::Model,
+    trial: &Trial,
+    options: &TrialOptions,
+    id: &dynid::dynamics::identify::Identification,
+    dir: &Path,
+) -> Result<()> {
+    let prepared = prepare_queries(db, std::slice::from_ref(&q.query), Some(&q.series))?;
+    let r = score(db, backend, &prepared, &RecognizeOptions { eps: 0.05, ..Default::default() })?.remove(0);
+    let best = r.best().context("no candidate motion")?;
+    let closest = dynid::report::ClosestRepetition::from_prepared(db, &prepared, 0, best)?;
+    let (measured, reconstructed) = super::wrench_comparison(model, trial, options, id)?;
+    let input = dynid::report::RecognitionReport {
+        closest: Some(&closest),
+        identification: Some(id),
+        wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
+        ..dynid::report::RecognitionReport::new(&r)
+    };
+    dynid::report::write_recognition_report(dir, &input)
+        .with_context(|| format!("writing the report {}", dir.display()))?;
+    Ok(())
+}
+
+/// `OUT/reports/index.html`: one link per query report (no JavaScript).
+fn reports_index(out: &Path, reports: &[(String, String, std::path::PathBuf)]) -> String {
+    let escape = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;");
+    let mut h = String::from(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head><meta charset=\"utf-8\"><title>dynid demo reports</title></head>\n<body>\n\
+         <h1>dynid demo: query reports</h1>\n<ul>\n",
+    );
+    for (subject, query, dir) in reports {
+        let rel = dir.strip_prefix(out.join("reports")).unwrap_or(dir).join("index.html");
+        let rel = rel.to_string_lossy().replace('\\', "/");
+        h.push_str(&format!("<li>{}: <a href=\"{}\">{}</a></li>\n", escape(subject), escape(&rel), escape(query)));
+    }
+    h.push_str("</ul>\n</body>\n</html>\n");
+    h
 }

@@ -7,6 +7,50 @@ pub mod imu;
 pub mod pipeline;
 pub mod recognition;
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// `-q`: no progress bars and no status lines, only results (and errors on stderr). Set once by `main`.
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::Relaxed);
+}
+
+pub fn quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
+
+/// Prints a status line on stdout — what was written, how long it took, a summary — unless `-q`. Results (what a
+/// command exists to print: `info`, recognitions, tables, `--json`) go through `println!` instead.
+pub fn status(line: std::fmt::Arguments) {
+    if !quiet() {
+        println!("{line}");
+    }
+}
+
+/// A progress bar on stderr for work longer than about a second: hidden with `-q`, and (indicatif's own rule)
+/// whenever stderr is not a terminal, so that logs and pipes receive no escape sequences.
+pub fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = if quiet() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(total as u64)
+    };
+    bar.set_length(total as u64);
+    // A constant template: it is valid, so the error branch is unreachable; fall back to the default style anyway.
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}, {elapsed}, eta {eta}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Prints `value` as pretty JSON on stdout (the `--json` output of every command).
+pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(value)?);
+    Ok(())
+}
+
 /// Loads `spec` (a URDF path or `builtin:…`) and checks it is the model `db` was built for (when the database
 /// records one): a regressor recomputed on another model would be silently wrong.
 pub fn database_model(

@@ -1,12 +1,13 @@
 //! `dynid db …`, `dynid recognize` and `dynid eval recognition`.
 
+use super::progress_bar;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use dynid::compute::Backend;
-use dynid::recognition::build::{BuildOptions, build_database, read_entry, read_manifest};
+use dynid::recognition::build::{BuildOptions, build_database, read_entry, read_manifest, read_recording_file};
 use dynid::recognition::database::Database;
 use dynid::recognition::evaluate::{evaluate, labelled_queries, matching_label};
-use dynid::recognition::preprocess::{PreprocessOptions, read_recording};
+use dynid::recognition::preprocess::PreprocessOptions;
 use dynid::recognition::recognize::{Matching, Query, Recognition, RecognizeOptions, prepare_queries, score};
 use dynid::signal::ChannelSelection;
 use serde_json::{Value, json};
@@ -17,13 +18,17 @@ pub enum DbCommand {
     /// Build a motion database from a manifest of recordings.
     #[command(
         after_help = "The manifest lists `path, series, motion[, subject, repetition, trajectory]`; a path is a \
-recording CSV (`time, <channel>...`) or a synthetic-lab motion directory (its wrench.csv is read).\n\nExamples:\n  \
+recording CSV (`time, <channel>...`), a C3D file (`.c3d`: all force plates summed into the ground-on-body wrench \
+fx..mz, N and N·m, lab frame, about the lab origin) or a synthetic-lab motion directory (its --lab-file is read: \
+wrench.csv, or plates.c3d from `sim lab --c3d`). Recordings at another rate than --rate are resampled (FFT).\n\n\
+Examples:\n  \
 dynid sim lab --subject S1 --out lab && dynid db build --manifest lab/manifest.csv --out s1.db\n  \
-dynid db build --manifest trials.csv --channels fz --recut-channel fz --out fz_only.db"
+dynid db build --manifest trials.csv --channels fz --recut-channel fz --out fz_only.db\n  \
+dynid sim lab --subject S1 --c3d --out lab && dynid db build --manifest lab/manifest.csv --lab-file plates.c3d --rate 200 --out s1_c3d.db"
     )]
     Build(BuildArgs),
     /// Describe a motion database: channels, motions, repetitions, preprocessing, model.
-    #[command(after_help = "Example:\n  dynid db info s1.db --json")]
+    #[command(after_help = "Examples:\n  dynid db info s1.db\n  dynid db info s1.db --json --no-verify")]
     Info {
         db: PathBuf,
         /// Machine-readable output.
@@ -46,10 +51,11 @@ pub struct BuildArgs {
     /// Channels to read, comma-separated, in order (default: every column but `time` of the first recording).
     #[arg(long, value_delimiter = ',')]
     channels: Option<Vec<String>>,
-    /// The file read in a synthetic-lab directory entry.
+    /// The file read in a synthetic-lab directory entry (a recording CSV, or a C3D file such as plates.c3d).
     #[arg(long, default_value = "wrench.csv")]
     lab_file: String,
-    /// Resample every recording to this rate first, Hz (default: the first recording's rate).
+    /// Resample every recording to this rate first, Hz (default: the first recording's rate; a C3D file's is its
+    /// analog rate).
     #[arg(long)]
     rate: Option<f64>,
     /// The channel the re-cut correlates (the report used Fz), or `all`.
@@ -65,6 +71,9 @@ pub struct BuildArgs {
     /// Attach the URDF's root link to the world by a free-flyer joint.
     #[arg(long)]
     floating_base: bool,
+    /// Machine-readable output (what was written).
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -72,7 +81,8 @@ pub struct RecognizeArgs {
     /// The motion database.
     #[arg(long)]
     db: PathBuf,
-    /// One query recording CSV (`time, <channel>...` with the database's channels), or a lab directory.
+    /// One query: a recording CSV (`time, <channel>...` with the database's channels), a C3D file (its plates'
+    /// ground-on-body wrench) or a lab directory.
     #[arg(long, conflicts_with = "queries", required_unless_present = "queries")]
     query: Option<PathBuf>,
     /// A manifest of queries (`path[, series, motion, subject]`); with labels, the accuracy is printed.
@@ -167,6 +177,9 @@ pub struct EvalIdentifyArgs {
     out: Option<PathBuf>,
     #[arg(long, default_value = "wrench.csv")]
     lab_file: String,
+    /// Machine-readable output (identification.json's summary).
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -209,16 +222,6 @@ fn backend(name: &Option<String>) -> Result<Backend> {
     })
 }
 
-fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(total as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}, {elapsed}, eta {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_message(what.to_string());
-    bar
-}
 
 pub fn db_command(cmd: DbCommand) -> Result<()> {
     match cmd {
@@ -272,15 +275,23 @@ fn db_build(args: &BuildArgs) -> Result<()> {
     }
     builder.write(&args.out)?;
     let db = Database::open(&args.out)?;
-    println!(
-        "wrote {}: {} motions, {} repetitions, {} channels, {:.1} MB, in {:.1} s",
-        args.out.display(),
-        db.n_motions(),
-        db.n_repetitions(),
-        db.channels().len(),
-        db.file_bytes().len() as f64 / 1e6,
-        started.elapsed().as_secs_f64()
-    );
+    if args.json {
+        super::print_json(&json!({
+            "out": args.out.display().to_string(), "n_motions": db.n_motions(), "n_repetitions": db.n_repetitions(),
+            "channels": db.channels(), "sample_rate_hz": db.sample_rate_hz(), "bytes": db.file_bytes().len(),
+            "seconds": started.elapsed().as_secs_f64(),
+        }))?;
+    } else {
+        super::status(format_args!(
+            "wrote {}: {} motions, {} repetitions, {} channels, {:.1} MB, in {:.1} s",
+            args.out.display(),
+            db.n_motions(),
+            db.n_repetitions(),
+            db.channels().len(),
+            db.file_bytes().len() as f64 / 1e6,
+            started.elapsed().as_secs_f64()
+        ));
+    }
     Ok(())
 }
 
@@ -342,7 +353,7 @@ fn options_from(args: &ScoringArgs) -> Result<RecognizeOptions> {
 
 fn read_query(db: &Database, path: &Path, lab_file: &str) -> Result<(Query, f64)> {
     let file = if path.is_dir() { path.join(lab_file) } else { path.to_path_buf() };
-    let rec = read_recording(&file, Some(db.channels()))?;
+    let rec = read_recording_file(&file, Some(db.channels()))?;
     let t0 = rec.time[0];
     Ok((
         Query { source: path.display().to_string(), sample_rate_hz: rec.sample_rate()?, data: rec.data, exclude: None },
@@ -420,7 +431,7 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
             let files = dynid::report::write_recognition_report(dir, &input)
                 .with_context(|| format!("writing the report {}", dir.display()))?;
             out["report"] = json!({ "dir": dir.display().to_string(), "plots": files.plots });
-            if !args.json {
+            if !args.json && !super::quiet() {
                 eprintln!("report written to {}", dir.join("index.html").display());
             }
         }
@@ -758,6 +769,9 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         dynid::io::write_atomic(&dir.join("identification.csv"), csv_text.as_bytes())?;
         dynid::io::write_atomic(&dir.join("identification.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    }
+    if args.json {
+        return super::print_json(&report);
     }
     println!("{} queries, {} recognised correctly ({} s)", rows.len(), report["recognised"], report["seconds"]);
     println!(

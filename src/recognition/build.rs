@@ -6,7 +6,7 @@
 //!
 //! | column | required | meaning |
 //! |---|---|---|
-//! | `path` | yes | a recording CSV (`time, <channel>...`), or a synthetic-lab motion directory (its `wrench.csv`, or the file [`BuildOptions::lab_file`] names, is read) |
+//! | `path` | yes | a recording CSV (`time, <channel>...`), a C3D file (`.c3d`: its plates' ground-on-body wrench, [`read_c3d_recording`]), or a synthetic-lab motion directory (its `wrench.csv`, or the file [`BuildOptions::lab_file`] names — `plates.c3d` for `dynid sim lab --c3d` — is read) |
 //! | `series` | for a database | the series the motion belongs to (`taisou1`, …) |
 //! | `motion` | for a database | the motion's name within its series (`M1`, …) |
 //! | `subject` | no | subject identifier (default: empty) |
@@ -147,7 +147,8 @@ impl Default for BuildOptions {
     }
 }
 
-/// Reads the recording of a manifest entry (a CSV, or the `lab_file` of a directory).
+/// Reads the recording of a manifest entry: the entry's file, or the `lab_file` of a directory entry; either is
+/// read by [`read_recording_file`] (a recording CSV or a C3D file).
 pub fn read_entry(entry: &ManifestEntry, channels: Option<&[String]>, lab_file: &str) -> Result<Recording> {
     let file = if entry.path.is_dir() { entry.path.join(lab_file) } else { entry.path.clone() };
     if !file.exists() {
@@ -156,7 +157,70 @@ pub fn read_entry(entry: &ManifestEntry, channels: Option<&[String]>, lab_file: 
             format!("recording {} does not exist", file.display()),
         ));
     }
-    read_recording(&file, channels)
+    read_recording_file(&file, channels)
+}
+
+/// The channels of a C3D recording: the total ground-on-body wrench (N, N·m), as in a wrench CSV.
+pub const C3D_CHANNELS: [&str; 6] = ["fx", "fy", "fz", "mx", "my", "mz"];
+
+/// Whether `path` names a C3D file (extension `.c3d`, any case).
+pub fn is_c3d(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d"))
+}
+
+/// Reads a recording from a file: a C3D file ([`is_c3d`]) through [`read_c3d_recording`], anything else as a
+/// recording CSV ([`read_recording`]).
+pub fn read_recording_file(path: &Path, channels: Option<&[String]>) -> Result<Recording> {
+    if is_c3d(path) { read_c3d_recording(path, channels) } else { read_recording(path, channels) }
+}
+
+/// A C3D file's force plates as a recording: [`crate::io::c3d::C3d::ground_wrench`] — the ground-on-body wrench
+/// summed over all plates, lab frame (taken as the world frame, z up), moments about the lab origin, N and N·m
+/// (the reader converts `POINT:UNITS` lengths to metres) — at the analog rate, with the channels
+/// [`C3D_CHANNELS`] (or the subset `channels` names, in that order). Time is the capture clock: frame 1 at 0 s,
+/// so the repetition's trajectory, when the manifest gives one, must be on the same clock.
+///
+/// # Errors
+/// [`Error::C3d`] naming the file and field for an unreadable file or a file without force plates;
+/// [`Error::InvalidInput`] naming the file for a channel that is not one of [`C3D_CHANNELS`] or fewer than two
+/// analog samples.
+pub fn read_c3d_recording(path: &Path, channels: Option<&[String]>) -> Result<Recording> {
+    let c3d = crate::io::c3d::C3d::read(path)?;
+    let wrench = c3d.ground_wrench(&Default::default())?;
+    let what = || format!("C3D recording {}", path.display());
+    let picked: Vec<usize> = match channels {
+        None => (0..C3D_CHANNELS.len()).collect(),
+        Some(names) => names
+            .iter()
+            .map(|n| {
+                C3D_CHANNELS.iter().position(|c| c == n).ok_or_else(|| {
+                    Error::invalid(
+                        what(),
+                        format!(
+                            "channel {n:?}: a C3D file gives the ground wrench's channels {}",
+                            C3D_CHANNELS.join(", ")
+                        ),
+                    )
+                })
+            })
+            .collect::<Result<_>>()?,
+    };
+    let n = wrench.len();
+    log::debug!(
+        "{}: {} force plates summed into the ground wrench, {n} samples at {} Hz",
+        path.display(),
+        c3d.force_plates().map_or(0, |p| p.len()),
+        c3d.analog().rate_hz
+    );
+    if n < 2 {
+        return Err(Error::invalid(what(), format!("{n} analog samples; a recording needs at least two")));
+    }
+    Ok(Recording {
+        source: path.display().to_string(),
+        data: DMatrix::from_fn(n, picked.len(), |i, c| wrench.values[i][picked[c]]),
+        time: wrench.time,
+        channels: picked.iter().map(|&c| C3D_CHANNELS[c].to_string()).collect(),
+    })
 }
 
 /// A recording as `samples × channels` at `rate` Hz.
@@ -197,6 +261,12 @@ pub fn build_database(
                         .map(|e| {
                             let r = read_entry(e, Some(channels), &options.lab_file).and_then(|rec| {
                                 let duration = rec.time[rec.time.len() - 1] - rec.time[0];
+                                log::debug!(
+                                    "manifest line {}: {} ({} samples, {duration:.3} s)",
+                                    e.line,
+                                    rec.source,
+                                    rec.time.len()
+                                );
                                 Ok((at_rate(&rec, rate)?, duration, rec.time[0]))
                             });
                             progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, entries.len());
@@ -230,7 +300,8 @@ pub fn build_database(
 
     let mut builder = DatabaseBuilder::new(channels.clone(), rate, options.preprocess.to_json())?;
     builder.conventions(format!(
-        "channels {} as read from the recordings (SI units), resampled to {rate} Hz",
+        "channels {} as read from the recordings (SI units; C3D files: the plates' ground-on-body wrench, lab frame, \
+about the lab origin), resampled to {rate} Hz",
         channels.join(", ")
     ));
     let db_dir = absolute(db_path.parent().unwrap_or(Path::new("")));
