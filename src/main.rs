@@ -86,7 +86,10 @@ dynid reconstruct --model subject.urdf --floating-base --params id.json --trajec
         json: bool,
     },
     /// The synthetic laboratory: subjects, motion series, force plates, motion capture and IMUs with ground truth.
-    #[command(subcommand, after_help = "Example:\n  dynid sim lab --series taisou1,warmup --subject S2 --c3d --out lab_s2")]
+    #[command(
+        subcommand,
+        after_help = "Example:\n  dynid sim lab --series taisou1,warmup --subject S2 --c3d --out lab_s2"
+    )]
     Sim(SimCommand),
     /// Motion databases: build one from a manifest of recordings, describe one.
     #[command(

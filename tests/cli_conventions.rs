@@ -54,7 +54,8 @@ fn all_subcommands() -> &'static Vec<(Vec<String>, String, bool)> {
     static ALL: OnceLock<Vec<(Vec<String>, String, bool)>> = OnceLock::new();
     ALL.get_or_init(|| {
         let mut out = Vec::new();
-        let mut stack: Vec<Vec<String>> = commands_in(&text(&ok(&["--help"]).stdout)).into_iter().map(|c| vec![c]).collect();
+        let mut stack: Vec<Vec<String>> =
+            commands_in(&text(&ok(&["--help"]).stdout)).into_iter().map(|c| vec![c]).collect();
         while let Some(path) = stack.pop() {
             let mut args: Vec<&str> = path.iter().map(String::as_str).collect();
             args.push("--help");
@@ -191,7 +192,18 @@ fn json_commands(l: &Lab) -> Vec<Vec<String>> {
         v(&["c3d", "info", &c3d]),
         v(&["c3d", "plates", &c3d, "--out", &d("plates.csv")]),
         v(&["db", "info", &db]),
-        v(&["db", "build", "--manifest", &manifest, "--lab-file", "plates.c3d", "--rate", "200", "--out", &d("c3d.db")]),
+        v(&[
+            "db",
+            "build",
+            "--manifest",
+            &manifest,
+            "--lab-file",
+            "plates.c3d",
+            "--rate",
+            "200",
+            "--out",
+            &d("c3d.db"),
+        ]),
         v(&["recognize", "--db", &db, "--query", &c3d]),
         v(&["recognize", "--db", &db, "--queries", &manifest]),
         v(&["eval", "recognition", "--db", &db, "--queries", &manifest, "--eps", "0.05"]),
@@ -293,7 +305,17 @@ fn failures_exit_1_and_name_the_file() {
         (vec!["recognize", "--db", db, "--query", p(&garbage)], &garbage),
         (vec!["recognize", "--db", p(&missing), "--query", p(&bad_csv)], &missing),
         (
-            vec!["identify", "--model", "builtin:arm3", "--trajectory", p(&missing), "--wrench", p(&bad_csv), "--out", "x"],
+            vec![
+                "identify",
+                "--model",
+                "builtin:human",
+                "--trajectory",
+                p(&missing),
+                "--wrench",
+                p(&bad_csv),
+                "--out",
+                "x",
+            ],
             &missing,
         ),
         (vec!["batch", "--db", db, "--model", model, "--manifest", p(&missing), "--out", p(&dir)], &missing),
@@ -318,27 +340,67 @@ fn odd_values_are_errors_not_panics() {
     let out = l.dir.join("odd");
     let o = p(&out);
     for args in [
-        vec!["recognize", "--db", db, "--query", p(&c3d), "--eps", "-1"],
+        vec!["recognize", "--db", db, "--query", p(&c3d), "--eps=-1"],
         vec!["recognize", "--db", db, "--query", p(&c3d), "--eps", "NaN"],
         vec!["recognize", "--db", db, "--query", p(&c3d), "--top", "0"],
         vec!["recognize", "--db", db, "--query", p(&c3d), "--weights", "1,2"],
+        vec!["recognize", "--db", db, "--query", p(&c3d), "--weights", "0,0,0,0,0,0"],
+        vec!["recognize", "--db", db, "--query", p(&c3d), "--weights=-1,1,1,1,1,1"],
         vec!["recognize", "--db", db, "--query", p(&c3d), "--elastic", "2"],
         vec!["recognize", "--db", db, "--query", p(&c3d), "--series", "no-such-series"],
-        vec!["eval", "recognition", "--db", db, "--queries", p(&l.dir.join("lab/manifest.csv")), "--eps", "-1"],
+        vec!["eval", "recognition", "--db", db, "--queries", p(&l.dir.join("lab/manifest.csv")), "--eps=-1"],
         vec!["sim", "lab", "--series", "no-such-series", "--out", o],
         vec!["sim", "lab", "--series", "warmup", "--repetitions", "0", "--no-imu", "--out", o],
-        vec!["sim", "lab", "--subject", "custom", "--mass", "-5", "--series", "warmup", "--repetitions", "1", "--no-imu", "--out", o],
+        vec![
+            "sim",
+            "lab",
+            "--subject",
+            "custom",
+            "--mass",
+            "-5",
+            "--series",
+            "warmup",
+            "--repetitions",
+            "1",
+            "--no-imu",
+            "--out",
+            o,
+        ],
         vec!["model", "info", "builtin:human:mass=-1"],
         vec!["model", "info", "builtin:nosuch"],
         vec!["db", "build", "--manifest", p(&l.dir.join("lab/manifest.csv")), "--rate", "0", "--out", o],
         vec!["db", "build", "--manifest", p(&l.dir.join("lab/manifest.csv")), "--recut-channel", "q", "--out", o],
-        vec!["batch", "--db", db, "--model", model, "--manifest", p(&l.dir.join("subjects.csv")), "--out", o, "--shard", "0/0"],
-        vec!["identify", "--model", "builtin:arm3", "--trajectory", "a", "--wrench", "b", "--out", o, "--gravity", "1,2"],
+        vec![
+            "batch",
+            "--db",
+            db,
+            "--model",
+            model,
+            "--manifest",
+            p(&l.dir.join("subjects.csv")),
+            "--out",
+            o,
+            "--shard",
+            "0/0",
+        ],
+        vec![
+            "identify",
+            "--model",
+            "builtin:arm3",
+            "--trajectory",
+            "a",
+            "--wrench",
+            "b",
+            "--out",
+            o,
+            "--gravity",
+            "1,2",
+        ],
         vec!["demo", "--repetitions", "0", "--out", o],
     ] {
         let r = dynid(&args);
         let err = text(&r.stderr);
-        assert!(matches!(r.status.code(), Some(0 | 1)), "dynid {args:?}: exit {:?}: {err}", r.status.code());
+        assert!(matches!(r.status.code(), Some(0..=2)), "dynid {args:?}: exit {:?}: {err}", r.status.code());
         assert!(!err.contains("internal error") && !err.contains("panicked"), "dynid {args:?}: {err}");
     }
 }

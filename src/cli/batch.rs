@@ -19,9 +19,9 @@ use clap::Args;
 use dynid::compute::Backend;
 use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
 use dynid::io::csv;
+use dynid::recognition::build::{is_c3d, read_recording_file};
 use dynid::recognition::database::Database;
 use dynid::recognition::identify::align_for_identification;
-use dynid::recognition::build::{is_c3d, read_recording_file};
 use dynid::recognition::recognize::{Query, RecognizeOptions, prepare_queries, score};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -195,13 +195,7 @@ fn analyse(
 }
 
 /// Runs one row into `out` through its staging directory (see the module docs for the order of the renames).
-fn run_row(
-    db: &Database,
-    backend: &Backend,
-    model: &dynid::model::Model,
-    row: &Row,
-    args: &BatchArgs,
-) -> Result<()> {
+fn run_row(db: &Database, backend: &Backend, model: &dynid::model::Model, row: &Row, args: &BatchArgs) -> Result<()> {
     let stage = args.out.join(format!(".staging-{:06}", row.index));
     // A staging directory left by a killed run of this row (rows belong to one shard: nobody else's).
     if stage.exists() {
@@ -221,7 +215,8 @@ fn run_row(
             // A report whose JSON never came (a run killed between the two renames).
             std::fs::remove_dir_all(&report).with_context(|| format!("removing {}", report.display()))?;
         }
-        std::fs::rename(&staged_report, &report).with_context(|| format!("moving the report to {}", report.display()))?;
+        std::fs::rename(&staged_report, &report)
+            .with_context(|| format!("moving the report to {}", report.display()))?;
     }
     let out = output(&args.out, row);
     std::fs::rename(&staged_json, &out).with_context(|| format!("moving the result to {}", out.display()))?;

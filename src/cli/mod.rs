@@ -31,11 +31,7 @@ pub fn status(line: std::fmt::Arguments) {
 /// A progress bar on stderr for work longer than about a second: hidden with `-q`, and (indicatif's own rule)
 /// whenever stderr is not a terminal, so that logs and pipes receive no escape sequences.
 pub fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
-    let bar = if quiet() {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(total as u64)
-    };
+    let bar = if quiet() { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(total as u64) };
     bar.set_length(total as u64);
     // A constant template: it is valid, so the error branch is unreachable; fall back to the default style anyway.
     if let Ok(style) = indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}, {elapsed}, eta {eta}") {

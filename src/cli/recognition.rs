@@ -222,7 +222,6 @@ fn backend(name: &Option<String>) -> Result<Backend> {
     })
 }
 
-
 pub fn db_command(cmd: DbCommand) -> Result<()> {
     match cmd {
         DbCommand::Build(args) => db_build(&args),
