@@ -283,7 +283,7 @@ fn failures_exit_1_and_name_the_file() {
     std::fs::create_dir_all(&dir).unwrap();
     let missing = dir.join("missing.csv");
     let garbage = dir.join("garbage.c3d");
-    std::fs::write(&garbage, vec![0x01, 0x50, 0xff, 0xff].repeat(200)).unwrap();
+    std::fs::write(&garbage, [0x01u8, 0x50, 0xff, 0xff].repeat(200)).unwrap();
     let bad_csv = dir.join("bad.csv");
     std::fs::write(&bad_csv, "time,fx,fy,fz,mx,my,mz\n0,1,2,3,4,5,6\n0.005,1,2,x,4,5,6\n").unwrap();
     let header_only = dir.join("header_only.csv");
