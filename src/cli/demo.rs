@@ -89,6 +89,7 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
         "database": db_path.display().to_string(), "recognition": [], "identification": [], "reports": [],
     });
     let mut reports: Vec<(String, String, std::path::PathBuf)> = Vec::new();
+    let mut report_seconds = 0.0;
     say(format_args!("  recognition (ε = 0.05, per series; plain / elastic 0.05):"));
     for (subject, dir) in [("S2", &s2), ("S3", &s3)] {
         let entries = read_manifest(&dir.join("manifest.csv"), true)?;
@@ -136,7 +137,9 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
             if !reported_series.contains(&q.series) {
                 reported_series.push(q.series.clone());
                 let dir = out.join("reports").join(subject).join(format!("{}_{}", q.series, q.motion));
+                let t = std::time::Instant::now();
                 write_report(&db, &backend, q, &model, &trial, &options, &result.identification, &dir)?;
+                report_seconds += t.elapsed().as_secs_f64();
                 reports.push((subject.to_string(), format!("{} {} ({})", q.series, q.motion, e.path_text), dir));
             }
             let score = score_identification(&result, &truth, true_mass, 1e-4)?;
@@ -168,7 +171,8 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
         .map(|(subject, query, dir)| json!({"subject": subject, "query": query, "index": dir.join("index.html").display().to_string()}))
         .collect::<Vec<_>>());
     summary["reports_index"] = json!(index.display().to_string());
-    say(format_args!("  reports: {} ({} query reports)", index.display(), reports.len()));
+    summary["report_seconds"] = json!(report_seconds);
+    say(format_args!("  reports: {} ({} query reports, {report_seconds:.1} s)", index.display(), reports.len()));
     let path = out.join("summary.json");
     summary["seconds"] = json!(started.elapsed().as_secs_f64());
     dynid::io::write_atomic(&path, serde_json::to_string_pretty(&summary)?.as_bytes())?;
