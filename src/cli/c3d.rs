@@ -152,7 +152,7 @@ fn print_info(file: &std::path::Path, info: &serde_json::Value) {
     for plate in &plates {
         let chans: Vec<String> = plate["channels"].as_array().into_iter().flatten().map(num).collect();
         println!(
-            "    plate {}: TYPE {}, analog channels {}, centre {} m",
+            "    plate {}: type {}, analog channels {}, centre {} m",
             num(&plate["index"]),
             num(&plate["type"]),
             chans.join(", "),
