@@ -418,7 +418,10 @@ fn identify_command(args: &IdentifyArgs) -> Result<()> {
         filter,
         ..Default::default()
     };
-    let result = identify_trial(&model, &trial, &validation, &options)?;
+    let spin = cli::spinner(&format!("identifying ({})", method.name()));
+    let result = identify_trial(&model, &trial, &validation, &options);
+    spin.finish_and_clear();
+    let result = result?;
     let id = &result.identification;
     let mut json = id.to_json(&model, &result.layout);
     json["prior"] = serde_json::json!(prior_source);

@@ -70,7 +70,10 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
 
     let db_path = out.join("s1.db");
     let entries = read_manifest(&s1.join("manifest.csv"), true)?;
-    let mut builder = build_database(&entries, &db_path, &BuildOptions::default(), &|_, _| {})?;
+    let b = bar(entries.len() as u64, "building the database");
+    let built = build_database(&entries, &db_path, &BuildOptions::default(), &|done, _| b.set_position(done as u64));
+    b.finish_and_clear();
+    let mut builder = built?;
     let urdf = s1.join("S1.urdf");
     let model = dynid::model::Model::load(urdf.to_str().context("path")?, &Default::default())?;
     builder.model(urdf.display().to_string(), dynid::model::fingerprint(&model));
@@ -94,7 +97,10 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
     for (subject, dir) in [("S2", &s2), ("S3", &s3)] {
         let entries = read_manifest(&dir.join("manifest.csv"), true)?;
         let queries = labelled_queries(&db, &entries, "wrench.csv", false)?;
-        let (cells, answers) = evaluate(&db, &backend, &queries, &[0.05], &matchings, None)?;
+        let spin = super::spinner(&format!("recognising {subject}'s {} motions", queries.len()));
+        let evaluated = evaluate(&db, &backend, &queries, &[0.05], &matchings, None);
+        spin.finish_and_clear();
+        let (cells, answers) = evaluated?;
         let line: Vec<String> = SERIES
             .iter()
             .map(|s| {

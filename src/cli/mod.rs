@@ -41,6 +41,21 @@ pub fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
+/// A spinner with the elapsed time on stderr, for a long library call that reports no progress (evaluation,
+/// identification); hidden like [`progress_bar`]. Call `finish_and_clear` when the work is done.
+pub fn spinner(what: &str) -> indicatif::ProgressBar {
+    if quiet() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg}, {elapsed}") {
+        bar.set_style(style);
+    }
+    bar.set_message(what.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}
+
 /// Prints `value` as pretty JSON on stdout (the `--json` output of every command).
 pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
     println!("{}", serde_json::to_string_pretty(value)?);

@@ -465,8 +465,11 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
             exclude: None,
         });
     }
-    let prepared = prepare_queries(&db, &queries, args.series.as_deref())?;
-    let results = score(&db, &backend, &prepared, &options)?;
+    let spin = super::spinner(&format!("recognising {} queries", queries.len()));
+    let results = prepare_queries(&db, &queries, args.series.as_deref())
+        .and_then(|prepared| score(&db, &backend, &prepared, &options));
+    spin.finish_and_clear();
+    let results = results?;
     let labelled = entries.iter().all(|e| e.series.is_some() && e.motion.is_some());
     let correct = entries
         .iter()
@@ -571,7 +574,10 @@ pub fn eval_command(cmd: EvalCommand) -> Result<()> {
             matchings.push(Matching::Elastic { band_fraction: f });
         }
     }
-    let (cells, answers) = evaluate(&db, &backend, &queries, &args.eps, &matchings, args.weights.as_deref())?;
+    let spin = super::spinner(&format!("recognising {} queries", queries.len()));
+    let evaluated = evaluate(&db, &backend, &queries, &args.eps, &matchings, args.weights.as_deref());
+    spin.finish_and_clear();
+    let (cells, answers) = evaluated?;
     let elapsed = started.elapsed().as_secs_f64();
     let mut csv_text = String::from("series,matching,eps,correct,total,percent\n");
     for c in &cells {
