@@ -253,6 +253,9 @@ fn json_output_parses_for_every_command_and_quiet_leaves_only_results() {
         let o = ok(&[&a[..], &["--json"]].concat());
         let v: Result<serde_json::Value, _> = serde_json::from_slice(&o.stdout);
         assert!(v.is_ok(), "dynid {a:?} --json: not JSON: {}", text(&o.stdout));
+        // stderr is a pipe here: progress bars and spinners draw nothing (no carriage returns, no escapes).
+        let err = text(&o.stderr);
+        assert!(!err.contains('\r') && !err.contains('\u{1b}'), "dynid {a:?}: progress on a pipe: {err:?}");
         // -q: nothing on stderr (no progress, no status); stdout holds results only — nothing at all for the
         // commands whose result is a file.
         let o = ok(&[&a[..], &["-q"]].concat());
