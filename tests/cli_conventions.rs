@@ -469,4 +469,17 @@ fn batch_writes_each_rows_report_and_recovers_from_a_killed_run() {
     assert_eq!(motions[0], motions[1]);
     // A rerun runs nothing.
     assert_eq!(run()["ran"], 0);
+    // A failing row: exit 1, the row and file named, nothing of it left behind, the other rows kept.
+    let missing = dir.join("missing.csv");
+    std::fs::write(
+        &manifest,
+        format!("subject,path,series\nP1,{},warmup\nP3,{},warmup\n", c3d.display(), missing.display()),
+    )
+    .unwrap();
+    let o = dynid(&["batch", "--db", p(&l.db), "--model", p(&l.model), "--manifest", p(&manifest), "--out", p(&out)]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    assert!(err.contains("subjects.csv:3") && err.contains(p(&missing)), "{err}");
+    assert!(!out.join(".staging-000001").exists() && !out.join("P3").exists());
+    assert!(out.join("P1/000000.json").exists());
 }

@@ -202,6 +202,23 @@ fn run_row(db: &Database, backend: &Backend, model: &dynid::model::Model, row: &
         std::fs::remove_dir_all(&stage).with_context(|| format!("removing {}", stage.display()))?;
     }
     std::fs::create_dir_all(&stage).with_context(|| format!("creating {}", stage.display()))?;
+    let result = stage_and_publish(db, backend, model, row, args, &stage);
+    if result.is_err() {
+        // A failed row leaves nothing behind (best effort: the error that matters is the row's).
+        let _ = std::fs::remove_dir_all(&stage);
+    }
+    result
+}
+
+/// The body of [`run_row`]: analyse into `stage`, then rename the report and the JSON into place.
+fn stage_and_publish(
+    db: &Database,
+    backend: &Backend,
+    model: &dynid::model::Model,
+    row: &Row,
+    args: &BatchArgs,
+    stage: &Path,
+) -> Result<()> {
     let staged_report = stage.join("report");
     let v = analyse(db, backend, model, row, args.eps, (!args.no_report).then_some(staged_report.as_path()))?;
     let staged_json = stage.join("result.json");
@@ -220,7 +237,7 @@ fn run_row(db: &Database, backend: &Backend, model: &dynid::model::Model, row: &
     }
     let out = output(&args.out, row);
     std::fs::rename(&staged_json, &out).with_context(|| format!("moving the result to {}", out.display()))?;
-    std::fs::remove_dir_all(&stage).with_context(|| format!("removing {}", stage.display()))?;
+    std::fs::remove_dir_all(stage).with_context(|| format!("removing {}", stage.display()))?;
     Ok(())
 }
 
