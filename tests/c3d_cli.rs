@@ -80,6 +80,7 @@ fn ground_wrench_of_written_plates_is_minus_the_sum_about_the_lab_origin() {
         point_rate_hz: 100.0,
         analog_samples_per_frame: 5,
         frames: 10,
+        first_frame: 1,
         point_labels: vec![],
         points: vec![],
         analog_labels: vec![],
@@ -152,13 +153,17 @@ fn synthetic_plates_exported_to_c3d_give_back_the_labs_ground_wrench() {
         .unwrap()
         .parse()
         .unwrap();
+    // The C3D is on the take's clock, as wrench.csv: it starts at the first 100 Hz frame of the cut.
+    let first = (plates_start * 100.0 - 1e-9).ceil() / 100.0;
+    assert!((g.time[0] - first).abs() < 1e-9, "C3D starts at {} s, expected {first} s", g.time[0]);
     let wrench = dynid::io::csv::read_wrench(&motion.join("wrench.csv"), &Default::default()).unwrap();
     let mut compared = 0;
     for (t, w) in wrench.time.iter().zip(&wrench.values) {
-        let j = ((t - plates_start) * 1000.0).round() as usize;
-        if j >= g.len() {
+        let j = (t - g.time[0]) * 1000.0;
+        if j < -1e-6 || j.round() as usize >= g.len() {
             continue;
         }
+        let j = j.round() as usize;
         for k in 0..6 {
             assert!(
                 (g.values[j][k] - w[k]).abs() < 2e-3 * (1.0 + w[k].abs()),

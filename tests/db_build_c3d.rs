@@ -191,6 +191,7 @@ fn bad_c3d_entries_fail_naming_the_file() {
         point_rate_hz: 100.0,
         analog_samples_per_frame: 1,
         frames: 10,
+        first_frame: 1,
         point_labels: Vec::new(),
         points: Vec::new(),
         analog_labels: vec!["emg".into()],

@@ -185,6 +185,10 @@ pub struct EvalIdentifyArgs {
     /// report's proposal for symmetric motions; joints observed on both sides keep their own).
     #[arg(long)]
     imu_mirror: bool,
+    /// With --imu-sensors: frames of the feet that stay on the plates (comma-separated; empty: keep the
+    /// repetition's base). The base is moved so that they stay where the repetition had them.
+    #[arg(long, value_delimiter = ',', default_value = "l_sole,r_sole")]
+    stance_feet: Vec<String>,
     /// Machine-readable output (identification.json's summary).
     #[arg(long)]
     json: bool,
@@ -764,6 +768,7 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
                 &recordings,
                 &ik_options,
                 args.imu_mirror,
+                &args.stance_feet.iter().filter(|f| !f.trim().is_empty()).cloned().collect::<Vec<_>>(),
             )
             .with_context(|| format!("query {}: IMU-corrected regressor", q.query.source))?;
             let name = format!("{} (crossed + IMU)", q.query.source);

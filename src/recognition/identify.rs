@@ -318,6 +318,13 @@ pub struct ImuCorrection {
 /// window); the gyroscope biases are taken over the quiet samples at the start of the recordings
 /// ([`crate::imu::body::leading_rest`]) when there are at least [`crate::imu::body::MIN_REST_S`] of them.
 ///
+/// With `stance_feet` (frames of the feet on the plates, e.g. `l_sole`, `r_sole`), the base is then moved
+/// so that the feet stay where the repetition had them at its first sample ([`reroot_on_feet`]): the
+/// repetition's base with the query's leg angles would otherwise put the feet of a standing subject in the
+/// air or through the plates, and the leg segments' accelerations with them (measured: replacing only the
+/// leg joints by the **true** ones, the repetition's base kept, made one-motion OLS worse, median relative error
+/// 9.95 → 227, while the pose error did not change).
+///
 /// # Errors
 /// Those of [`crate::imu::body::body_ik`] and [`splice_joints`].
 pub fn imu_corrected_trial(
@@ -327,6 +334,7 @@ pub fn imu_corrected_trial(
     recordings: &[crate::imu::ImuRecording],
     options: &crate::imu::ik::IkOptions,
     mirror: bool,
+    stance_feet: &[String],
 ) -> Result<ImuCorrection> {
     use crate::imu::body::{body_ik, leading_rest};
     let first = recordings.first().ok_or_else(|| Error::invalid("IMU-corrected regressor", "no IMU recording"))?;
@@ -344,6 +352,11 @@ pub fn imu_corrected_trial(
     let body = body_ik(model, placements, recordings, &initial_q, &options)?;
     let mut trajectory = aligned.trajectory.clone();
     let splice = splice_joints(model, &mut trajectory.trajectory, &body.series, (ts, te), (qa, qb), mirror)?;
+    if !stance_feet.is_empty() {
+        let feet: Vec<&str> = stance_feet.iter().map(String::as_str).collect();
+        let reference = frame_poses_at(model, &aligned.trajectory.trajectory, 0, &feet)?;
+        reroot_on_feet(model, &mut trajectory.trajectory, &feet, &reference)?;
+    }
     Ok(ImuCorrection { trajectory, splice, body, rest_window_s })
 }
 
@@ -386,4 +399,110 @@ pub fn pose_error_deg(
         }
     }
     Ok((sq / count.max(1) as f64).sqrt())
+}
+
+/// World poses of frames `names` at sample `k` of `trajectory`.
+pub fn frame_poses_at(
+    model: &Model,
+    trajectory: &Trajectory,
+    k: usize,
+    names: &[&str],
+) -> Result<Vec<nalgebra::Isometry3<f64>>> {
+    use crate::model::{Workspace, forward_kinematics, frame_pose};
+    if k >= trajectory.len() {
+        return Err(Error::invalid("frame poses", format!("sample {k} of a {}-sample trajectory", trajectory.len())));
+    }
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &mut ws, &trajectory.q[k * trajectory.nq..(k + 1) * trajectory.nq])?;
+    names.iter().map(|n| frame_pose(model, &ws, model.frame_id(n)?)).collect()
+}
+
+/// Moves the floating base of every sample so that the frames `feet` stay at the world poses `reference` (a
+/// subject standing on the plates): from each foot, the root pose that puts it at its reference,
+/// `T_root = T_ref · T_footᵀ … ` (= `reference · foot⁻¹ · root` at the sample's joints); with several feet,
+/// the mean position and the normalised mean rotation (quaternions sign-aligned). The base's velocity and
+/// acceleration (world-frame classical derivatives: ṗ, ω; their rates) are recomputed by central differences
+/// (`signal::gradient_uniform`, first order at the ends; ω from the rotation's increments).
+///
+/// # Errors
+/// A model whose root joint is not a free-flyer, unknown frames, `reference` not one pose per foot, a
+/// trajectory with fewer than 2 samples or a non-uniform rate.
+pub fn reroot_on_feet(
+    model: &Model,
+    trajectory: &mut Trajectory,
+    feet: &[&str],
+    reference: &[nalgebra::Isometry3<f64>],
+) -> Result<()> {
+    use crate::model::{JointKind, Workspace, forward_kinematics, frame_pose};
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+    let root = &model.joints()[0];
+    if !matches!(root.kind, JointKind::FreeFlyer) || root.parent.is_some() {
+        return Err(Error::Model {
+            model: model.name().to_string(),
+            message: "re-rooting on the feet needs a floating base (a free-flyer root joint)".into(),
+        });
+    }
+    if feet.is_empty() || reference.len() != feet.len() {
+        return Err(Error::shape("reference foot poses", feet.len(), reference.len()));
+    }
+    let n = trajectory.len();
+    if n < 2 {
+        return Err(Error::invalid("re-rooting on the feet", "needs at least two samples"));
+    }
+    let dt = (trajectory.time[n - 1] - trajectory.time[0]) / (n - 1) as f64;
+    if trajectory.time.windows(2).any(|w| ((w[1] - w[0]) - dt).abs() > 1e-3 * dt) {
+        return Err(Error::invalid("re-rooting on the feet", "the trajectory's rate is not uniform"));
+    }
+    let frames: Vec<_> = feet.iter().map(|f| model.frame_id(f)).collect::<Result<_>>()?;
+    let (iq, iv, nq, nv) = (root.q_index, root.v_index, trajectory.nq, trajectory.nv);
+    let mut ws = Workspace::new(model);
+    let mut rotations = Vec::with_capacity(n);
+    let mut positions = Vec::with_capacity(n);
+    for k in 0..n {
+        forward_kinematics(model, &mut ws, &trajectory.q[k * nq..(k + 1) * nq])?;
+        let body = ws.body_poses[0];
+        let (mut p, mut q) = (Vector3::zeros(), Quaternion::new(0.0, 0.0, 0.0, 0.0));
+        let mut first: Option<UnitQuaternion<f64>> = None;
+        for (f, r) in frames.iter().zip(reference) {
+            let t = r * frame_pose(model, &ws, *f)?.inverse() * body;
+            p += t.translation.vector;
+            let c = t.rotation.into_inner();
+            let aligned = match first {
+                Some(f0) if f0.coords.dot(&c.coords) < 0.0 => -c,
+                _ => c,
+            };
+            first.get_or_insert(t.rotation);
+            q += aligned;
+        }
+        let body_new = nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::from(p / feet.len() as f64),
+            UnitQuaternion::from_quaternion(q),
+        );
+        // The root body's pose is placement · motion(q).
+        let motion = root.placement.inverse() * body_new;
+        let m = motion.rotation;
+        let qs = &mut trajectory.q[k * nq + iq..k * nq + iq + 7];
+        qs[..3].copy_from_slice(motion.translation.vector.as_slice());
+        qs[3..].copy_from_slice(&[m.w, m.i, m.j, m.k]);
+        positions.push(motion.translation.vector);
+        rotations.push(m);
+    }
+    // ṗ and ω (world axes) by central differences, then their rates.
+    let mut vel = vec![[0.0; 6]; n];
+    for k in 0..n {
+        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+        let h = (b - a) as f64 * dt;
+        let v = (positions[b] - positions[a]) / h;
+        let w = (rotations[b] * rotations[a].inverse()).scaled_axis() / h;
+        vel[k] = [v.x, v.y, v.z, w.x, w.y, w.z];
+    }
+    for c in 0..6 {
+        let col: Vec<f64> = vel.iter().map(|v| v[c]).collect();
+        let acc = crate::signal::gradient_uniform(&col, dt, crate::signal::EdgeOrder::First)?;
+        for k in 0..n {
+            trajectory.v[k * nv + iv + c] = col[k];
+            trajectory.a[k * nv + iv + c] = acc[k];
+        }
+    }
+    Ok(())
 }

@@ -12,7 +12,8 @@
 //!                                       sensor-to-segment calibration)
 //! OUT/<subject>/<series>/rep<NN>/M<k>/  one entry per cut motion:
 //!     plates.csv    1 kHz, time + plate{1,2}_{fx..mz} (foot on plate, plate frame) + plate{1,2}_cop{x,y,z}
-//!     plates.c3d    with `write_c3d`: the same readings as TYPE-2 plates (no points; time 0 = the cut's start)
+//!     plates.c3d    with `write_c3d`: the same readings as TYPE-2 plates (no points), from the first 100 Hz
+//!                   frame at or after the cut's start, on the take's clock (its first frame number says when)
 //!     wrench.csv    200 Hz, total ground-on-body wrench from the plates, world frame, about the origin
 //!     mocap.csv     200 Hz, trajectory CSV positions (joint angles, base pose) with measurement noise
 //!     truth.csv     200 Hz, the true trajectory (positions, velocities, accelerations; trajectory CSV)
@@ -245,7 +246,11 @@ pub fn record_lab(
             let pw = plate_window(&recording, cut0, cut1);
             write_plates_csv(&dir.join("plates.csv"), &pw)?;
             if config.write_c3d {
-                let c3d = crate::sim::plates::plates_to_c3d(&plates, &pw, config.plate_rate_hz)?;
+                // The C3D starts on a 100 Hz frame of the take's clock (frame f at (f − 1)/100 s), so that its
+                // times are the take's, as those of wrench.csv and mocap.csv are.
+                let frame0 = (cut0 * 100.0 - 1e-9).ceil().max(0.0);
+                let pw = plate_window(&recording, frame0 / 100.0 - 0.5 / config.plate_rate_hz, cut1);
+                let c3d = crate::sim::plates::plates_to_c3d(&plates, &pw, config.plate_rate_hz, frame0 as u32 + 1)?;
                 crate::io::c3d::write_c3d(dir.join("plates.c3d"), &c3d)?;
             }
             let mw = window(&mocap, cut0, cut1);

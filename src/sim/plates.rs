@@ -988,7 +988,8 @@ pub fn plates_to_csv(rec: &PlateRecording) -> Result<String> {
 /// sensor-to-surface vector from the geometry, channels = each plate's reading (foot on plate, plate axes,
 /// moment about the plate origin), exactly what a lab's plates would store. The analog rate is `rate_hz`,
 /// written as 100 point frames per second with `rate_hz / 100` analog samples each; the readings are truncated
-/// to whole frames. The C3D clock starts at the recording's first sample.
+/// to whole frames. The first sample is frame `first_frame` (the C3D clock puts it at `(first_frame − 1) / 100` s;
+/// 1 starts the clock at the recording's first sample).
 ///
 /// # Errors
 /// A rate that is not a whole multiple of 100 Hz (up to 65,500 Hz), or fewer samples than one frame.
@@ -996,6 +997,7 @@ pub fn plates_to_c3d(
     plates: &[PlateGeometry; 2],
     rec: &PlateRecording,
     rate_hz: f64,
+    first_frame: u32,
 ) -> Result<crate::io::c3d::C3dWrite> {
     let per_frame = (rate_hz / 100.0).round();
     if !((1.0..=655.0).contains(&per_frame) && (per_frame * 100.0 - rate_hz).abs() < 1e-9) {
@@ -1011,6 +1013,7 @@ pub fn plates_to_c3d(
         point_rate_hz: 100.0,
         analog_samples_per_frame: per_frame as u16,
         frames,
+        first_frame,
         point_labels: Vec::new(),
         points: Vec::new(),
         analog_labels: Vec::new(),

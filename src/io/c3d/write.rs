@@ -31,6 +31,9 @@ pub struct C3dWrite {
     pub analog_samples_per_frame: u16,
     /// Number of point frames.
     pub frames: usize,
+    /// The frame number of the first stored frame (1 = the start of the capture; the reader puts frame `f` at
+    /// `(f − 1) / point_rate_hz` seconds). Default 1.
+    pub first_frame: u32,
     /// One label per point.
     pub point_labels: Vec<String>,
     /// `[frame][point]` positions, lab frame, m; a NaN coordinate marks the point invalid in that frame.
@@ -54,6 +57,7 @@ impl C3dWrite {
             point_rate_hz: 100.0,
             analog_samples_per_frame: 1,
             frames,
+            first_frame: 1,
             point_labels: Vec::new(),
             points: Vec::new(),
             analog_labels: Vec::new(),
@@ -110,6 +114,17 @@ pub fn to_c3d_bytes(spec: &C3dWrite) -> Result<Vec<u8>> {
     if spec.frames as u64 > u32::MAX as u64 {
         return Err(err(file, S, "frames", format!("{} frames, at most {}", spec.frames, u32::MAX)));
     }
+    let last_frame = spec.first_frame as u64 + (spec.frames as u64).saturating_sub(1);
+    if spec.first_frame == 0 || last_frame > u32::MAX as u64 {
+        return Err(err(
+            file,
+            S,
+            "first_frame",
+            format!("frames {}..={last_frame}: frame numbers run from 1 to {}", spec.first_frame, u32::MAX),
+        ));
+    }
+    // The header holds 16-bit frame numbers; beyond them the TRIAL fields carry the range.
+    let long = last_frame > u16::MAX as u64;
     let pr = spec.processor;
     let analog_rate = spec.point_rate_hz * spf as f64;
 
@@ -155,10 +170,10 @@ pub fn to_c3d_bytes(spec: &C3dWrite) -> Result<Vec<u8>> {
         w.float(3, "CORNERS", &[3, 4, np], &corners)?;
         let origins: Vec<f32> = spec.plates.iter().flat_map(|p| p.origin.iter().map(|x| (x * 1e3) as f32)).collect();
         w.float(3, "ORIGIN", &[3, np], &origins)?;
-        if spec.frames > u16::MAX as usize {
-            let last = spec.frames as u32;
+        if long {
+            let (first, last) = (spec.first_frame, last_frame as u32);
             w.group(4, "TRIAL", "trial information")?;
-            w.int(4, "ACTUAL_START_FIELD", &[2], &[1, 0])?;
+            w.int(4, "ACTUAL_START_FIELD", &[2], &[(first & 0xffff) as u16 as i16, (first >> 16) as u16 as i16])?;
             w.int(4, "ACTUAL_END_FIELD", &[2], &[(last & 0xffff) as u16 as i16, (last >> 16) as u16 as i16])?;
         }
         w.finish();
@@ -180,7 +195,12 @@ pub fn to_c3d_bytes(spec: &C3dWrite) -> Result<Vec<u8>> {
     // Header block.
     let mut h = Vec::with_capacity(512);
     h.extend_from_slice(&[2, 0x50]);
-    for v in [npts as u16, (nchan * spf) as u16, 1, spec.frames.min(u16::MAX as usize) as u16, 0] {
+    let (h_first, h_last) = if long {
+        (spec.first_frame.min(u16::MAX as u32) as u16, u16::MAX)
+    } else {
+        (spec.first_frame as u16, last_frame as u16)
+    };
+    for v in [npts as u16, (nchan * spf) as u16, h_first, h_last, 0] {
         pr.put_i16(&mut h, v as i16);
     }
     pr.put_f32(&mut h, -1.0);
