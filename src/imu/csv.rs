@@ -10,7 +10,8 @@
 //! | `ax, ay, az` | always | accelerometer (specific force), m/s², sensor frame |
 //! | `mx, my, mz` | optional, all three or none | magnetometer, any unit (µT typical), sensor frame |
 //!
-//! This is what [`crate::sim::imu::imu_csv`] writes ([`crate::sim::imu::IMU_CSV_COLUMNS`]). Comma-separated,
+//! This is what [`crate::sim::imu::imu_csv`] writes ([`crate::sim::imu::IMU_CSV_COLUMNS`]; with a simulated
+//! magnetometer [`crate::sim::imu::imu_csv_with_mag`], µT, [`crate::sim::imu::MAG_CSV_COLUMNS`]). Comma-separated,
 //! surrounding spaces ignored, optional RFC 4180 quoting, an optional UTF-8 byte-order mark, `\n` or `\r\n`
 //! line ends, empty lines skipped. Every problem is an [`Error::Csv`] naming the file, the 1-based line (the
 //! header is line 1 when the file starts with it), the column and what was expected: an empty file, a header

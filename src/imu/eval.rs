@@ -13,11 +13,15 @@
 //! its ±90°, so neither limit cuts the truth. The model world's gravity points along the arm at `q₀` (the arm
 //! hangs), away from the shoulder's singularity (joints 1 and 3 aligned at q₂ = 0).
 
-use super::ik::{Chain, IkInput, IkMode, IkOptions, ik};
-use super::orientation::ImuRecording;
+use super::ik::{Chain, DriftCorrection, IkInput, IkMode, IkOptions, ik};
+use super::orientation::{
+    ImuRecording, OrientationMethod, OrientationOptions, OrientationRmse, estimate_orientation, orientation_rmse,
+};
 use crate::model::{Model, Trajectory, Workspace, builtin, forward_kinematics, frame_pose};
 use crate::sim::SimRng;
-use crate::sim::imu::{ImuErrors, ImuPlacement, simulate_imu};
+use crate::sim::imu::{
+    ImuErrors, ImuPlacement, MagnetometerErrors, default_earth_field, simulate_imu, simulate_magnetometer,
+};
 use crate::{Error, Result};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::f64::consts::PI;
@@ -106,6 +110,9 @@ pub struct ArmCase {
     pub motion: ArmMotion,
     /// The model world's gravity, m/s²: along the arm at `q₀`.
     pub gravity: Vector3<f64>,
+    /// The earth's magnetic field in the model world, µT, for the rows with a magnetometer:
+    /// [`default_earth_field`] for this gravity (49 µT, 64° dip).
+    pub earth_field: Vector3<f64>,
 }
 
 impl ArmCase {
@@ -133,7 +140,8 @@ impl ArmCase {
         forward_kinematics(&model, &mut ws, &motion.q0)?;
         let end = frame_pose(&model, &ws, chain.to)?.translation.vector;
         let gravity = end.normalize() * 9.81;
-        Ok(ArmCase { label: label.into(), model, chain, sensor, motion, gravity })
+        let earth_field = default_earth_field(&gravity)?;
+        Ok(ArmCase { label: label.into(), model, chain, sensor, motion, gravity, earth_field })
     }
 
     /// The sensor placement for [`simulate_imu`].
@@ -152,8 +160,12 @@ impl ArmCase {
 pub struct IkEvaluation {
     pub case: String,
     pub mode: IkMode,
-    /// `ideal`, `consumer` or `consumer, gyro gains calibrated`.
+    /// Default mode's drift correction ([`DriftCorrection::Gravity`] in the 6D rows).
+    pub correction: DriftCorrection,
+    /// `ideal`, `consumer`, `consumer, gyro gains calibrated`, or one of these with `+ magnetometer`.
     pub sensor: String,
+    /// Whether the recording had a magnetometer.
+    pub magnetometer: bool,
     pub joints: Vec<String>,
     /// Per joint, % of samples with |error| above 1°, 3°, 5°.
     pub above_pct: Vec<[f64; 3]>,
@@ -207,6 +219,51 @@ pub fn evaluation_options(case: &ArmCase, mode: IkMode) -> IkOptions {
     IkOptions { mode, rest_window: Some((0.0, REST_S - 0.5)), gravity: case.gravity, ..IkOptions::default() }
 }
 
+/// The drift correction of the rows with a magnetometer: the causal 9D VQF's estimate, heading included
+/// ([`DriftCorrection::Estimate`]): the heading is then as the sensor would report it live. (The offline VQF
+/// is no better on this motion: README, Table 6.)
+pub const MAG_CORRECTION: DriftCorrection =
+    DriftCorrection::Estimate { method: OrientationMethod::Vqf, heading: true };
+
+/// The correction gain of the rows with a magnetometer, 1/s (time constant 2 s; [`IkOptions::correction_gain`]):
+/// the 6D rows' default, so that the two differ only by the magnetometer. The model follows the gyroscope above
+/// about gain / 2π = 0.08 Hz and the estimate below. A sweep over 0.1–5 1/s on seeds 1–7 (README, Table 6) finds
+/// no gain that brings the consumer rows under the target: the estimate itself is off by 1–7° on this motion
+/// (its inclination, from an accelerometer that also feels the arm's circles, is amplified about
+/// tan 64° ≈ 2 times into heading by the steep field), so pulling harder toward it does not help.
+pub const MAG_CORRECTION_GAIN: f64 = 0.5;
+
+/// The IK options of the rows with a magnetometer: [`evaluation_options`] in default mode with
+/// [`MAG_CORRECTION`] and [`MAG_CORRECTION_GAIN`].
+pub fn magnetometer_options(case: &ArmCase) -> IkOptions {
+    IkOptions {
+        correction: MAG_CORRECTION,
+        correction_gain: MAG_CORRECTION_GAIN,
+        ..evaluation_options(case, IkMode::Default)
+    }
+}
+
+/// One simulated trial of a case: the true trajectory, the IMU's recording (ground truth included) and, when
+/// `magnetometer` is given, its magnetometer's in [`ArmCase::earth_field`]. One generator seeded by `seed`: the
+/// IMU takes the first draw and the magnetometer the second, so the gyroscope's and accelerometer's readings of
+/// a seed are the same with and without a magnetometer (the 6D and 9D rows share them).
+pub fn simulate_case(
+    case: &ArmCase,
+    errors: &ImuErrors,
+    magnetometer: Option<&MagnetometerErrors>,
+    duration_s: f64,
+    seed: u64,
+) -> Result<(Trajectory, crate::sim::imu::ImuRecording, Option<crate::sim::imu::MagRecording>)> {
+    let truth = case.motion.trajectory(&case.model, duration_s, RATE_HZ)?;
+    let mut rng = SimRng::new(seed);
+    let rec = simulate_imu(&case.model, &truth, &case.placement(), errors, &case.gravity, &mut rng)?;
+    let mag = match magnetometer {
+        Some(m) => Some(simulate_magnetometer(&rec, m, &case.earth_field, &mut rng)?),
+        None => None,
+    };
+    Ok((truth, rec, mag))
+}
+
 /// Runs one case: simulates the sensor (`errors`, seeded by `seed`), solves the IK, compares with the truth.
 pub fn evaluate_case(
     case: &ArmCase,
@@ -216,21 +273,35 @@ pub fn evaluate_case(
     duration_s: f64,
     seed: u64,
 ) -> Result<IkEvaluation> {
-    let truth = case.motion.trajectory(&case.model, duration_s, RATE_HZ)?;
-    let rec = simulate_imu(&case.model, &truth, &case.placement(), errors, &case.gravity, &mut SimRng::new(seed))?;
+    evaluate_case_with(case, &evaluation_options(case, mode), errors, None, sensor_label, duration_s, seed)
+}
+
+/// [`evaluate_case`] with given IK options and, optionally, a magnetometer ([`simulate_case`]).
+pub fn evaluate_case_with(
+    case: &ArmCase,
+    options: &IkOptions,
+    errors: &ImuErrors,
+    magnetometer: Option<&MagnetometerErrors>,
+    sensor_label: &str,
+    duration_s: f64,
+    seed: u64,
+) -> Result<IkEvaluation> {
+    let (truth, rec, mag) = simulate_case(case, errors, magnetometer, duration_s, seed)?;
     let input = IkInput {
-        imu: ImuRecording::from_sim(&rec),
+        imu: ImuRecording::from_sim_with_mag(&rec, mag.as_ref()),
         initial_q: case.motion.q0.clone(),
         sensor: case.sensor,
         report_frames: None,
         parent: None,
     };
-    let out = ik(&case.model, &case.chain, &input, &evaluation_options(case, mode))?;
+    let out = ik(&case.model, &case.chain, &input, options)?;
     let (above_pct, rms_deg, max_deg) = joint_errors(&truth, &out.trajectory, &case.chain)?;
     Ok(IkEvaluation {
         case: case.label.clone(),
-        mode,
+        mode: options.mode,
+        correction: options.correction,
         sensor: sensor_label.into(),
+        magnetometer: mag.is_some(),
         joints: case.chain.joint_names(&case.model).iter().map(|s| s.to_string()).collect(),
         above_pct,
         rms_deg,
@@ -239,11 +310,65 @@ pub fn evaluate_case(
     })
 }
 
-/// Table 6 for both arms, both modes, three sensors: 12 evaluations of `duration_s` seconds. The sensors are
-/// ideal, consumer-grade ([`ImuErrors::consumer`]) and consumer-grade with the gyroscope's scale and
-/// cross-axis errors calibrated away (which shows what limits the default mode: heading, the rotation about
-/// gravity, is not observable from one IMU without a magnetometer, and the gyroscope's 1 % gain errors turn
-/// the net rotation of coning motions into heading drift).
+/// The rotation from the model world to the earth frame of 9D orientation estimates (ENU: x magnetic east, y
+/// magnetic north, z up) for a world with `gravity` and the magnetic field `field` (any unit): up = −g/|g|,
+/// north the horizontal part of the field, east = north × up. Errors: a zero gravity, a vertical field.
+pub fn earth_from_world(gravity: &Vector3<f64>, field: &Vector3<f64>) -> Result<UnitQuaternion<f64>> {
+    if !(gravity.norm() > 0.0) {
+        return Err(Error::invalid("earth_from_world", "gravity is zero"));
+    }
+    let up = -gravity.normalize();
+    let horizontal = field - up * up.dot(field);
+    if !(horizontal.norm() > 1e-9 * field.norm().max(f64::MIN_POSITIVE)) {
+        return Err(Error::invalid("earth_from_world", "the magnetic field is vertical: no north"));
+    }
+    let north = horizontal.normalize();
+    let east = north.cross(&up);
+    let m = nalgebra::Matrix3::from_rows(&[east.transpose(), north.transpose(), up.transpose()]);
+    Ok(UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m)))
+}
+
+/// The orientation error of a 9D estimate on one simulated trial of `case` (the sensor and seed as in
+/// [`simulate_case`], with a magnetometer): `method` with `options` against the true world-from-sensor
+/// rotations brought into ENU ([`earth_from_world`]), BROAD's metrics ([`orientation_rmse`]) over every sample
+/// from `from_s` seconds on. This is what [`MAG_CORRECTION`] pulls the IK toward.
+#[allow(clippy::too_many_arguments)]
+pub fn orientation_errors(
+    case: &ArmCase,
+    errors: &ImuErrors,
+    magnetometer: &MagnetometerErrors,
+    method: OrientationMethod,
+    options: &OrientationOptions,
+    duration_s: f64,
+    seed: u64,
+    from_s: f64,
+) -> Result<OrientationRmse> {
+    let (_, rec, mag) = simulate_case(case, errors, Some(magnetometer), duration_s, seed)?;
+    let imu = ImuRecording::from_sim_with_mag(&rec, mag.as_ref());
+    let estimate = estimate_orientation(&imu, method, &OrientationOptions { use_magnetometer: true, ..*options })?;
+    let w = earth_from_world(&case.gravity, &case.earth_field)?;
+    let reference: Vec<[f64; 4]> = rec
+        .truth
+        .orientation
+        .iter()
+        .map(|r| {
+            let q = w * r;
+            [q.w, q.i, q.j, q.k]
+        })
+        .collect();
+    let mask: Vec<bool> = rec.time.iter().map(|&t| t >= from_s).collect();
+    orientation_rmse(&estimate, &reference, Some(&mask))
+}
+
+/// Table 6 for both arms: both modes with three sensors without a magnetometer (12 evaluations), then default
+/// mode with a magnetometer ([`magnetometer_options`]) for the ideal and the consumer sensor (4 more), each
+/// trial `duration_s` seconds. The 6D sensors are ideal, consumer-grade ([`ImuErrors::consumer`]) and
+/// consumer-grade with the gyroscope's scale and cross-axis errors calibrated away (which shows what limits the
+/// default mode without a magnetometer: heading, the rotation about gravity, is not observable from one IMU's
+/// gyroscope and accelerometer, and the gyroscope's 1 % gain errors turn the net rotation of coning motions into
+/// heading drift). The 9D rows add an ideal magnetometer to the ideal sensor and a calibrated consumer one
+/// ([`MagnetometerErrors::consumer`]) to the consumer sensor, with the same gyroscope and accelerometer draws as
+/// the 6D rows of the same seed.
 pub fn table6(duration_s: f64, seed: u64) -> Result<Vec<IkEvaluation>> {
     let mut out = Vec::new();
     for case in [ArmCase::arm3()?, ArmCase::arm6()?] {
@@ -257,6 +382,13 @@ pub fn table6(duration_s: f64, seed: u64) -> Result<Vec<IkEvaluation>> {
                 out.push(evaluate_case(&case, mode, &errors, label, duration_s, seed)?);
             }
         }
+        let options = magnetometer_options(&case);
+        for (label, errors, mag) in [
+            ("ideal + magnetometer", ImuErrors::none(), MagnetometerErrors::none()),
+            ("consumer + magnetometer", ImuErrors::consumer(), MagnetometerErrors::consumer()),
+        ] {
+            out.push(evaluate_case_with(&case, &options, &errors, Some(&mag), label, duration_s, seed)?);
+        }
     }
     Ok(out)
 }
@@ -267,12 +399,18 @@ pub fn format_table6(evaluations: &[IkEvaluation]) -> String {
         "| case | sensor | mode | joint | > 1° | > 3° | > 5° | RMS (°) |\n|---|---|---|---|---|---|---|---|\n",
     );
     for e in evaluations {
+        let mode = match (e.mode, e.correction) {
+            (IkMode::Default, DriftCorrection::Estimate { method, heading }) => {
+                format!("default, {method} {}", if heading && e.magnetometer { "9D" } else { "6D" })
+            }
+            (m, _) => m.to_string(),
+        };
         for (j, name) in e.joints.iter().enumerate() {
             let p = e.above_pct[j];
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {:.1} % | {:.1} % | {:.1} % | {:.2} |",
-                e.case, e.sensor, e.mode, name, p[0], p[1], p[2], e.rms_deg[j]
+                e.case, e.sensor, mode, name, p[0], p[1], p[2], e.rms_deg[j]
             );
         }
     }

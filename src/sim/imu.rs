@@ -1,7 +1,8 @@
 //! Body-worn IMUs as a real sensor measures them: a gyroscope and an accelerometer strapped, slightly
 //! misaligned and a few centimetres off, to a frame of the model (report 4.2.1: a "Pocket-IMU" at 60 Hz on the
 //! wrist or the palm; later on the feet and the waist), with biases, scale errors, cross-axis sensitivity, white
-//! noise and bias random walks, and the ground truth of all of them.
+//! noise and bias random walks, and the ground truth of all of them; optionally the package's magnetometer in
+//! the earth's field ("Magnetometer" below).
 //!
 //! ## Sensor frame
 //! An [`ImuPlacement`] names a model frame (a body frame or a site) and gives the sensor frame in it:
@@ -40,11 +41,26 @@
 //! 1.35e-3 rad/s per sample. The bias random walk σ_w is in rad/s/√s and m/s²/√s (the bias's standard deviation
 //! grows as σ_w √t).
 //!
+//! ## Magnetometer
+//! [`simulate_magnetometer`] adds, beside an [`ImuRecording`], the readings of a magnetometer in the same package
+//! (same sensor frame and samples): ideal reading `m_s = Rᵀ m`, µT, where m is the earth's field in the model
+//! world, constant (no disturbances near ferromagnetic objects are modelled). [`default_earth_field`] is a
+//! mid-latitude field, 49 µT dipping 64° below the horizontal (the World Magnetic Model's values for central
+//! Europe), magnetic north along the model world's x axis; [`earth_field`] builds any other. Its errors
+//! ([`MagnetometerErrors`], µT) follow the error model above, the bias being the hard-iron offset and the gain
+//! matrix the soft iron; [`MagnetometerErrors::consumer`] is a calibrated consumer chip. [`imu_csv_with_mag`]
+//! writes the `mx, my, mz` columns that [`crate::imu::csv`] reads, and
+//! [`crate::imu::orientation::ImuRecording::from_sim_with_mag`] carries them to the orientation filters (9D,
+//! earth frame ENU).
+//!
 //! ## Random streams
 //! [`simulate_imu`] takes one `u64` from the caller's [`SimRng`] (so two sensors simulated with the same
 //! generator get independent errors) and derives from it independent streams for the per-sensor draws, the
 //! gyroscope noise, the accelerometer noise and the two bias walks: switching one error off does not change the
-//! others' draws. The same seed gives the same recording, bit for bit, on every machine.
+//! others' draws. [`simulate_magnetometer`] takes one more `u64` and derives its own streams (constants, noise,
+//! walk) likewise: called after [`simulate_imu`] on the same generator it leaves the gyroscope's and
+//! accelerometer's readings of every seed as they were without it. The same seed gives the same recording, bit
+//! for bit, on every machine.
 //!
 //! ```
 //! use dynid::dynamics::GRAVITY;
@@ -99,6 +115,14 @@ pub const IMU_TRUTH_COLUMNS: [&str; 20] = [
     "time", "qw", "qx", "qy", "qz", "px", "py", "pz", "gx_true", "gy_true", "gz_true", "ax_true", "ay_true", "az_true",
     "bgx", "bgy", "bgz", "bax", "bay", "baz",
 ];
+
+/// The magnetometer's columns of an IMU CSV file ([`imu_csv_with_mag`]), after [`IMU_CSV_COLUMNS`]: µT, sensor
+/// frame.
+pub const MAG_CSV_COLUMNS: [&str; 3] = ["mx", "my", "mz"];
+
+/// The magnetometer's columns of a ground-truth file ([`imu_truth_csv_with_mag`]), after [`IMU_TRUTH_COLUMNS`]:
+/// the ideal readings and the offsets at each sample (constant part plus walk), µT, sensor frame.
+pub const MAG_TRUTH_COLUMNS: [&str; 6] = ["mx_true", "my_true", "mz_true", "bmx", "bmy", "bmz"];
 
 /// Where an IMU is strapped: a frame of the model and the sensor frame in it (module docs, "Sensor frame").
 #[derive(Clone, Debug, PartialEq)]
@@ -262,23 +286,8 @@ impl ImuErrors {
     /// else. Errors: an invalid field ([`ImuErrors::validate`]).
     pub fn draw(&self, rng: &mut SimRng) -> Result<SensorErrors> {
         self.validate()?;
-        let mut bias_and_gain = |bias: f64, scale: f64, cross: f64| {
-            let b = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * bias;
-            let mut g = Matrix3::identity();
-            for i in 0..3 {
-                g[(i, i)] += scale * rng.normal();
-            }
-            for i in 0..3 {
-                for j in 0..3 {
-                    if i != j {
-                        g[(i, j)] = cross * rng.normal();
-                    }
-                }
-            }
-            (b, g)
-        };
-        let (gyro_bias, gyro_gain) = bias_and_gain(self.gyro_bias, self.gyro_scale, self.gyro_cross_axis);
-        let (acc_bias, acc_gain) = bias_and_gain(self.acc_bias, self.acc_scale, self.acc_cross_axis);
+        let (gyro_bias, gyro_gain) = draw_bias_and_gain(rng, self.gyro_bias, self.gyro_scale, self.gyro_cross_axis);
+        let (acc_bias, acc_gain) = draw_bias_and_gain(rng, self.acc_bias, self.acc_scale, self.acc_cross_axis);
         Ok(SensorErrors {
             gyro_bias,
             gyro_gain,
@@ -290,6 +299,24 @@ impl ImuErrors {
             acc_bias_walk: self.acc_bias_walk,
         })
     }
+}
+
+/// One sensor's constant bias (each axis N(0, `bias`²)) and gain matrix `I + diag(s) + C` (module docs, "Error
+/// model"): 3 + 3 + 6 normal draws from `rng`, in this order, whatever the values.
+fn draw_bias_and_gain(rng: &mut SimRng, bias: f64, scale: f64, cross: f64) -> (Vector3<f64>, Matrix3<f64>) {
+    let b = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * bias;
+    let mut g = Matrix3::identity();
+    for i in 0..3 {
+        g[(i, i)] += scale * rng.normal();
+    }
+    for i in 0..3 {
+        for j in 0..3 {
+            if i != j {
+                g[(i, j)] = cross * rng.normal();
+            }
+        }
+    }
+    (b, g)
 }
 
 /// One sensor's errors: the constant parts drawn from [`ImuErrors`] and the noise and walk parameters (units as
@@ -567,6 +594,300 @@ pub fn simulate_imu_with_errors(
     Ok(ImuRecording { name: placement.name.clone(), time: trajectory.time.clone(), gyro, acc, truth })
 }
 
+// ---------------------------------------------------------------------------------------------------------------
+// Magnetometer
+// ---------------------------------------------------------------------------------------------------------------
+
+/// Total intensity of the default earth field ([`default_earth_field`]), µT.
+///
+/// The World Magnetic Model (WMM2025, NOAA/BGS) gives 47–50 µT over central Europe (about 45–52° N; e.g. roughly
+/// 48.5 µT at Munich, 48° N 11.6° E), dominated by the dipole and changing by well under 0.1 µT per year.
+pub const EARTH_FIELD_STRENGTH_UT: f64 = 49.0;
+
+/// Inclination (dip) of the default earth field below the horizontal, degrees: WMM2025 gives 62–67° over the
+/// same region (about 64° at Munich). Its vertical part (44 µT) is twice its horizontal part (21.5 µT), so only
+/// 44 % of the field carries heading.
+pub const EARTH_FIELD_INCLINATION_DEG: f64 = 64.0;
+
+/// The earth's magnetic field in the model world, µT: `strength_ut` long, pointing `inclination_deg` below the
+/// horizontal (positive in the northern hemisphere) toward magnetic north, where *down* is along `gravity` and
+/// magnetic north is the horizontal part of `north` (both model world axes):
+/// `m = B (cos I · n̂ − sin I · û)`, with `û = −g/|g|` and `n̂` the normalised `north − (north · û) û`.
+///
+/// ```
+/// use dynid::sim::imu::earth_field;
+/// use nalgebra::Vector3;
+///
+/// // z-up world, north along y, 50 µT at 60° dip: (0, 25, −43.3) µT.
+/// let m = earth_field(50.0, 60.0, &Vector3::new(0.0, 0.0, -9.81), &Vector3::y()).unwrap();
+/// assert!((m - Vector3::new(0.0, 25.0, -50.0 * 60f64.to_radians().sin())).norm() < 1e-12);
+/// ```
+///
+/// Errors ([`Error::InvalidInput`]): a non-finite input, a negative strength, |inclination| > 90°, a zero
+/// gravity, a `north` within 1e-6 rad of the vertical.
+pub fn earth_field(
+    strength_ut: f64,
+    inclination_deg: f64,
+    gravity: &Vector3<f64>,
+    north: &Vector3<f64>,
+) -> Result<Vector3<f64>> {
+    let what = "earth magnetic field";
+    if !(strength_ut.is_finite() && strength_ut >= 0.0) {
+        return Err(Error::invalid(what, format!("strength must be finite and >= 0 µT, found {strength_ut}")));
+    }
+    if !(inclination_deg.abs() <= 90.0) {
+        return Err(Error::invalid(what, format!("inclination must be within ±90°, found {inclination_deg}°")));
+    }
+    if !(gravity.iter().chain(north.iter()).all(|x| x.is_finite()) && gravity.norm() > 0.0) {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "gravity {:?} must be finite and non-zero, north {:?} finite",
+                gravity.as_slice(),
+                north.as_slice()
+            ),
+        ));
+    }
+    let up = -gravity.normalize();
+    let horizontal = north - up * up.dot(north);
+    if !(horizontal.norm() > 1e-6 * north.norm()) {
+        return Err(Error::invalid(
+            what,
+            format!("north {:?} is vertical (along gravity): it has no horizontal direction", north.as_slice()),
+        ));
+    }
+    let i = inclination_deg.to_radians();
+    Ok(strength_ut * (i.cos() * horizontal.normalize() - i.sin() * up))
+}
+
+/// The default earth field for a model world with `gravity`: [`EARTH_FIELD_STRENGTH_UT`] at
+/// [`EARTH_FIELD_INCLINATION_DEG`], magnetic north along the horizontal part of the model world's x axis (its y
+/// axis if x is vertical). With dynid's gravity (0, 0, −9.81): (21.48, 0, −44.04) µT.
+///
+/// Errors: a zero or non-finite gravity.
+pub fn default_earth_field(gravity: &Vector3<f64>) -> Result<Vector3<f64>> {
+    let up = if gravity.norm() > 0.0 { -gravity.normalize() } else { Vector3::z() };
+    let north = if up.cross(&Vector3::x()).norm() > 1e-6 { Vector3::x() } else { Vector3::y() };
+    earth_field(EARTH_FIELD_STRENGTH_UT, EARTH_FIELD_INCLINATION_DEG, gravity, &north)
+}
+
+/// The statistics of a magnetometer's errors, µT, sensor frame: the error model of the gyroscope and the
+/// accelerometer (module docs, "Error model"), where the constant bias is the **hard-iron** offset (the sensor's
+/// own offset plus the fields of magnetised parts that move with it) and the gain matrix the **soft-iron**
+/// distortion plus scale and non-orthogonality. Every field is ≥ 0, 0 turns the error off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MagnetometerErrors {
+    /// White-noise density, µT/√Hz (per-sample std: [`white_noise_std`]).
+    pub noise_density: f64,
+    /// Standard deviation of the constant (hard-iron) offset, each axis, µT.
+    pub bias: f64,
+    /// Offset random walk, µT/√s.
+    pub bias_walk: f64,
+    /// Standard deviation of each axis's scale error, dimensionless (0.01 = 1 %).
+    pub scale: f64,
+    /// Standard deviation of each off-diagonal entry of the gain matrix (soft iron, axis misalignment),
+    /// dimensionless.
+    pub cross_axis: f64,
+}
+
+impl MagnetometerErrors {
+    /// An ideal magnetometer.
+    pub fn none() -> Self {
+        MagnetometerErrors { noise_density: 0.0, bias: 0.0, bias_walk: 0.0, scale: 0.0, cross_axis: 0.0 }
+    }
+
+    /// A consumer MEMS magnetometer of the Bosch BMM150 / ST LIS3MDL / AKM AK8963 (MPU-9250) and AK09916
+    /// (ICM-20948) class, body-worn, after the usual hard- and soft-iron (ellipsoid) calibration: what remains
+    /// are the calibration's residuals, which are what limits heading.
+    ///
+    /// | error | value | datasheet class (typical values) |
+    /// |---|---|---|
+    /// | noise | 0.2 µT per sample at 60 Hz (density 0.026 µT/√Hz) | RMS noise 0.3 µT (BMM150 regular preset, x/y), 0.32 µT (LIS3MDL ±4 G, ultra-high performance); resolution 0.15 µT/LSB (AK8963 16 bit, AK09916) |
+    /// | offset (hard iron) | 0.5 µT per axis | residual after calibration, 0.5–1 µT in magnitude; raw offsets are tens of µT (BMM150 zero-B offset ±40 µT before compensation, plus the board's and the strap's iron) |
+    /// | offset walk | 0.01 µT/√s | about 0.08 µT over a minute: the offsets' temperature drift as the sensor warms on the skin |
+    /// | scale | 1 % | residual of the ellipsoid fit; raw sensitivity tolerance ±5–8 % |
+    /// | cross-axis | 1 % | residual soft iron and axis non-orthogonality; raw cross-axis sensitivity ±1–2 % |
+    ///
+    /// Not modelled: disturbances near ferromagnetic objects and currents (the room's own field, furniture,
+    /// force plates), which a lab's magnetometer meets and [`crate::imu::vqf`] detects and rejects.
+    pub fn consumer() -> Self {
+        MagnetometerErrors {
+            noise_density: white_noise_density(0.2, 1.0 / 60.0),
+            bias: 0.5,
+            bias_walk: 0.01,
+            scale: 0.01,
+            cross_axis: 0.01,
+        }
+    }
+
+    /// Checks that every field is finite and ≥ 0.
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("noise_density", self.noise_density),
+            ("bias", self.bias),
+            ("bias_walk", self.bias_walk),
+            ("scale", self.scale),
+            ("cross_axis", self.cross_axis),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(
+                    format!("magnetometer errors: {name}"),
+                    format!("must be finite and >= 0, found {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Draws one magnetometer's constant errors: always 3 offsets, 3 scales and 6 cross-axis terms from `rng`,
+    /// as [`ImuErrors::draw`] does. Errors: an invalid field.
+    pub fn draw(&self, rng: &mut SimRng) -> Result<MagSensorErrors> {
+        self.validate()?;
+        let (bias, gain) = draw_bias_and_gain(rng, self.bias, self.scale, self.cross_axis);
+        Ok(MagSensorErrors { bias, gain, noise_density: self.noise_density, bias_walk: self.bias_walk })
+    }
+}
+
+/// One magnetometer's errors: the constant parts drawn from [`MagnetometerErrors`] and its noise and walk
+/// parameters (units as there). Give one to [`simulate_magnetometer_with_errors`] to set exact values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MagSensorErrors {
+    /// Constant (hard-iron) offset b₀, sensor frame, µT.
+    pub bias: Vector3<f64>,
+    /// Gain matrix (soft iron, scale, cross-axis), dimensionless.
+    pub gain: Matrix3<f64>,
+    /// White-noise density, µT/√Hz.
+    pub noise_density: f64,
+    /// Offset random walk, µT/√s.
+    pub bias_walk: f64,
+}
+
+impl MagSensorErrors {
+    /// An ideal magnetometer: no offset, identity gain, no noise, no walk.
+    pub fn ideal() -> Self {
+        MagSensorErrors { bias: Vector3::zeros(), gain: Matrix3::identity(), noise_density: 0.0, bias_walk: 0.0 }
+    }
+
+    /// Checks finiteness, and that the density and walk are ≥ 0.
+    pub fn validate(&self) -> Result<()> {
+        if !self.bias.iter().chain(self.gain.iter()).all(|x| x.is_finite()) {
+            return Err(Error::invalid("magnetometer sensor errors", "offset and gain matrix must be finite"));
+        }
+        for (name, v) in [("noise_density", self.noise_density), ("bias_walk", self.bias_walk)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(
+                    format!("magnetometer sensor errors: {name}"),
+                    format!("must be finite and >= 0, found {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What a magnetometer in the same package as an IMU recorded, at the [`ImuRecording`]'s samples, with its
+/// ground truth. Kept beside the recording (not inside it) so that recordings without a magnetometer, and the
+/// code that builds them, stay as they are.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MagRecording {
+    /// Readings, µT, sensor frame, one per sample of the IMU recording.
+    pub mag: Vec<[f64; 3]>,
+    pub truth: MagTruth,
+}
+
+/// A magnetometer's ground truth, sensor frame unless stated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MagTruth {
+    /// The earth field in the model world, µT (constant).
+    pub field: Vector3<f64>,
+    /// Ideal readings `Rᵀ m`, µT.
+    pub mag_true: Vec<[f64; 3]>,
+    /// Offset at each sample (constant part plus walk), µT.
+    pub bias_mag: Vec<[f64; 3]>,
+    pub errors: MagSensorErrors,
+}
+
+impl MagRecording {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.mag.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.mag.is_empty()
+    }
+
+    /// Checks that every per-sample vector has one entry per sample of `imu` (the recording it belongs to).
+    pub fn check(&self, imu: &ImuRecording) -> Result<()> {
+        let n = imu.len();
+        for (what, len) in [
+            ("mag", self.mag.len()),
+            ("truth.mag_true", self.truth.mag_true.len()),
+            ("truth.bias_mag", self.truth.bias_mag.len()),
+        ] {
+            if len != n {
+                return Err(Error::shape(format!("magnetometer of IMU {:?}: {what}", imu.name), n, len));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Simulates the magnetometer of the IMU that recorded `imu`, in the constant earth field `field` (model world,
+/// µT; [`default_earth_field`]): draws its constant errors from `errors` and calls
+/// [`simulate_magnetometer_with_errors`]. Takes one `u64` from `rng`; call it after [`simulate_imu`] with the
+/// same generator and the gyroscope's and accelerometer's draws are those of the same seed without a
+/// magnetometer (module docs, "Random streams").
+///
+/// Errors: those of [`simulate_magnetometer_with_errors`] and an invalid `errors`.
+pub fn simulate_magnetometer(
+    imu: &ImuRecording,
+    errors: &MagnetometerErrors,
+    field: &Vector3<f64>,
+    rng: &mut SimRng,
+) -> Result<MagRecording> {
+    let base = SimRng::new(rng.next_u64());
+    let sensor = errors.draw(&mut base.fork(1))?;
+    simulate_magnetometer_with_errors(imu, &sensor, field, &mut base.fork(2))
+}
+
+/// Simulates a magnetometer with given constant errors along the true orientations of `imu`
+/// (`imu.truth.orientation`, world-from-sensor): ideal reading `m_s = Rᵀ m` (sensor frame, µT), measured
+/// `G m_s + b₀ + w_k + σ n_k` (module docs, "Error model"). Takes one `u64` from `rng`, from which the noise and
+/// walk streams are derived.
+///
+/// Errors: an `imu` whose vectors differ in length ([`ImuRecording::check`]), fewer than two samples, times
+/// that are not finite, increasing and uniform, invalid sensor errors, a non-finite field.
+pub fn simulate_magnetometer_with_errors(
+    imu: &ImuRecording,
+    errors: &MagSensorErrors,
+    field: &Vector3<f64>,
+    rng: &mut SimRng,
+) -> Result<MagRecording> {
+    imu.check()?;
+    errors.validate()?;
+    if !field.iter().all(|x| x.is_finite()) {
+        return Err(Error::invalid("earth magnetic field", format!("{:?} µT is not finite", field.as_slice())));
+    }
+    let dt = uniform_step(&imu.time, &format!("magnetometer of IMU {:?}: time", imu.name))?;
+    let streams = SimRng::new(rng.next_u64());
+    let (mut noise, mut walk_rng) = (streams.fork(1), streams.fork(2));
+    let sigma = white_noise_std(errors.noise_density, dt);
+    let n = imu.len();
+    let (mut mag, mut mag_true, mut bias_mag) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut walk = Vector3::zeros();
+    for k in 0..n {
+        let ideal = imu.truth.orientation[k].inverse() * field;
+        if k > 0 {
+            walk += normal3(&mut walk_rng) * (errors.bias_walk * (imu.time[k] - imu.time[k - 1]).sqrt());
+        }
+        let bias = errors.bias + walk;
+        mag.push((errors.gain * ideal + bias + normal3(&mut noise) * sigma).into());
+        mag_true.push(ideal.into());
+        bias_mag.push(bias.into());
+    }
+    Ok(MagRecording { mag, truth: MagTruth { field: *field, mag_true, bias_mag, errors: *errors } })
+}
+
 /// Appends one row with `{:?}`, Rust's shortest representation that parses back to the same `f64`.
 fn push_row(out: &mut String, values: impl IntoIterator<Item = f64>) {
     for (i, v) in values.into_iter().enumerate() {
@@ -595,17 +916,37 @@ fn check_finite_rows(rec: &ImuRecording, what: &str, rows: &[&[[f64; 3]]]) -> Re
 
 /// The CSV text of a recording: header [`IMU_CSV_COLUMNS`] (`time,gx,gy,gz,ax,ay,az`), then one row per sample:
 /// time (s), gyroscope (rad/s) and accelerometer (m/s²) readings in the sensor frame, full `f64` precision
-/// (`{:?}`: reading the file gives back the same numbers bit for bit).
+/// (`{:?}`: reading the file gives back the same numbers bit for bit). [`imu_csv_with_mag`] without a
+/// magnetometer.
 ///
 /// Errors: vectors of different lengths ([`ImuRecording::check`]) or non-finite values.
 pub fn imu_csv(rec: &ImuRecording) -> Result<String> {
+    imu_csv_with_mag(rec, None)
+}
+
+/// [`imu_csv`] with the magnetometer's readings when there is one: header [`IMU_CSV_COLUMNS`] then
+/// [`MAG_CSV_COLUMNS`] (`mx,my,mz`, µT, sensor frame), the format [`crate::imu::csv::read_imu_csv`] reads.
+///
+/// Errors: those of [`imu_csv`], and a magnetometer whose length is not the recording's
+/// ([`MagRecording::check`]) or whose readings are not finite.
+pub fn imu_csv_with_mag(rec: &ImuRecording, mag: Option<&MagRecording>) -> Result<String> {
     rec.check()?;
     check_finite_rows(rec, "readings", &[&rec.gyro, &rec.acc])?;
-    let mut out = IMU_CSV_COLUMNS.join(",");
+    let mut header: Vec<&str> = IMU_CSV_COLUMNS.to_vec();
+    if let Some(m) = mag {
+        m.check(rec)?;
+        check_finite_rows(rec, "magnetometer readings", &[&m.mag])?;
+        header.extend(MAG_CSV_COLUMNS);
+    }
+    let mut out = header.join(",");
     out.push('\n');
-    out.reserve(rec.len() * 7 * 22);
+    out.reserve(rec.len() * header.len() * 22);
     for k in 0..rec.len() {
-        push_row(&mut out, std::iter::once(rec.time[k]).chain(rec.gyro[k]).chain(rec.acc[k]));
+        let row = std::iter::once(rec.time[k]).chain(rec.gyro[k]).chain(rec.acc[k]);
+        match mag {
+            Some(m) => push_row(&mut out, row.chain(m.mag[k])),
+            None => push_row(&mut out, row),
+        }
     }
     Ok(out)
 }
@@ -615,26 +956,45 @@ pub fn write_imu_csv(path: &Path, rec: &ImuRecording) -> Result<()> {
     crate::io::write_atomic(path, imu_csv(rec)?.as_bytes())
 }
 
+/// Writes [`imu_csv_with_mag`] to `path` atomically.
+pub fn write_imu_csv_with_mag(path: &Path, rec: &ImuRecording, mag: Option<&MagRecording>) -> Result<()> {
+    crate::io::write_atomic(path, imu_csv_with_mag(rec, mag)?.as_bytes())
+}
+
 /// The CSV text of a recording's ground truth: header [`IMU_TRUTH_COLUMNS`], full `f64` precision.
+/// [`imu_truth_csv_with_mag`] without a magnetometer.
 pub fn imu_truth_csv(rec: &ImuRecording) -> Result<String> {
+    imu_truth_csv_with_mag(rec, None)
+}
+
+/// [`imu_truth_csv`] extended, when there is a magnetometer, by [`MAG_TRUTH_COLUMNS`]: its ideal readings and
+/// its offsets at each sample (µT, sensor frame).
+pub fn imu_truth_csv_with_mag(rec: &ImuRecording, mag: Option<&MagRecording>) -> Result<String> {
     rec.check()?;
     let t = &rec.truth;
     check_finite_rows(rec, "truth", &[&t.position, &t.gyro_true, &t.acc_true, &t.bias_gyro, &t.bias_acc])?;
-    let mut out = IMU_TRUTH_COLUMNS.join(",");
+    let mut header: Vec<&str> = IMU_TRUTH_COLUMNS.to_vec();
+    if let Some(m) = mag {
+        m.check(rec)?;
+        check_finite_rows(rec, "magnetometer truth", &[&m.truth.mag_true, &m.truth.bias_mag])?;
+        header.extend(MAG_TRUTH_COLUMNS);
+    }
+    let mut out = header.join(",");
     out.push('\n');
-    out.reserve(rec.len() * 20 * 22);
+    out.reserve(rec.len() * header.len() * 22);
     for k in 0..rec.len() {
         let q = t.orientation[k];
-        push_row(
-            &mut out,
-            [rec.time[k], q.w, q.i, q.j, q.k]
-                .into_iter()
-                .chain(t.position[k])
-                .chain(t.gyro_true[k])
-                .chain(t.acc_true[k])
-                .chain(t.bias_gyro[k])
-                .chain(t.bias_acc[k]),
-        );
+        let row = [rec.time[k], q.w, q.i, q.j, q.k]
+            .into_iter()
+            .chain(t.position[k])
+            .chain(t.gyro_true[k])
+            .chain(t.acc_true[k])
+            .chain(t.bias_gyro[k])
+            .chain(t.bias_acc[k]);
+        match mag {
+            Some(m) => push_row(&mut out, row.chain(m.truth.mag_true[k]).chain(m.truth.bias_mag[k])),
+            None => push_row(&mut out, row),
+        }
     }
     Ok(out)
 }
@@ -642,6 +1002,11 @@ pub fn imu_truth_csv(rec: &ImuRecording) -> Result<String> {
 /// Writes [`imu_truth_csv`] to `path` atomically.
 pub fn write_imu_truth_csv(path: &Path, rec: &ImuRecording) -> Result<()> {
     crate::io::write_atomic(path, imu_truth_csv(rec)?.as_bytes())
+}
+
+/// Writes [`imu_truth_csv_with_mag`] to `path` atomically.
+pub fn write_imu_truth_csv_with_mag(path: &Path, rec: &ImuRecording, mag: Option<&MagRecording>) -> Result<()> {
+    crate::io::write_atomic(path, imu_truth_csv_with_mag(rec, mag)?.as_bytes())
 }
 
 /// A placement for the ground-truth file:
@@ -669,6 +1034,18 @@ pub fn sensor_errors_json(e: &SensorErrors) -> serde_json::Value {
         "acc_gain": rows(&e.acc_gain),
         "acc_noise_density_m_s2_sqrt_hz": e.acc_noise_density,
         "acc_bias_walk_m_s2_sqrt_s": e.acc_bias_walk,
+    })
+}
+
+/// A magnetometer's errors for the ground-truth file: offset (sensor frame), gain matrix (row-major), noise
+/// density and walk, with their units in the key names.
+pub fn mag_errors_json(e: &MagSensorErrors) -> serde_json::Value {
+    let rows: Vec<[f64; 3]> = (0..3).map(|i| [e.gain[(i, 0)], e.gain[(i, 1)], e.gain[(i, 2)]]).collect();
+    json!({
+        "mag_bias_ut": [e.bias.x, e.bias.y, e.bias.z],
+        "mag_gain": rows,
+        "mag_noise_density_ut_sqrt_hz": e.noise_density,
+        "mag_bias_walk_ut_sqrt_s": e.bias_walk,
     })
 }
 
