@@ -10,10 +10,10 @@ use dynid::imu::orientation::{self, OrientationMethod, OrientationOptions};
 use dynid::model::{Trajectory, builtin};
 use dynid::sim::SimRng;
 use dynid::sim::imu::{
-    EARTH_FIELD_INCLINATION_DEG, EARTH_FIELD_STRENGTH_UT, IMU_CSV_COLUMNS, IMU_TRUTH_COLUMNS, ImuErrors,
-    ImuPlacement, ImuRecording, MAG_CSV_COLUMNS, MAG_TRUTH_COLUMNS, MagSensorErrors, MagnetometerErrors,
-    default_earth_field, earth_field, imu_csv, imu_csv_with_mag, imu_truth_csv_with_mag, mag_errors_json,
-    simulate_imu, simulate_magnetometer, simulate_magnetometer_with_errors, white_noise_std,
+    EARTH_FIELD_INCLINATION_DEG, EARTH_FIELD_STRENGTH_UT, IMU_CSV_COLUMNS, IMU_TRUTH_COLUMNS, ImuErrors, ImuPlacement,
+    ImuRecording, MAG_CSV_COLUMNS, MAG_TRUTH_COLUMNS, MagSensorErrors, MagnetometerErrors, default_earth_field,
+    earth_field, imu_csv, imu_csv_with_mag, imu_truth_csv_with_mag, mag_errors_json, simulate_imu,
+    simulate_magnetometer, simulate_magnetometer_with_errors, white_noise_std,
 };
 use nalgebra::{Matrix3, Unit, UnitQuaternion, Vector3};
 
@@ -141,8 +141,7 @@ fn magnetometer_error_model() {
     let m = simulate_magnetometer_with_errors(&rec, &walking, &field, &mut SimRng::new(6)).unwrap();
     let dt: f64 = 1.0 / 60.0;
     for axis in 0..3 {
-        let inc: Vec<f64> =
-            m.truth.bias_mag.windows(2).map(|w| w[1][axis] - w[0][axis]).collect();
+        let inc: Vec<f64> = m.truth.bias_mag.windows(2).map(|w| w[1][axis] - w[0][axis]).collect();
         let (_, std) = mean_std(&inc);
         assert!((std / (walk * dt.sqrt()) - 1.0).abs() < 0.03, "axis {axis}: {std}");
         // The reading carries the walk.
@@ -197,8 +196,15 @@ fn magnetometer_streams_are_independent() {
     // Same seed, same bits; without walk the offsets are the same constants and the noise the same draws.
     let field = case.earth_field;
     let mut rng = SimRng::new(9);
-    let _ = simulate_imu(&case.model, &case.motion.trajectory(&case.model, 6.0, eval::RATE_HZ).unwrap(),
-        &case.placement(), &ImuErrors::consumer(), &case.gravity, &mut rng).unwrap();
+    let _ = simulate_imu(
+        &case.model,
+        &case.motion.trajectory(&case.model, 6.0, eval::RATE_HZ).unwrap(),
+        &case.placement(),
+        &ImuErrors::consumer(),
+        &case.gravity,
+        &mut rng,
+    )
+    .unwrap();
     let mut rng_nowalk = rng.clone();
     let again = simulate_magnetometer(&with, &consumer, &field, &mut rng).unwrap();
     assert_eq!(again, mag);
@@ -209,7 +215,8 @@ fn magnetometer_streams_are_independent() {
     assert_eq!(no_walk.truth.errors.gain, mag.truth.errors.gain);
     for k in 0..with.len() {
         for i in 0..3 {
-            let noise = mag.mag[k][i] - (mag.truth.errors.gain * Vector3::from(mag.truth.mag_true[k]))[i]
+            let noise = mag.mag[k][i]
+                - (mag.truth.errors.gain * Vector3::from(mag.truth.mag_true[k]))[i]
                 - mag.truth.bias_mag[k][i];
             let noise_nw = no_walk.mag[k][i]
                 - (no_walk.truth.errors.gain * Vector3::from(no_walk.truth.mag_true[k]))[i]
@@ -320,4 +327,93 @@ fn table6_rows_with_a_magnetometer() {
     // The 6D row of the same seed shares the gyroscope and accelerometer draws.
     let six = eval::evaluate_case(&case, IkMode::Default, &ImuErrors::none(), "ideal", 20.0, 7).unwrap();
     assert!(!six.magnetometer);
+}
+
+/// The investigation behind README's Table 6 paragraph on the magnetometer rows, seeds 1–7 (prints; run with
+/// `cargo test --release --no-default-features --test imu_mag -- --ignored --nocapture`): the 9D rows' joint
+/// errors against the correction gain and the VQF variant, VQF 9D's own orientation errors against the ENU truth
+/// with each sensor ideal in turn and with other VQF parameters, and a compass levelled by the true inclination.
+#[test]
+#[ignore = "prints the numbers of README's Table 6 investigation (about a minute in release)"]
+fn magnetometer_investigation() {
+    let case = ArmCase::arm3().unwrap();
+    let (e, m) = (ImuErrors::consumer(), MagnetometerErrors::consumer());
+    let (d, seeds) = (20.0, 1..=7u64);
+    println!("joint errors, % of samples above 1° (α/β/γ), consumer IMU + consumer magnetometer:");
+    for method in [OrientationMethod::Vqf, OrientationMethod::VqfOffline] {
+        for gain in [0.1, 0.2, 0.5, 1.0, 2.0, 5.0] {
+            let mut line = format!("  {method} gain {gain}:");
+            for s in seeds.clone() {
+                let mut o = eval::magnetometer_options(&case);
+                o.correction_gain = gain;
+                o.correction = dynid::imu::ik::DriftCorrection::Estimate { method, heading: true };
+                let r = eval::evaluate_case_with(&case, &o, &e, Some(&m), "c", d, s).unwrap();
+                let p = &r.above_pct;
+                line += &format!(" s{s} {:.0}/{:.0}/{:.0}", p[0][0], p[1][0], p[2][0]);
+            }
+            println!("{line}");
+        }
+    }
+    let mut line = "  6D (gravity correction):".to_string();
+    for s in seeds.clone() {
+        let p = eval::evaluate_case(&case, IkMode::Default, &e, "c", d, s).unwrap().above_pct;
+        line += &format!(" s{s} {:.0}/{:.0}/{:.0}", p[0][0], p[1][0], p[2][0]);
+    }
+    println!("{line}");
+
+    println!("VQF 9D orientation RMSE against the ENU truth from 3 s on, degrees (total / heading / inclination):");
+    let ideal_mag = MagnetometerErrors::none();
+    let mut variants: Vec<(String, ImuErrors, MagnetometerErrors, OrientationMethod, OrientationOptions)> = vec![];
+    for method in [OrientationMethod::Vqf, OrientationMethod::VqfOffline] {
+        let o = OrientationOptions::default();
+        variants.push((format!("{method} ideal"), ImuErrors::none(), ideal_mag, method, o));
+        variants.push((format!("{method} consumer"), e, m, method, o));
+        variants.push((format!("{method} consumer IMU, ideal magnetometer"), e, ideal_mag, method, o));
+        variants.push((format!("{method} ideal IMU, consumer magnetometer"), ImuErrors::none(), m, method, o));
+    }
+    for (label, f) in [
+        ("tau_acc 10 s", &(|o: &mut OrientationOptions| o.vqf.tau_acc = 10.0) as &dyn Fn(&mut OrientationOptions)),
+        ("tau_mag 3 s", &|o: &mut OrientationOptions| o.vqf.tau_mag = 3.0),
+        ("no motion bias estimation", &|o: &mut OrientationOptions| o.vqf.motion_bias_est_enabled = false),
+        ("no disturbance rejection", &|o: &mut OrientationOptions| o.vqf.mag_dist_rejection_enabled = false),
+    ] {
+        let mut o = OrientationOptions::default();
+        f(&mut o);
+        variants.push((format!("vqf-realtime consumer, {label}"), e, m, OrientationMethod::Vqf, o));
+    }
+    for (label, ee, mm, method, o) in &variants {
+        let mut line = format!("  {label}:");
+        for s in seeds.clone() {
+            let r = eval::orientation_errors(&case, ee, mm, *method, o, d, s, 3.0).unwrap();
+            line += &format!(" s{s} {:.1}/{:.1}/{:.1}", r.total_deg, r.heading_deg, r.inclination_deg);
+        }
+        println!("{line}");
+    }
+
+    println!("compass levelled by the true inclination, minus its rest-window mean: RMS (°), % above 1°:");
+    let offsets = MagnetometerErrors { scale: 0.0, cross_axis: 0.0, noise_density: 0.0, bias_walk: 0.0, ..m };
+    let noise = MagnetometerErrors { noise_density: m.noise_density, ..MagnetometerErrors::none() };
+    for (label, mm) in [("consumer magnetometer", m), ("offsets only", offsets), ("noise only", noise)] {
+        let mut line = format!("  {label}:");
+        for s in seeds.clone() {
+            let (_, rec, mag) = eval::simulate_case(&case, &e, Some(&mm), d, s).unwrap();
+            let mag = mag.unwrap();
+            let up = -case.gravity.normalize();
+            let fh = case.earth_field - up * up.dot(&case.earth_field);
+            let h: Vec<f64> = (0..rec.len())
+                .map(|k| {
+                    let mw = rec.truth.orientation[k] * Vector3::from(mag.mag[k]);
+                    let mh = mw - up * up.dot(&mw);
+                    up.dot(&fh.cross(&mh)).atan2(fh.dot(&mh)).to_degrees()
+                })
+                .collect();
+            let rest: Vec<f64> = (0..rec.len()).filter(|&k| rec.time[k] <= eval::REST_S - 0.5).map(|k| h[k]).collect();
+            let h0 = rest.iter().sum::<f64>() / rest.len() as f64;
+            let err: Vec<f64> = h.iter().map(|x| (x - h0).abs()).collect();
+            let above = 100.0 * err.iter().filter(|&&x| x > 1.0).count() as f64 / err.len() as f64;
+            let rms = (err.iter().map(|x| x * x).sum::<f64>() / err.len() as f64).sqrt();
+            line += &format!(" s{s} {rms:.2}° {above:.0}%");
+        }
+        println!("{line}");
+    }
 }

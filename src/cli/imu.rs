@@ -86,11 +86,17 @@ dynid imu ik --model builtin:human --chain pelvis:l_foot --imu foot.csv --rest 0
         gravity: Option<Vec<f64>>,
     },
     /// Print the report's Table 6 on simulated arms (ground truth known): % of samples above 1°, 3°, 5°.
-    #[command(after_help = "Example:\n  dynid imu table6 --duration 20 --seed 7")]
+    #[command(
+        after_help = "Rows: report and default mode for an ideal sensor, a consumer sensor and one with calibrated \
+gyroscope gains (6D: gyroscope and accelerometer); then default mode with a magnetometer (ideal, and calibrated \
+consumer-grade) pulled toward the real-time VQF 9D estimate (mode `default, vqf-realtime 9D`). The same seed gives \
+the 6D and 9D rows the same gyroscope and accelerometer readings.\n\nExample:\n  dynid imu table6 --duration 20 --seed 7"
+    )]
     Table6 {
         /// Length of each simulated trial, s (2 s of rest included).
         #[arg(long, default_value_t = 20.0)]
         duration: f64,
+        /// Seed of the simulated sensors' errors.
         #[arg(long, default_value_t = 7)]
         seed: u64,
     },

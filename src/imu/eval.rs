@@ -1,7 +1,9 @@
 //! The report's Table 6 on simulated data with ground truth: the share of samples whose joint-angle error
 //! exceeds 1°, 3° and 5°, per joint, for the 3-DOF arm (arm stretched down making circles, sensor on the wrist)
 //! and the 6-DOF arm (free movement, sensor on the palm), in report mode and default mode, with an ideal sensor
-//! and with consumer-grade errors ([`ImuErrors::consumer`]).
+//! and with consumer-grade errors ([`ImuErrors::consumer`]); then in default mode with a magnetometer
+//! ([`MagnetometerErrors`], field [`ArmCase::earth_field`]) whose heading the IK takes from the 9D VQF
+//! ([`magnetometer_options`]), and the orientation error of that estimate itself ([`orientation_errors`]).
 //!
 //! The report's own figures were errors against the sensor's built-in angles, not against a ground truth; here
 //! the truth is the simulated trajectory ([`crate::sim::imu::simulate_imu`]).
@@ -222,8 +224,7 @@ pub fn evaluation_options(case: &ArmCase, mode: IkMode) -> IkOptions {
 /// The drift correction of the rows with a magnetometer: the causal 9D VQF's estimate, heading included
 /// ([`DriftCorrection::Estimate`]): the heading is then as the sensor would report it live. (The offline VQF
 /// is no better on this motion: README, Table 6.)
-pub const MAG_CORRECTION: DriftCorrection =
-    DriftCorrection::Estimate { method: OrientationMethod::Vqf, heading: true };
+pub const MAG_CORRECTION: DriftCorrection = DriftCorrection::Estimate { method: OrientationMethod::Vqf, heading: true };
 
 /// The correction gain of the rows with a magnetometer, 1/s (time constant 2 s; [`IkOptions::correction_gain`]):
 /// the 6D rows' default, so that the two differ only by the magnetometer. The model follows the gyroscope above

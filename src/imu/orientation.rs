@@ -86,10 +86,7 @@ impl ImuRecording {
     /// The readings of a simulated IMU and, when given, of its magnetometer
     /// ([`crate::sim::imu::simulate_magnetometer`], µT), without their ground truth. A magnetometer whose length
     /// differs from the IMU's is caught by [`ImuRecording::sample_period`], as for any recording.
-    pub fn from_sim_with_mag(
-        rec: &crate::sim::imu::ImuRecording,
-        mag: Option<&crate::sim::imu::MagRecording>,
-    ) -> Self {
+    pub fn from_sim_with_mag(rec: &crate::sim::imu::ImuRecording, mag: Option<&crate::sim::imu::MagRecording>) -> Self {
         ImuRecording {
             time: rec.time.clone(),
             gyro: rec.gyro.clone(),
