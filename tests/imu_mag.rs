@@ -241,10 +241,8 @@ fn csv_round_trip_with_magnetometer() {
     let expected = orientation::ImuRecording::from_sim_with_mag(&rec, Some(&mag));
     assert_eq!(parsed, expected);
     let read = parsed.mag.as_ref().unwrap();
-    for k in 0..rec.len() {
-        for i in 0..3 {
-            assert_eq!(read[k][i].to_bits(), mag.mag[k][i].to_bits());
-        }
+    for (r, m) in read.iter().zip(&mag.mag) {
+        assert_eq!(r.map(f64::to_bits), m.map(f64::to_bits));
     }
     // Without a magnetometer: the 6D file, unchanged.
     assert_eq!(imu_csv_with_mag(&rec, None).unwrap(), imu_csv(&rec).unwrap());
