@@ -702,10 +702,10 @@ impl MagnetometerErrors {
     ///
     /// | error | value | datasheet class (typical values) |
     /// |---|---|---|
-    /// | noise | 0.2 µT per sample at 60 Hz (density 0.026 µT/√Hz) | RMS noise 0.3 µT (BMM150 regular preset, x/y), 0.32 µT (LIS3MDL ±4 G, ultra-high performance); resolution 0.15 µT/LSB (AK8963 16 bit, AK09916) |
-    /// | offset (hard iron) | 0.5 µT per axis | residual after calibration, 0.5–1 µT in magnitude; raw offsets are tens of µT (BMM150 zero-B offset ±40 µT before compensation, plus the board's and the strap's iron) |
+    /// | noise | 0.2 µT per sample at 60 Hz (density 0.026 µT/√Hz) | RMS noise 0.3–0.6 µT (BMM150, high-accuracy to regular preset), 0.32 µT (LIS3MDL ±4 G, ultra-high-performance mode); resolution 0.15 µT/LSB (AK8963 16 bit, AK09916); lower after on-chip averaging |
+    /// | offset (hard iron) | 0.5 µT per axis | residual after calibration, 0.5–1 µT in magnitude; raw offsets are tens of µT (the chip's zero-field offset plus the board's, battery's and strap's iron) |
     /// | offset walk | 0.01 µT/√s | about 0.08 µT over a minute: the offsets' temperature drift as the sensor warms on the skin |
-    /// | scale | 1 % | residual of the ellipsoid fit; raw sensitivity tolerance ±5–8 % |
+    /// | scale | 1 % | residual of the ellipsoid fit; raw axis sensitivities differ by several % |
     /// | cross-axis | 1 % | residual soft iron and axis non-orthogonality; raw cross-axis sensitivity ±1–2 % |
     ///
     /// Not modelled: disturbances near ferromagnetic objects and currents (the room's own field, furniture,
