@@ -10,6 +10,9 @@
 //! samples); effective GB/s of database read = comparisons/s × 4 B / queries. A summary line per case with both
 //! figures is printed to stderr. Run with `cargo bench --bench criteria`; record the machine with the numbers
 //! (numpy's peer: `benches/numpy_criteria.py`).
+//!
+//! The GPU group (`DYNID_BENCH_GPU=1`, see [`bench_criteria_gpu`]) compares the backends through resident
+//! blocks over database sizes up to `DYNID_BENCH_REPS`; `benches/gpu_device.sh` runs it on a real GPU.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dynid::compute::{Backend, criteria_counts};
@@ -89,6 +92,10 @@ fn summary(name: &str, seconds: f64, n_queries: usize, n_reps: usize) {
 }
 
 fn bench_criteria(c: &mut Criterion) {
+    if env_flag("DYNID_BENCH_ONLY_GPU") {
+        eprintln!("criteria (CPU group): skipped (DYNID_BENCH_ONLY_GPU=1)");
+        return;
+    }
     let backend = Backend::cpu();
     eprintln!("{}", backend.describe());
     let queries = random(BATCH * REP_LEN, 17);
@@ -163,12 +170,47 @@ fn bench_criteria(c: &mut Criterion) {
     group.finish();
 }
 
-/// The GPU twin through resident blocks (`CriteriaBlocks`: the database uploaded once, upload timed apart), at
-/// the report's size and at 100,000 repetitions, beside the CPU in the same run. Runs only with
-/// `DYNID_BENCH_GPU=1` and an adapter: on llvmpipe (CI's software Vulkan) the figures measure the CPU again and
-/// say nothing about a GPU. Every timed call waits for the queue (the counts are read back).
+/// `DYNID_BENCH_REPS`: comma-separated database sizes (repetitions of 6 × 512 samples) of the GPU group; by
+/// default 702 (the report's database), 10,000 and 100,000.
+fn gpu_sizes() -> Vec<usize> {
+    match std::env::var("DYNID_BENCH_REPS") {
+        Ok(list) => list
+            .split(',')
+            .map(|n| n.trim().replace('_', "").parse().unwrap_or_else(|e| panic!("DYNID_BENCH_REPS: {n:?}: {e}")))
+            .collect(),
+        Err(_) => vec![MOTIONS * REPS_PER_MOTION, 10_000, LARGE_REPS],
+    }
+}
+
+fn env_flag(name: &str) -> bool {
+    std::env::var(name).as_deref() == Ok("1")
+}
+
+/// `random(n, seed)` generated on all threads (a 1,000,000-repetition database is 3 G floats).
+fn random_parallel(n: usize, seed: u32) -> Vec<f32> {
+    let part = n.div_ceil(threads()).max(1);
+    let mut out = vec![0f32; n];
+    std::thread::scope(|scope| {
+        for (i, dst) in out.chunks_mut(part).enumerate() {
+            scope.spawn(move || dst.copy_from_slice(&random(dst.len(), seed.wrapping_add(i as u32 * 7919))));
+        }
+    });
+    out
+}
+
+/// The GPU twin through resident blocks (`CriteriaBlocks`: the database uploaded once, upload timed apart),
+/// beside the CPU in the same run, over database sizes from the report's 702 repetitions up (`DYNID_BENCH_REPS`),
+/// for one query and a batch of 64, both for the counts (every count read back) and for the best repetitions
+/// (reduced on the device, `n_queries × 8` u32 read back: the recognition path). Every timed call waits for the
+/// queue (its results are read back inside the timed region).
+///
+/// Runs only with `DYNID_BENCH_GPU=1` and an adapter. On llvmpipe (CI's software Vulkan) the "GPU" figures
+/// measure the CPU again, through Mesa's shader compiler, and say nothing about a GPU. `DYNID_BENCH_SUMMARY_ONLY=1`
+/// skips criterion's sampling and prints only the SUMMARY lines (medians of a few calls; what
+/// `benches/gpu_device.sh` uses); `DYNID_BENCH_CPU=0` leaves the CPU out of this group and `DYNID_BENCH_ONLY_GPU=1`
+/// skips the CPU-only group.
 fn bench_criteria_gpu(c: &mut Criterion) {
-    if std::env::var("DYNID_BENCH_GPU").as_deref() != Ok("1") {
+    if !env_flag("DYNID_BENCH_GPU") {
         eprintln!("criteria_gpu: skipped (set DYNID_BENCH_GPU=1 to run it)");
         return;
     }
@@ -180,36 +222,61 @@ fn bench_criteria_gpu(c: &mut Criterion) {
         }
     };
     eprintln!("{}", gpu.describe());
+    let summary_only = env_flag("DYNID_BENCH_SUMMARY_ONLY");
+    let mut backends = vec![gpu];
+    if std::env::var("DYNID_BENCH_CPU").as_deref() != Ok("0") {
+        backends.insert(0, Backend::cpu());
+    }
     let queries = random(BATCH * REP_LEN, 17);
-    for (name, n_reps) in [("report_702", MOTIONS * REPS_PER_MOTION), ("large_100000", LARGE_REPS)] {
-        let block = random(n_reps * REP_LEN, 5);
-        for backend in [Backend::cpu(), gpu.clone()] {
+    for n_reps in gpu_sizes() {
+        let name = format!("reps_{n_reps}");
+        let started = Instant::now();
+        let block = random_parallel(n_reps * REP_LEN, 5);
+        eprintln!("criteria_gpu: {n_reps} repetitions generated in {:.1} s", started.elapsed().as_secs_f64());
+        for backend in &backends {
             let started = Instant::now();
             let blocks =
-                dynid::compute::CriteriaBlocks::new(&backend, CHANNELS, vec![(&block, n_reps, LEN)]).expect("upload");
+                dynid::compute::CriteriaBlocks::new(backend, CHANNELS, vec![(&block, n_reps, LEN)]).expect("upload");
+            // The first call compiles the pipelines and waits for the upload: outside the timings.
+            blocks.best_repetitions(0, &queries[..REP_LEN], 1, EPS, &[], false).expect("warm-up");
             let upload = started.elapsed().as_secs_f64();
-            let mut group = c.benchmark_group(format!("criteria_{}_{name}", backend.name()));
-            group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
-            for n_queries in [1, BATCH] {
-                let run = || {
-                    black_box(blocks.counts(0, &queries[..n_queries * REP_LEN], n_queries, EPS).expect("counts"));
-                };
-                group.throughput(Throughput::Elements((n_queries * n_reps * REP_LEN) as u64));
-                group.bench_function(format!("queries_{n_queries}"), |b| b.iter(run));
-                summary(
-                    &format!("{} {name}, {n_queries} queries", backend.name()),
-                    median_seconds(3, run),
-                    n_queries,
-                    n_reps,
-                );
-            }
-            group.finish();
             eprintln!(
-                "SUMMARY {} {name}: upload {:.3} s ({} bytes on the device)",
+                "SUMMARY {} {name}: upload {upload:.3} s ({} bytes on the device, first call included)",
                 backend.name(),
-                upload,
                 blocks.device_bytes()
             );
+            let mut group = c.benchmark_group(format!("criteria_{}_{name}", backend.name()));
+            group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
+            // Fewer timed calls where one call takes seconds (large databases on a CPU or llvmpipe).
+            let runs = if n_reps * BATCH * REP_LEN > 4_000_000_000 { 3 } else { 7 };
+            for n_queries in [1, BATCH] {
+                let batch = &queries[..n_queries * REP_LEN];
+                let counts = || {
+                    black_box(blocks.counts(0, batch, n_queries, EPS).expect("counts"));
+                };
+                let best = || {
+                    black_box(blocks.best_repetitions(0, batch, n_queries, EPS, &[], false).expect("best"));
+                };
+                group.throughput(Throughput::Elements((n_queries * n_reps * REP_LEN) as u64));
+                if !summary_only {
+                    group.bench_function(format!("counts_queries_{n_queries}"), |b| b.iter(counts));
+                    group.bench_function(format!("best_queries_{n_queries}"), |b| b.iter(best));
+                }
+                for (op, seconds) in [("counts", median_seconds(runs, counts)), ("best", median_seconds(runs, best))] {
+                    summary(
+                        &format!("{} {name} {op}, {n_queries} queries", backend.name()),
+                        seconds,
+                        n_queries,
+                        n_reps,
+                    );
+                    eprintln!(
+                        "SUMMARY {} {name} {op}, {n_queries} queries: {:.1} queries/s",
+                        backend.name(),
+                        n_queries as f64 / seconds
+                    );
+                }
+            }
+            group.finish();
         }
     }
 }

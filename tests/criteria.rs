@@ -303,3 +303,184 @@ fn resident_blocks_give_the_same_counts_call_after_call_on_both_backends() {
     }
     assert!(dynid::compute::CriteriaBlocks::new(&cpu(), nc, vec![(&data[0][..10], 30, 100)]).is_err());
 }
+
+/// The reduction's definition, written plainly from the naive counts: per query the highest `Σ_c count`, ties
+/// to the lowest index, `exclude` skipped; and every total.
+fn naive_best(
+    counts: &[u32],
+    n_queries: usize,
+    n_reps: usize,
+    nc: usize,
+    excludes: &[Option<usize>],
+) -> (Vec<Option<(usize, u64, Vec<u32>)>>, Vec<u32>) {
+    let mut totals = Vec::new();
+    let mut best = Vec::new();
+    for q in 0..n_queries {
+        let mut b: Option<(usize, u64, Vec<u32>)> = None;
+        for r in 0..n_reps {
+            let c = &counts[(q * n_reps + r) * nc..(q * n_reps + r + 1) * nc];
+            let total: u64 = c.iter().map(|&n| n as u64).sum();
+            totals.push(total as u32);
+            if excludes.get(q).copied().flatten() == Some(r) {
+                continue;
+            }
+            if b.as_ref().is_none_or(|(_, t, _)| total > *t) {
+                b = Some((r, total, c.to_vec()));
+            }
+        }
+        best.push(b);
+    }
+    (best, totals)
+}
+
+fn as_tuples(b: &dynid::compute::BestRepetitions) -> Vec<Option<(usize, u64, Vec<u32>)>> {
+    b.best.iter().map(|b| b.as_ref().map(|b| (b.repetition, b.total, b.counts.clone()))).collect()
+}
+
+/// Backends for the reduction tests: the CPU, the GPU with its own limits, and the GPU with bindings so small
+/// that the block spans many chunks (`chunk_bytes` each).
+fn reduction_backends(test: &str, chunk_bytes: &[u64]) -> Vec<(String, Backend)> {
+    let mut backends = vec![("cpu".to_string(), cpu())];
+    if let Some(gpu) = gpu_backend_or_skip(test) {
+        backends.push(("gpu".to_string(), gpu));
+        for &bytes in chunk_bytes {
+            backends.extend(gpu_with_chunk(test, bytes).map(|b| (format!("gpu, {bytes}-byte chunks"), b)));
+        }
+    }
+    backends
+}
+
+#[test]
+fn best_repetitions_equal_the_naive_reduction_on_both_backends() {
+    let mut rng = Rng::new(10);
+    // Partial query tiles (1, 9, 17 against tiles of 8), partial groups of repetitions (groups of 8), more than
+    // 64 groups (600 reps: the reduction's threads loop), lengths off the staging segment (128).
+    for (n_reps, n_queries, nc, len) in [(1, 1, 1, 1), (13, 9, 2, 63), (600, 3, 3, 130), (70, 17, 6, 257)] {
+        let rep_bytes = (nc * len * 4) as u64;
+        // Chunks of one repetition, of 3, and of 7 (not a multiple of the workgroup's 8).
+        // (At least 64 bytes: the reduction's per-query buffers must fit a binding too.)
+        let backends = reduction_backends(
+            "best_repetitions_equal_the_naive_reduction_on_both_backends",
+            &[rep_bytes.max(64), 3 * rep_bytes, 7 * rep_bytes + 4],
+        );
+        let mut block = random(&mut rng, n_reps * nc * len);
+        let queries = random(&mut rng, n_queries * nc * len);
+        block[0] = f32::NAN;
+        if block.len() > 2 {
+            block[1] = f32::INFINITY;
+            block[2] = f32::NEG_INFINITY;
+        }
+        let counts = naive(&block, n_reps, &queries, n_queries, nc, len, 0.3);
+        // Exclude the winner of every other query, and an out-of-range index for one.
+        let (plain_best, _) = naive_best(&counts, n_queries, n_reps, nc, &[]);
+        let mut excludes: Vec<Option<usize>> =
+            (0..n_queries).map(|q| if q % 2 == 0 { plain_best[q].as_ref().map(|b| b.0) } else { None }).collect();
+        if n_queries > 1 {
+            excludes[1] = Some(n_reps + 5);
+        }
+        for excl in [&[][..], &excludes[..]] {
+            let (expected, expected_totals) = naive_best(&counts, n_queries, n_reps, nc, excl);
+            let twin = dynid::compute::best_repetitions(&counts, n_queries, n_reps, nc, excl, true).unwrap();
+            assert_eq!(as_tuples(&twin), expected);
+            assert_eq!(twin.totals.as_deref(), Some(&expected_totals[..]));
+            for (name, backend) in &backends {
+                let blocks = dynid::compute::CriteriaBlocks::new(backend, nc, vec![(&block, n_reps, len)]).unwrap();
+                for with_totals in [false, true] {
+                    let got = blocks.best_repetitions(0, &queries, n_queries, 0.3, excl, with_totals).unwrap();
+                    let what = format!("{name}: {n_reps}×{n_queries}×{nc}×{len}, excludes {excl:?}, {with_totals}");
+                    assert_eq!(as_tuples(&got), expected, "{what}");
+                    assert_eq!(got.totals.as_deref(), with_totals.then_some(&expected_totals[..]), "{what}");
+                }
+            }
+        }
+        if n_reps == 1 {
+            // The only repetition excluded: no best.
+            let blocks = dynid::compute::CriteriaBlocks::new(&cpu(), nc, vec![(&block, n_reps, len)]).unwrap();
+            assert_eq!(blocks.best_repetitions(0, &queries, 1, 0.3, &[Some(0)], false).unwrap().best, [None]);
+            for (name, backend) in &backends {
+                let blocks = dynid::compute::CriteriaBlocks::new(backend, nc, vec![(&block, n_reps, len)]).unwrap();
+                let got = blocks.best_repetitions(0, &queries, 1, 0.3, &[Some(0)], true).unwrap();
+                assert_eq!(got.best, [None], "{name}");
+                assert_eq!(got.totals.map(|t| t.len()), Some(1), "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn best_repetition_ties_go_to_the_lowest_index_across_groups_and_chunks() {
+    // Two channels of four samples; query 0 is all zeros. A repetition's channel counts are set by how many of its
+    // samples are 0 (counted at ε = 0.5) rather than 1. Total 5 is reached by repetitions 6 (3 + 2), 9 (2 + 3),
+    // 17 (4 + 1) and 40 (1 + 4): the winner must be 6 whatever the chunking (chunks of 1, 2, 5, 8, 16 reps) and
+    // however the workgroups of 8 repetitions split them; with 6 excluded, 9; with the 4-sample total of query 1,
+    // and so on.
+    let (nc, len, n_reps) = (2, 4, 48);
+    let design = |n: usize| -> Vec<f32> { (0..len).map(|s| if s < n { 0.0 } else { 1.0 }).collect() };
+    let mut counts_of = vec![(1usize, 1usize); n_reps];
+    for (r, c) in [(6, (3, 2)), (9, (2, 3)), (17, (4, 1)), (40, (1, 4)), (3, (2, 2)), (47, (0, 4))] {
+        counts_of[r] = c;
+    }
+    let block: Vec<f32> = counts_of.iter().flat_map(|&(a, b)| [design(a), design(b)].concat()).collect();
+    // Query 1 is 1.0 everywhere: a sample counts where the design put a 1, so its totals are 8 minus query 0's:
+    // 6 for every (1, 1) repetition, a tie among most of the block that the lowest index, 0, must win.
+    let queries: Vec<f32> = [vec![0.0f32; nc * len], vec![1.0f32; nc * len]].concat();
+    let rep_bytes = (nc * len * 4) as u64;
+    let backends = reduction_backends(
+        "best_repetition_ties_go_to_the_lowest_index_across_groups_and_chunks",
+        &[rep_bytes, 2 * rep_bytes, 5 * rep_bytes, 8 * rep_bytes, 16 * rep_bytes],
+    );
+    let cases: [(&[Option<usize>], [usize; 2]); 4] =
+        [(&[], [6, 0]), (&[Some(6), Some(0)], [9, 1]), (&[Some(9), None], [6, 0]), (&[Some(6), Some(2)], [9, 0])];
+    for (name, backend) in &backends {
+        let blocks = dynid::compute::CriteriaBlocks::new(backend, nc, vec![(&block, n_reps, len)]).unwrap();
+        for (excludes, expected) in cases {
+            let got = blocks.best_repetitions(0, &queries, 2, 0.5, excludes, true).unwrap();
+            let reps: Vec<usize> = got.best.iter().map(|b| b.as_ref().unwrap().repetition).collect();
+            assert_eq!(reps, expected, "{name}, excludes {excludes:?}");
+            assert_eq!(got.best[0].as_ref().unwrap().total, 5, "{name}");
+            assert_eq!(got.best[1].as_ref().unwrap().total, 6, "{name}");
+            let winner = got.best[0].as_ref().unwrap();
+            assert_eq!(winner.counts, [counts_of[winner.repetition].0 as u32, counts_of[winner.repetition].1 as u32]);
+            let totals = got.totals.unwrap();
+            assert_eq!(totals[6], 5);
+            assert_eq!(totals[n_reps + 47], 4);
+        }
+        // The counts agree with the winners.
+        let counts = blocks.counts(0, &queries, 2, 0.5).unwrap();
+        assert_eq!(&counts[6 * nc..7 * nc], &[3, 2]);
+    }
+}
+
+#[test]
+fn best_repetitions_reject_bad_inputs_with_the_sizes() {
+    let block = vec![0.0f32; 7 * 2 * 3];
+    let blocks = dynid::compute::CriteriaBlocks::new(&cpu(), 2, vec![(&block, 7, 3)]).unwrap();
+    let query = vec![0.0f32; 2 * 3];
+    let e = blocks.best_repetitions(0, &query, 1, 0.1, &[None, None], false).unwrap_err();
+    assert!(matches!(e, Error::Shape { .. }) && message(e).contains("found 2"));
+    assert!(matches!(blocks.best_repetitions(0, &query[1..], 1, 0.1, &[], false), Err(Error::Shape { .. })));
+    assert!(matches!(blocks.best_repetitions(0, &query, 1, 0.0, &[], false), Err(Error::InvalidInput { .. })));
+    let empty = blocks.best_repetitions(0, &[], 0, 0.1, &[], true).unwrap();
+    assert!(empty.best.is_empty() && empty.totals == Some(Vec::new()));
+    let e = dynid::compute::best_repetitions(&[0; 7], 1, 2, 3, &[], false).unwrap_err();
+    assert!(matches!(e, Error::Shape { .. }) && e.to_string().contains("found 7"), "{e:?}");
+    assert!(dynid::compute::best_repetitions(&[], 1, 0, 3, &[], false).is_err());
+    // On the GPU with bindings of 24 bytes (one repetition per chunk), totals of 7 × 4 bytes still come back:
+    // they are gathered chunk by chunk outside any binding.
+    let Some(gpu) = gpu_with_chunk("best_repetitions_reject_bad_inputs_with_the_sizes", 24) else { return };
+    let blocks = dynid::compute::CriteriaBlocks::new(&gpu, 2, vec![(&block, 7, 3)]).unwrap();
+    let best = blocks.best_repetitions(0, &query, 1, 0.1, &[Some(0)], true).unwrap();
+    assert_eq!(best.best[0].as_ref().unwrap().repetition, 1); // every repetition ties at 100 %; 0 is excluded
+    assert_eq!(best.best[0].as_ref().unwrap().total, 6);
+    assert_eq!(best.totals, Some(vec![6; 7]));
+    // One query's reduction buffers larger than a binding: refused with the sizes (best: (2 + 2) × 4 = 16 bytes).
+    let Some(tiny) = gpu_with_chunk("best_repetitions_reject_bad_inputs_with_the_sizes (tiny)", 12) else { return };
+    let small = vec![0.0f32; 2 * 2 * 1];
+    let blocks = dynid::compute::CriteriaBlocks::new(&tiny, 2, vec![(&small, 2, 1)]).unwrap();
+    match blocks.best_repetitions(0, &[0.0, 0.0], 1, 0.1, &[], false) {
+        Err(Error::Gpu { operation, message }) => {
+            assert!(operation.contains("best") && message.contains("16 bytes") && message.contains("12"), "{message}")
+        }
+        other => panic!("expected a GPU limit error, got {other:?}"),
+    }
+}

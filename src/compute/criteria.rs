@@ -6,7 +6,9 @@
 //! is the one with the highest criterion; the recognised motion is the one whose best repetition is highest.
 //!
 //! [`criteria_counts`] is the kernel (exact integer counts); [`motion_criteria`] turns them into percentages and
-//! picks the best repetition.
+//! picks the best repetition. [`CriteriaBlocks`] keeps a database resident on the backend and offers both the
+//! counts and [`CriteriaBlocks::best_repetitions`], the reduction to each query's best repetition, which on the
+//! GPU runs on the device so that only `n_queries × (2 + n_channels)` numbers come back per block.
 
 use super::{Backend, cpu};
 use crate::{Error, Result};
@@ -145,6 +147,77 @@ pub fn motion_criteria(
         })
         .collect();
     Ok(MotionCriteria { per_repetition, best })
+}
+
+/// One query's best repetition of one block, from [`CriteriaBlocks::best_repetitions`] or [`best_repetitions`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BestRepetition {
+    /// Index of the repetition in its block.
+    pub repetition: usize,
+    /// `Σ_c count_c` of that repetition: the unweighted criterion is `100 · total / (n_channels · len)` percent.
+    pub total: u64,
+    /// Its per-channel counts, `n_channels` entries.
+    pub counts: Vec<u32>,
+}
+
+/// The result of [`CriteriaBlocks::best_repetitions`] / [`best_repetitions`] for a batch of queries.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BestRepetitions {
+    /// Per query: its best repetition, or `None` when every repetition was excluded.
+    pub best: Vec<Option<BestRepetition>>,
+    /// When asked for: every repetition's total `Σ_c count_c`, `[query][rep]`, `n_queries × n_reps`.
+    pub totals: Option<Vec<u32>>,
+}
+
+/// Each query's best repetition from per-channel counts (`[query][rep][channel]`, as [`criteria_counts`] returns
+/// them, or any kernel with that layout such as the elastic criterion): the CPU twin of the GPU reduction behind
+/// [`CriteriaBlocks::best_repetitions`], with the same rule.
+///
+/// The best repetition is the one with the highest total count over channels, `Σ_c count_c` — exactly the
+/// highest unweighted criterion, compared in integer arithmetic, so no rounding can reorder two repetitions —
+/// and ties go to the lowest index (as [`motion_criteria`] and the recognition rank them). `excludes` is empty
+/// (nothing excluded) or has one entry per query: a repetition that must not win for that query (leave-one-out);
+/// an index `≥ n_reps` excludes nothing. With `with_totals`, every repetition's total comes back too.
+///
+/// # Errors
+/// [`Error::InvalidInput`] for `n_reps` or `n_channels` of 0; [`Error::Shape`] when `counts.len() != n_queries ×
+/// n_reps × n_channels` or `excludes` has neither 0 nor `n_queries` entries.
+pub fn best_repetitions(
+    counts: &[u32],
+    n_queries: usize,
+    n_reps: usize,
+    n_channels: usize,
+    excludes: &[Option<usize>],
+    with_totals: bool,
+) -> Result<BestRepetitions> {
+    for (name, value) in [("n_reps", n_reps), ("n_channels", n_channels)] {
+        if value == 0 {
+            return Err(Error::invalid(format!("best repetitions: {name}"), "must be at least 1"));
+        }
+    }
+    let expected = n_queries.checked_mul(n_reps).and_then(|n| n.checked_mul(n_channels));
+    if expected != Some(counts.len()) {
+        return Err(Error::shape(
+            "best repetitions: counts length",
+            format!("n_queries × n_reps × n_channels = {n_queries} × {n_reps} × {n_channels}"),
+            counts.len(),
+        ));
+    }
+    check_excludes(excludes, n_queries)?;
+    let mut totals = with_totals.then(|| vec![0u32; n_queries * n_reps]);
+    let best = cpu::criteria::best_repetitions(counts, n_queries, n_reps, n_channels, excludes, totals.as_deref_mut());
+    Ok(BestRepetitions { best, totals })
+}
+
+fn check_excludes(excludes: &[Option<usize>], n_queries: usize) -> Result<()> {
+    if !excludes.is_empty() && excludes.len() != n_queries {
+        return Err(Error::shape(
+            "best repetitions: excludes",
+            format!("0 or n_queries = {n_queries}"),
+            excludes.len(),
+        ));
+    }
+    Ok(())
 }
 
 /// The criteria in percent from per-channel counts laid out `[…][channel]` (as [`criteria_counts`] returns
@@ -330,6 +403,50 @@ impl<'a> CriteriaBlocks<'a> {
                 let mut counts = vec![0u32; n_queries * n_reps * self.n_channels];
                 super::gpu::criteria::counts_resident(ctx, &self.resident[k], queries, shape, eps, &mut counts)?;
                 Ok(counts)
+            }
+            #[cfg(not(feature = "gpu"))]
+            Backend::Gpu(ctx) => {
+                let _ = shape;
+                ctx.unreachable()
+            }
+        }
+    }
+
+    /// Each query's best repetition of block `k` (see [`best_repetitions`] for the rule: highest total count,
+    /// ties to the lowest index, `excludes` skipped), for `queries` laid out as for [`CriteriaBlocks::counts`].
+    ///
+    /// On [`Backend::Gpu`] the counts stay on the device and the reduction runs there (within each chunk of the
+    /// resident block, then across chunks in repetition order, so a motion split over chunks gets the same
+    /// answer); only `n_queries × (2 + n_channels)` u32 are read back, plus `n_queries × n_reps` totals when
+    /// `with_totals`. On [`Backend::Cpu`] the CPU kernel's counts go through [`best_repetitions`]. Equal on both
+    /// backends, bit for bit. Panics when `k >= len()`.
+    ///
+    /// # Errors
+    /// Those of [`CriteriaBlocks::counts`] and [`best_repetitions`]; [`Error::Gpu`] when `with_totals` and one
+    /// query's totals (`4 · n_reps` bytes) exceed a binding, or a GPU operation fails, with the sizes.
+    pub fn best_repetitions(
+        &self,
+        k: usize,
+        queries: &[f32],
+        n_queries: usize,
+        eps: f32,
+        excludes: &[Option<usize>],
+        with_totals: bool,
+    ) -> Result<BestRepetitions> {
+        let (data, n_reps, len) = self.blocks[k];
+        let shape = check_inputs(data, n_reps, queries, n_queries, self.n_channels, len, eps)?;
+        check_excludes(excludes, n_queries)?;
+        if n_queries == 0 {
+            return Ok(BestRepetitions { best: Vec::new(), totals: with_totals.then(Vec::new) });
+        }
+        match &self.backend {
+            Backend::Cpu => {
+                let counts = self.counts(k, queries, n_queries, eps)?;
+                best_repetitions(&counts, n_queries, n_reps, self.n_channels, excludes, with_totals)
+            }
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(ctx) => {
+                super::gpu::criteria::best_resident(ctx, &self.resident[k], queries, shape, eps, excludes, with_totals)
             }
             #[cfg(not(feature = "gpu"))]
             Backend::Gpu(ctx) => {

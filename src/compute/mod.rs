@@ -22,7 +22,10 @@ mod row_reduce;
 mod self_check;
 
 pub(crate) use criteria::check_inputs as check_criteria_inputs;
-pub use criteria::{CriteriaBlocks, MotionCriteria, criteria_counts, criteria_from_counts, motion_criteria};
+pub use criteria::{
+    BestRepetition, BestRepetitions, CriteriaBlocks, MotionCriteria, best_repetitions, criteria_counts,
+    criteria_from_counts, motion_criteria,
+};
 pub use gpu::GpuContext;
 pub use row_reduce::{RowReduction, row_reduce};
 pub use self_check::{SelfCheck, self_check};

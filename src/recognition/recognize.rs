@@ -16,7 +16,10 @@
 //!    ε} / length_i` (the [`compute::criteria_counts`] kernel, on the chosen [`Backend`]);
 //! 3. `c_ij` = the mean of `c_ij,c` over channels (or a weighted mean: the report found Fz dominant);
 //! 4. `m_i = max_j c_ij` (the best repetition of motion `i`); the recognised motion is `argmax_i m_i`. Ties go to
-//!    the lower index, for repetitions and for motions.
+//!    the lower index, for repetitions and for motions. With the plain mean, `c_ij = 100 · Σ_c n_ij,c / (channels
+//!    · length_i)` and the best repetition is the highest integer total `Σ_c n_ij,c`, found by
+//!    [`compute::CriteriaBlocks::best_repetitions`] (on a GPU backend, on the device); weighted means are reduced
+//!    on the host from all counts.
 //!
 //! [`Matching::Elastic`] replaces step 2 by its time-warped version (see [`super::elastic`]).
 //!
@@ -272,48 +275,92 @@ pub fn score_with(
     let mut rankings: Vec<Vec<MotionScore>> = vec![Vec::with_capacity(prepared.motions.len()); nq];
     for (i, &k) in prepared.motions.iter().enumerate() {
         let m = db.motion(k);
-        let counts = match options.matching {
-            Matching::Plain => {
-                if blocks.len() != db.n_motions() {
-                    return Err(Error::shape("recognition: prepared blocks", db.n_motions(), blocks.len()));
-                }
-                blocks.counts(k, &prepared.blocks[i], nq, options.eps)?
+        // The repetition excluded for each query from this motion's block (leave-one-out).
+        let excludes: Vec<Option<usize>> =
+            prepared.excludes.iter().map(|e| e.and_then(|(ek, er)| (ek == k).then_some(er))).collect();
+        let queries = &prepared.blocks[i];
+        if matches!(options.matching, Matching::Plain) && blocks.len() != db.n_motions() {
+            return Err(Error::shape("recognition: prepared blocks", db.n_motions(), blocks.len()));
+        }
+        let elastic = |band_fraction: f64| -> Result<Vec<u32>> {
+            if !(0.0..=1.0).contains(&band_fraction) {
+                return Err(Error::invalid(
+                    "recognition: elastic band",
+                    format!("{band_fraction} must lie in [0, 1] (a fraction of the motion's length)"),
+                ));
             }
-            Matching::Elastic { band_fraction } => {
-                if !(0.0..=1.0).contains(&band_fraction) {
-                    return Err(Error::invalid(
-                        "recognition: elastic band",
-                        format!("{band_fraction} must lie in [0, 1] (a fraction of the motion's length)"),
-                    ));
-                }
-                let band = (band_fraction * m.length as f64).round() as usize;
-                elastic_counts(m.data, m.n_repetitions, &prepared.blocks[i], nq, nch, m.length, options.eps, band)?
+            let band = (band_fraction * m.length as f64).round() as usize;
+            elastic_counts(m.data, m.n_repetitions, queries, nq, nch, m.length, options.eps, band)
+        };
+        // Per query: (best repetition and its criterion, every repetition's criterion), or None when every
+        // repetition is excluded.
+        let scored: Vec<Option<((usize, f64), Vec<f64>)>> = match options.weights.as_deref() {
+            None => {
+                // The unweighted criterion is 100 · Σ_c count_c / (n_channels · len): the best repetition is the
+                // highest total, found by the reduction (on the device with a GPU backend; only the totals and
+                // the winners come back), exactly and with ties to the lowest index on both backends.
+                let reduced = match options.matching {
+                    Matching::Plain => blocks.best_repetitions(k, queries, nq, options.eps, &excludes, true)?,
+                    Matching::Elastic { band_fraction } => {
+                        let counts = elastic(band_fraction)?;
+                        compute::best_repetitions(&counts, nq, m.n_repetitions, nch, &excludes, true)?
+                    }
+                };
+                let totals = reduced.totals.expect("totals were asked for");
+                let percent = |total: f64| 100.0 * total / (nch * m.length) as f64;
+                reduced
+                    .best
+                    .iter()
+                    .enumerate()
+                    .map(|(q, best)| {
+                        best.as_ref().map(|b| {
+                            let mut row: Vec<f64> = totals[q * m.n_repetitions..(q + 1) * m.n_repetitions]
+                                .iter()
+                                .map(|&t| percent(f64::from(t)))
+                                .collect();
+                            if let Some(er) = excludes[q].filter(|&er| er < row.len()) {
+                                row[er] = f64::NAN;
+                            }
+                            ((b.repetition, percent(b.total as f64)), row)
+                        })
+                    })
+                    .collect()
+            }
+            Some(weights) => {
+                // Weighted means need f64 per channel (WGSL has none): every count comes back and the host reduces.
+                let counts = match options.matching {
+                    Matching::Plain => blocks.counts(k, queries, nq, options.eps)?,
+                    Matching::Elastic { band_fraction } => elastic(band_fraction)?,
+                };
+                let per_repetition = compute::criteria_from_counts(&counts, nch, m.length, Some(weights))?;
+                (0..nq)
+                    .map(|q| {
+                        let mut row = per_repetition[q * m.n_repetitions..(q + 1) * m.n_repetitions].to_vec();
+                        if let Some(er) = excludes[q].filter(|&er| er < row.len()) {
+                            row[er] = f64::NAN;
+                        }
+                        // Ties keep the lower index.
+                        let best = row.iter().enumerate().filter(|(_, v)| !v.is_nan()).fold(
+                            None,
+                            |best: Option<(usize, f64)>, (r, &v)| match best {
+                                Some((_, b)) if b >= v => best,
+                                _ => Some((r, v)),
+                            },
+                        );
+                        best.map(|best| (best, row))
+                    })
+                    .collect()
             }
         };
-        let per_repetition = compute::criteria_from_counts(&counts, nch, m.length, options.weights.as_deref())?;
-        for q in 0..nq {
-            let mut row = per_repetition[q * m.n_repetitions..(q + 1) * m.n_repetitions].to_vec();
-            if let Some((ek, er)) = prepared.excludes[q]
-                && ek == k
-                && er < row.len()
-            {
-                row[er] = f64::NAN;
-            }
-            let best = row.iter().enumerate().filter(|(_, v)| !v.is_nan()).fold(
-                None,
-                |best: Option<(usize, f64)>, (r, &v)| match best {
-                    Some((_, b)) if b >= v => best,
-                    _ => Some((r, v)),
-                },
-            );
-            if let Some((best_repetition, criterion)) = best {
+        for (q, scored) in scored.into_iter().enumerate() {
+            if let Some(((best_repetition, criterion), per_repetition)) = scored {
                 rankings[q].push(MotionScore {
                     motion: k,
                     series: m.series.to_string(),
                     name: m.motion.to_string(),
                     best_repetition,
                     criterion,
-                    per_repetition: row,
+                    per_repetition,
                     query_window_s: prepared.windows_s[i][q],
                 });
             }

@@ -1,6 +1,7 @@
-//! CPU twin of the ε-criterion kernel (the future `shaders/criteria.wgsl`): for every query of a batch and every
-//! repetition of one motion, per channel, the number of samples with `|q − r| < ε` (strict), computed in f32 as
-//! `(q - r).abs() < eps`, exactly as the shader will.
+//! CPU twins of `shaders/criteria.wgsl`: [`criteria_counts`] (entry point `main`): for every query of a batch
+//! and every repetition of one motion, per channel, the number of samples with `|q − r| < ε` (strict), computed
+//! in f32 as `(q - r).abs() < eps`, exactly as the shader does; and [`best_repetitions`] (entry point
+//! `best_repetitions`): each query's best repetition from those counts.
 //!
 //! Buffer layout (shared with the shader): `block` is `[rep][channel][sample]`, `queries` is
 //! `[query][channel][sample]`, the counts are `[query][rep][channel]` `u32`.
@@ -30,6 +31,7 @@
 //! arithmetic on every target.
 
 use super::rows_per_block;
+use crate::compute::BestRepetition;
 
 /// Bytes of queries kept hot (in L2) while the repetitions stream past: half of a typical 1 MiB L2.
 pub(crate) const QUERY_TILE_BYTES: usize = 512 * 1024;
@@ -179,6 +181,47 @@ fn count_block(
 #[inline(always)]
 fn count_channel(q: &[f32], r: &[f32], eps: f32) -> u32 {
     q.iter().zip(r).map(|(&q, &r)| u32::from((q - r).abs() < eps)).sum()
+}
+
+/// Each query's best repetition from `counts` (`[query][rep][channel]`, `n_queries × n_reps × n_channels`): the
+/// repetition with the highest total `Σ_c counts[q][r][c]`, ties to the lowest index, skipping `excludes[q]`
+/// (`excludes` is empty or has `n_queries` entries; an index `≥ n_reps` excludes nothing). `None` for a query
+/// whose every repetition is excluded. When `totals` is given it receives every total, `[query][rep]`
+/// (`n_queries × n_reps`). Same rule, in the same integer arithmetic, as the shader's `best_repetitions`.
+pub(crate) fn best_repetitions(
+    counts: &[u32],
+    n_queries: usize,
+    n_reps: usize,
+    n_channels: usize,
+    excludes: &[Option<usize>],
+    mut totals: Option<&mut [u32]>,
+) -> Vec<Option<BestRepetition>> {
+    debug_assert_eq!(counts.len(), n_queries * n_reps * n_channels);
+    debug_assert!(excludes.is_empty() || excludes.len() == n_queries);
+    debug_assert!(totals.as_ref().is_none_or(|t| t.len() == n_queries * n_reps));
+    let mut best = Vec::with_capacity(n_queries);
+    for (q, row) in counts.chunks_exact(n_reps * n_channels).enumerate() {
+        let exclude = excludes.get(q).copied().flatten();
+        let mut winner: Option<(usize, u64)> = None;
+        for (r, rep) in row.chunks_exact(n_channels).enumerate() {
+            let total: u64 = rep.iter().map(|&n| u64::from(n)).sum();
+            if let Some(totals) = totals.as_deref_mut() {
+                // The shader's totals are u32; a repetition's total never exceeds n_channels × len, which the GPU
+                // path bounds by one binding (< 2^30 samples).
+                totals[q * n_reps + r] = u32::try_from(total).unwrap_or(u32::MAX);
+            }
+            // Repetitions in ascending order, strictly greater wins: ties keep the lower index.
+            if exclude != Some(r) && winner.is_none_or(|(_, key)| total > key) {
+                winner = Some((r, total));
+            }
+        }
+        best.push(winner.map(|(repetition, total)| BestRepetition {
+            repetition,
+            total,
+            counts: row[repetition * n_channels..(repetition + 1) * n_channels].to_vec(),
+        }));
+    }
+    best
 }
 
 #[cfg(test)]
