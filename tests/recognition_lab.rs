@@ -1,6 +1,9 @@
 //! Recognition end to end on the synthetic lab: manifest → database → queries (leave-one-out, crossed, other
 //! rates), the elastic variant against the plain one, identification after recognition, the CLI, bad input.
 
+mod common;
+
+use common::gpu::gpu_backend_or_skip;
 use dynid::compute::Backend;
 use dynid::recognition::build::{BuildOptions, build_database, read_entry, read_manifest};
 use dynid::recognition::database::Database;
@@ -455,4 +458,37 @@ fn the_pipeline_recognises_and_identifies_one_new_subject() {
     let o = dynid(&args);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("pipeline_bad.csv"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn the_gpu_backend_recognises_exactly_as_the_cpu() {
+    // Leave-one-out queries (every query excludes its own repetition), plain and weighted means, the GPU with its
+    // own limits and with bindings of one longest repetition (each motion's repetitions span chunks): the same rankings,
+    // criteria and per-repetition values, bit for bit.
+    let Some(gpu) = gpu_backend_or_skip("the_gpu_backend_recognises_exactly_as_the_cpu") else { return };
+    let Backend::Gpu(ctx) = &gpu else { unreachable!() };
+    let db = s1_db();
+    let rep_bytes = db.motions().map(|m| (db.channels().len() * m.length * 4) as u64).max().unwrap();
+    let chunked = Backend::Gpu(std::sync::Arc::new(ctx.as_ref().clone().with_max_chunk_bytes(rep_bytes).unwrap()));
+    let entries = read_manifest(&labs().0.join("manifest.csv"), true).unwrap();
+    let queries: Vec<Query> =
+        labelled_queries(db, &entries, "wrench.csv", true).unwrap().into_iter().map(|q| q.query).collect();
+    let prepared = prepare_queries(db, &queries, None).unwrap();
+    let weights = vec![1.0, 0.5, 2.0, 0.0, 1.0, 1.0];
+    for weights in [None, Some(weights[..db.channels().len()].to_vec())] {
+        let options = RecognizeOptions { eps: 0.05, weights, matching: Matching::Plain };
+        let on_cpu = score(db, &Backend::cpu(), &prepared, &options).unwrap();
+        for backend in [&gpu, &chunked] {
+            let on_gpu = score(db, backend, &prepared, &options).unwrap();
+            assert_eq!(on_gpu.len(), on_cpu.len());
+            for (g, c) in on_gpu.iter().zip(&on_cpu) {
+                assert_eq!(g.ranking.len(), c.ranking.len(), "{}", c.query);
+                for (a, b) in g.ranking.iter().zip(&c.ranking) {
+                    assert_eq!((a.motion, a.best_repetition, a.criterion), (b.motion, b.best_repetition, b.criterion));
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&a.per_repetition), bits(&b.per_repetition), "{} motion {}", c.query, a.motion);
+                }
+            }
+        }
+    }
 }
