@@ -126,7 +126,26 @@ fn main(
                 }
                 workgroupBarrier();
                 if (valid) {
-                    for (var s = lane; s < seg_n; s += LANES) {
+                    // Four independent loads per step keep more bytes in flight per thread (the kernel is bound by
+                    // memory bandwidth); the counts are integer sums, so the order changes nothing.
+                    var s = lane;
+                    for (; s + 3u * LANES < seg_n; s += 4u * LANES) {
+                        let base = row_base + s0 + s;
+                        let r0 = block[base];
+                        let r1 = block[base + LANES];
+                        let r2 = block[base + 2u * LANES];
+                        let r3 = block[base + 3u * LANES];
+                        for (var t = 0u; t < TILE; t++) {
+                            if (t < tile_n) {
+                                let q = t * SEG + s;
+                                counts[t] += select(0u, 1u, abs(staged[q] - r0) < params.eps)
+                                    + select(0u, 1u, abs(staged[q + LANES] - r1) < params.eps)
+                                    + select(0u, 1u, abs(staged[q + 2u * LANES] - r2) < params.eps)
+                                    + select(0u, 1u, abs(staged[q + 3u * LANES] - r3) < params.eps);
+                            }
+                        }
+                    }
+                    for (; s < seg_n; s += LANES) {
                         let r = block[row_base + s0 + s];
                         for (var t = 0u; t < TILE; t++) {
                             if (t < tile_n) {
