@@ -12,6 +12,7 @@
 //   5 totals   : [query][rep] u32: Σ_c counts of this chunk's repetitions (written when FLAG_TOTALS is set)
 //   6 excludes : [query] u32: a global repetition index that must not win, or NONE
 //   7 best     : [query][2 + n_channels] u32: running best over the chunks so far (total, index, counts…)
+//   8 slices   : [query][slice][2] u32: the partials reduced per slice of SLICE workgroups (`reduce_partials`)
 //
 // Exactness. WGSL's f32 subtraction is correctly rounded, abs and < are exact, and nothing is fused or
 // reordered, so each comparison is the same IEEE-754 operation as on the CPU; counts and totals are integer sums
@@ -26,7 +27,10 @@
 // once per group. Within a repetition, LANES adjacent threads read adjacent samples (coalesced 32-byte sectors);
 // their counts are summed in workgroup memory once per channel.
 //
-// `best_repetitions` — one workgroup per query: reduces the chunk's partials to the chunk's best repetition and
+// `reduce_partials` — one workgroup per (query, slice of SLICE partials), grid-stride: a large chunk's partials
+// (1,000,000 repetitions are 125,000 of them per query) are reduced in parallel, not by one workgroup per query.
+//
+// `best_repetitions` — one workgroup per query: reduces the chunk's slices to the chunk's best repetition and
 // merges it into the running best of the earlier chunks (strictly greater wins: earlier chunks hold lower
 // indices, so ties keep them), copying the winner's per-channel counts from `out`.
 
@@ -37,6 +41,7 @@ const REPS: u32 = 8u; // repetitions per workgroup: WORKGROUP_SIZE / LANES
 const TILE: u32 = 8u; // queries per workgroup
 const SEG: u32 = 128u; // samples of one channel staged per query
 const NONE: u32 = 0xffffffffu;
+const SLICE: u32 = 1024u; // partials per workgroup of `reduce_partials`: 16 per thread
 
 const FLAG_PARTIALS: u32 = 1u; // `main` writes partials (the reduction runs after it)
 const FLAG_TOTALS: u32 = 2u; // `main` writes totals
@@ -56,7 +61,8 @@ struct Params {
     n_groups: u32,
     // Global index of the chunk's first repetition.
     rep_start: u32,
-    _pad2: u32,
+    // ceil(n_groups / SLICE): the slices' second dimension.
+    n_slices: u32,
     eps: f32,
     flags: u32,
     _pad0: u32,
@@ -71,6 +77,7 @@ struct Params {
 @group(0) @binding(5) var<storage, read_write> totals: array<u32>;
 @group(0) @binding(6) var<storage, read> excludes: array<u32>;
 @group(0) @binding(7) var<storage, read_write> best: array<u32>;
+@group(0) @binding(8) var<storage, read_write> slices: array<u32>;
 
 var<workgroup> staged: array<f32, 1024>; // TILE × SEG: the tile's queries, one channel, SEG samples
 var<workgroup> lane_sums: array<u32, 512>; // TILE × WORKGROUP_SIZE
@@ -221,6 +228,46 @@ fn main(
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
+fn reduce_partials(
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    let items = params.n_queries * params.n_slices;
+    for (var item = wid.x; item < items; item += groups.x) {
+        let q = item / params.n_slices;
+        let slice = item % params.n_slices;
+        let end = min(params.n_groups, (slice + 1u) * SLICE);
+        var key = 0u;
+        var idx = NONE;
+        for (var g = slice * SLICE + lid; g < end; g += WORKGROUP_SIZE) {
+            let p = (q * params.n_groups + g) * 2u;
+            if (beats(partials[p], partials[p + 1u], key, idx)) {
+                key = partials[p];
+                idx = partials[p + 1u];
+            }
+        }
+        group_key[lid] = key;
+        group_idx[lid] = idx;
+        workgroupBarrier();
+        for (var stride = WORKGROUP_SIZE / 2u; stride > 0u; stride >>= 1u) {
+            if (lid < stride && beats(group_key[lid + stride], group_idx[lid + stride], group_key[lid], group_idx[lid])) {
+                group_key[lid] = group_key[lid + stride];
+                group_idx[lid] = group_idx[lid + stride];
+            }
+            workgroupBarrier();
+        }
+        if (lid == 0u) {
+            let o = (q * params.n_slices + slice) * 2u;
+            slices[o] = group_key[0];
+            slices[o + 1u] = group_idx[0];
+        }
+        // The next item overwrites the candidates.
+        workgroupBarrier();
+    }
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn best_repetitions(
     @builtin(local_invocation_index) lid: u32,
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -231,11 +278,11 @@ fn best_repetitions(
     for (var q = wid.x; q < params.n_queries; q += groups.x) {
         var key = 0u;
         var idx = NONE;
-        for (var g = lid; g < params.n_groups; g += WORKGROUP_SIZE) {
-            let p = (q * params.n_groups + g) * 2u;
-            if (beats(partials[p], partials[p + 1u], key, idx)) {
-                key = partials[p];
-                idx = partials[p + 1u];
+        for (var g = lid; g < params.n_slices; g += WORKGROUP_SIZE) {
+            let p = (q * params.n_slices + g) * 2u;
+            if (beats(slices[p], slices[p + 1u], key, idx)) {
+                key = slices[p];
+                idx = slices[p + 1u];
             }
         }
         group_key[lid] = key;

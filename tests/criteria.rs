@@ -484,3 +484,33 @@ fn best_repetitions_reject_bad_inputs_with_the_sizes() {
         other => panic!("expected a GPU limit error, got {other:?}"),
     }
 }
+
+#[test]
+fn best_repetitions_of_a_large_block_reduce_over_many_slices() {
+    // 20,000 repetitions are 2,500 workgroups of 8, over the reduction's slices of 1,024 (three slices in one
+    // chunk; with 12,000-repetition chunks, two chunks of two slices each). The query's planted copies at 9,000,
+    // 17,000 and 19,999 tie at 100 %: 9,000 must win; excluded, 17,000 (another chunk and slice).
+    let (n_reps, nc, len) = (20_000, 1, 5);
+    let mut rng = Rng::new(11);
+    let mut block = random(&mut rng, n_reps * nc * len);
+    let queries = random(&mut rng, 3 * nc * len);
+    for r in [9_000, 17_000, 19_999] {
+        block[r * len..(r + 1) * len].copy_from_slice(&queries[..len]);
+    }
+    let counts = naive(&block, n_reps, &queries, 3, nc, len, 0.05);
+    let excludes = [Some(9_000), None, Some(3)];
+    let (expected, totals) = naive_best(&counts, 3, n_reps, nc, &excludes);
+    assert_eq!(expected[0].as_ref().unwrap().0, 17_000);
+    let (plain, _) = naive_best(&counts, 3, n_reps, nc, &[]);
+    assert_eq!(plain[0].as_ref().unwrap().0, 9_000);
+    let backends =
+        reduction_backends("best_repetitions_of_a_large_block_reduce_over_many_slices", &[12_000 * (len * 4) as u64]);
+    for (name, backend) in &backends {
+        let blocks = dynid::compute::CriteriaBlocks::new(backend, nc, vec![(&block, n_reps, len)]).unwrap();
+        let got = blocks.best_repetitions(0, &queries, 3, 0.05, &excludes, true).unwrap();
+        assert_eq!(as_tuples(&got), expected, "{name}");
+        assert_eq!(got.totals.as_deref(), Some(&totals[..]), "{name}");
+        let got = blocks.best_repetitions(0, &queries, 3, 0.05, &[], false).unwrap();
+        assert_eq!(as_tuples(&got), plain, "{name}");
+    }
+}

@@ -1,6 +1,6 @@
 //! Host side of `shaders/criteria.wgsl` (CPU twins: `src/compute/cpu/criteria.rs`): the counts (entry point
 //! `main`) and the on-device reduction to each query's best repetition (`main` writing per-workgroup partials,
-//! then `best_repetitions`).
+//! `reduce_partials` reducing them per slice, then `best_repetitions`).
 //!
 //! A database block is uploaded once ([`upload_block`]) in chunks of whole repetitions, each within one storage
 //! binding ([`super::GpuContext::max_chunk_bytes`]), and stays resident. Queries go in batches whose buffers fit
@@ -25,6 +25,8 @@ const REPS: usize = 8;
 const WORKGROUP_SIZE: u32 = 64;
 /// "No repetition" in the shader's index fields (`NONE`).
 const NONE: u32 = u32::MAX;
+/// Partials per workgroup of `reduce_partials` (`SLICE` in the shader).
+const SLICE: usize = 1024;
 
 const FLAG_PARTIALS: u32 = 1;
 const FLAG_TOTALS: u32 = 2;
@@ -37,6 +39,15 @@ const CRITERIA: KernelSource = KernelSource {
     workgroup_size: WORKGROUP_SIZE,
     // staged: 1024 f32; lane_sums: 512 u32; group_key, group_idx: 64 u32 each.
     workgroup_storage_bytes: (1024 + 512 + 64 + 64) * 4,
+};
+
+const CRITERIA_REDUCE: KernelSource = KernelSource {
+    name: "criteria.reduce_partials",
+    wgsl: include_str!("../../../shaders/criteria.wgsl"),
+    entry_point: "reduce_partials",
+    workgroup_size: WORKGROUP_SIZE,
+    // group_key, group_idx: 64 u32 each.
+    workgroup_storage_bytes: (64 + 64) * 4,
 };
 
 const CRITERIA_BEST: KernelSource = KernelSource {
@@ -59,7 +70,7 @@ struct Params {
     n_tiles: u32,
     n_groups: u32,
     rep_start: u32,
-    _pad2: u32,
+    n_slices: u32,
     eps: f32,
     flags: u32,
     _pad0: u32,
@@ -160,12 +171,13 @@ struct Buffers {
     totals: wgpu::Buffer,
     excludes: wgpu::Buffer,
     best: wgpu::Buffer,
+    slices: wgpu::Buffer,
     params: wgpu::Buffer,
 }
 
 impl Buffers {
-    /// Sizes in bytes: `[queries, out, partials, totals, excludes, best]`.
-    fn new(ctx: &GpuContext, sizes: [u64; 6]) -> Result<Self> {
+    /// Sizes in bytes: `[queries, out, partials, totals, excludes, best, slices]`.
+    fn new(ctx: &GpuContext, sizes: [u64; 7]) -> Result<Self> {
         let storage = BufferUsages::STORAGE | BufferUsages::COPY_DST | BufferUsages::COPY_SRC;
         Ok(Buffers {
             queries: ctx.buffer("criteria.queries", sizes[0], BufferUsages::STORAGE | BufferUsages::COPY_DST)?,
@@ -174,6 +186,7 @@ impl Buffers {
             totals: ctx.buffer("criteria.totals", sizes[3], storage)?,
             excludes: ctx.buffer("criteria.excludes", sizes[4], BufferUsages::STORAGE | BufferUsages::COPY_DST)?,
             best: ctx.buffer("criteria.best", sizes[5], storage)?,
+            slices: ctx.buffer("criteria.slices", sizes[6], storage)?,
             params: ctx.buffer(
                 "criteria.params",
                 size_of::<Params>() as u64,
@@ -196,10 +209,23 @@ impl Buffers {
             .collect()
     }
 
-    /// The bind group of `best_repetitions` (bindings 2, 3, 4, 7: the entry point uses only those).
-    fn best_group(&self, ctx: &GpuContext, kernel: &Kernel) -> wgpu::BindGroup {
-        let entries = [(2, &self.out), (3, &self.params), (4, &self.partials), (7, &self.best)]
-            .map(|(binding, buffer)| wgpu::BindGroupEntry { binding, resource: buffer.as_entire_binding() });
+    /// The bind group of `reduce_partials` (bindings 3, 4, 8) or `best_repetitions` (2, 3, 7, 8): each entry
+    /// point's layout holds only the bindings it uses.
+    fn group(&self, ctx: &GpuContext, kernel: &Kernel, bindings: &[u32]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = bindings
+            .iter()
+            .map(|&binding| {
+                let buffer = match binding {
+                    2 => &self.out,
+                    3 => &self.params,
+                    4 => &self.partials,
+                    7 => &self.best,
+                    8 => &self.slices,
+                    _ => unreachable!("criteria.wgsl has no binding {binding} for the reduction"),
+                };
+                wgpu::BindGroupEntry { binding, resource: buffer.as_entire_binding() }
+            })
+            .collect();
         ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(kernel.name),
             layout: &kernel.layout,
@@ -218,7 +244,7 @@ fn params(shape: Shape, chunk: &Range<usize>, nq: usize, eps: f32, flags: u32) -
         n_tiles: nq.div_ceil(TILE) as u32,
         n_groups: chunk.len().div_ceil(REPS) as u32,
         rep_start: chunk.start as u32,
-        _pad2: 0,
+        n_slices: chunk.len().div_ceil(REPS).div_ceil(SLICE) as u32,
         eps,
         flags,
         _pad0: 0,
@@ -258,7 +284,7 @@ pub(crate) fn counts_resident(
     let (kernel, buffers, staging) = ctx.scoped(&setup, || {
         let kernel = ctx.kernel(&CRITERIA)?;
         let out_size = batch as u64 * out_bytes_per_query;
-        let buffers = Buffers::new(ctx, [batch as u64 * query_bytes, out_size, 4, 4, 4, 4])?;
+        let buffers = Buffers::new(ctx, [batch as u64 * query_bytes, out_size, 4, 4, 4, 4, 4])?;
         let staging = ctx.buffer("criteria.staging", out_size, BufferUsages::MAP_READ | BufferUsages::COPY_DST)?;
         Ok((kernel, buffers, staging))
     })?;
@@ -303,8 +329,9 @@ pub(crate) fn counts_resident(
 
 /// GPU version of [`crate::compute::cpu::criteria::best_repetitions`] applied to the counts of `queries` against
 /// a resident block (shapes and `excludes` checked by the caller), without reading the counts back: per batch of
-/// queries, every chunk runs `main` (counts and per-workgroup partials) and `best_repetitions` (merge into the
-/// running best), then the best — and the totals when `with_totals` — are read back once.
+/// queries, every chunk runs `main` (counts and per-workgroup partials), `reduce_partials` (per slice of 1,024
+/// partials) and `best_repetitions` (merge into the running best) in one submission; then the best — and the
+/// totals when `with_totals` — are read back once.
 pub(crate) fn best_resident(
     ctx: &GpuContext,
     resident: &ResidentBlock,
@@ -323,6 +350,7 @@ pub(crate) fn best_resident(
         ("queries", rep_len as u64 * 4),
         ("counts", (max_chunk_reps * n_channels) as u64 * 4),
         ("partials", max_chunk_reps.div_ceil(REPS) as u64 * 8),
+        ("slices", max_chunk_reps.div_ceil(REPS).div_ceil(SLICE) as u64 * 8),
         ("best", best_len as u64 * 4),
     ];
     if with_totals {
@@ -350,12 +378,19 @@ pub(crate) fn best_resident(
          repetitions in batches of {batch}{}",
         if with_totals { ", with totals" } else { "" }
     );
-    let (kernel, best_kernel, buffers, staging_best, staging_totals) = ctx.scoped(&setup, || {
-        let kernel = ctx.kernel(&CRITERIA)?;
-        let best_kernel = ctx.kernel(&CRITERIA_BEST)?;
+    let (kernels, buffers, staging_best, staging_totals) = ctx.scoped(&setup, || {
+        let kernels = [ctx.kernel(&CRITERIA)?, ctx.kernel(&CRITERIA_REDUCE)?, ctx.kernel(&CRITERIA_BEST)?];
         let buffers = Buffers::new(
             ctx,
-            [size("queries"), size("counts"), size("partials"), size("totals"), batch as u64 * 4, size("best")],
+            [
+                size("queries"),
+                size("counts"),
+                size("partials"),
+                size("totals"),
+                batch as u64 * 4,
+                size("best"),
+                size("slices"),
+            ],
         )?;
         let read = BufferUsages::MAP_READ | BufferUsages::COPY_DST;
         let staging_best = ctx.buffer("criteria.staging_best", size("best"), read)?;
@@ -364,10 +399,12 @@ pub(crate) fn best_resident(
             if with_totals { batch as u64 * totals_bytes_per_query } else { 4 },
             read,
         )?;
-        Ok((kernel, best_kernel, buffers, staging_best, staging_totals))
+        Ok((kernels, buffers, staging_best, staging_totals))
     })?;
-    let main_groups = buffers.main_groups(ctx, &kernel, resident);
-    let best_group = buffers.best_group(ctx, &best_kernel);
+    let [kernel, reduce_kernel, best_kernel] = &kernels;
+    let main_groups = buffers.main_groups(ctx, kernel, resident);
+    let reduce_group = buffers.group(ctx, reduce_kernel, &[3, 4, 8]);
+    let best_group = buffers.group(ctx, best_kernel, &[2, 3, 7, 8]);
 
     let mut best = Vec::with_capacity(n_queries);
     let mut totals = with_totals.then(|| vec![0u32; n_queries * n_reps]);
@@ -403,8 +440,10 @@ pub(crate) fn best_resident(
                 let mut encoder =
                     ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("criteria.best") });
                 let items = (p.n_groups as usize).saturating_mul(p.n_tiles as usize);
-                pass(&mut encoder, &kernel, main_group, ctx.workgroups(items));
-                pass(&mut encoder, &best_kernel, &best_group, ctx.workgroups(nq));
+                pass(&mut encoder, kernel, main_group, ctx.workgroups(items));
+                let slices = nq.saturating_mul(p.n_slices as usize);
+                pass(&mut encoder, reduce_kernel, &reduce_group, ctx.workgroups(slices));
+                pass(&mut encoder, best_kernel, &best_group, ctx.workgroups(nq));
                 if with_totals {
                     // This chunk's totals, [query][rep of chunk], before the next chunk overwrites them.
                     let (offset, bytes) = ((nq * range.start) as u64 * 4, (nq * range.len()) as u64 * 4);
