@@ -67,8 +67,13 @@ fn parallel_sum(data: &[f32]) -> f32 {
     })
 }
 
-/// Median seconds of `runs` calls of `f`, for the summary line.
+/// Median seconds of `runs` calls of `f`, for the summary line; 3 calls only when the first takes over half a
+/// second (large databases on a CPU or llvmpipe).
 fn median_seconds(runs: usize, mut f: impl FnMut()) -> f64 {
+    let start = Instant::now();
+    f();
+    let first = start.elapsed().as_secs_f64();
+    let runs = if first > 0.5 { runs.min(3) } else { runs };
     let mut times: Vec<f64> = (0..runs)
         .map(|_| {
             let start = Instant::now();
@@ -207,8 +212,8 @@ fn random_parallel(n: usize, seed: u32) -> Vec<f32> {
 /// Runs only with `DYNID_BENCH_GPU=1` and an adapter. On llvmpipe (CI's software Vulkan) the "GPU" figures
 /// measure the CPU again, through Mesa's shader compiler, and say nothing about a GPU. `DYNID_BENCH_SUMMARY_ONLY=1`
 /// skips criterion's sampling and prints only the SUMMARY lines (medians of a few calls; what
-/// `benches/gpu_device.sh` uses); `DYNID_BENCH_CPU=0` leaves the CPU out of this group and `DYNID_BENCH_ONLY_GPU=1`
-/// skips the CPU-only group.
+/// `benches/gpu_device.sh` uses); `DYNID_BENCH_BACKENDS` (default `cpu,gpu`) picks the backends of this group and
+/// `DYNID_BENCH_ONLY_GPU=1` skips the CPU-only group.
 fn bench_criteria_gpu(c: &mut Criterion) {
     if !env_flag("DYNID_BENCH_GPU") {
         eprintln!("criteria_gpu: skipped (set DYNID_BENCH_GPU=1 to run it)");
@@ -223,10 +228,15 @@ fn bench_criteria_gpu(c: &mut Criterion) {
     };
     eprintln!("{}", gpu.describe());
     let summary_only = env_flag("DYNID_BENCH_SUMMARY_ONLY");
-    let mut backends = vec![gpu];
-    if std::env::var("DYNID_BENCH_CPU").as_deref() != Ok("0") {
-        backends.insert(0, Backend::cpu());
-    }
+    let names = std::env::var("DYNID_BENCH_BACKENDS").unwrap_or_else(|_| "cpu,gpu".to_string());
+    let backends: Vec<Backend> = names
+        .split(',')
+        .map(|name| match name.trim() {
+            "cpu" => Backend::cpu(),
+            "gpu" => gpu.clone(),
+            other => panic!("DYNID_BENCH_BACKENDS: unknown backend {other:?} (cpu, gpu)"),
+        })
+        .collect();
     let queries = random(BATCH * REP_LEN, 17);
     for n_reps in gpu_sizes() {
         let name = format!("reps_{n_reps}");
@@ -247,8 +257,7 @@ fn bench_criteria_gpu(c: &mut Criterion) {
             );
             let mut group = c.benchmark_group(format!("criteria_{}_{name}", backend.name()));
             group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
-            // Fewer timed calls where one call takes seconds (large databases on a CPU or llvmpipe).
-            let runs = if n_reps * BATCH * REP_LEN > 4_000_000_000 { 3 } else { 7 };
+            let runs = 7;
             for n_queries in [1, BATCH] {
                 let batch = &queries[..n_queries * REP_LEN];
                 let counts = || {

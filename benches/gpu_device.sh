@@ -18,8 +18,8 @@
 # exits with status 2.
 #
 # Environment: DYNID_BENCH_REPS (database sizes, default 702,100000,1000000: 1,000,000 repetitions of 6 × 512
-# f32 are 12.3 GB on the device, 12.3 GB on the host), DYNID_BENCH_CPU=1 to time the CPU beside it (slow at
-# 1,000,000 repetitions), BUDGET_S (default 280: the run is stopped after this many seconds).
+# f32 are 12.3 GB on the device, 12.3 GB on the host), DYNID_BENCH_BACKENDS=cpu,gpu to time the CPU beside it
+# (slow at 1,000,000 repetitions), BUDGET_S (default 280: the run is stopped after this many seconds).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
@@ -88,7 +88,7 @@ echo "== criteria (GPU group; summary lines: median of 3-7 timed calls, each wai
 budget=${BUDGET_S:-280}
 left=$((budget - ($(date +%s) - start)))
 log=$(mktemp)
-DYNID_BENCH_GPU=1 DYNID_BENCH_ONLY_GPU=1 DYNID_BENCH_SUMMARY_ONLY=1 DYNID_BENCH_CPU=${DYNID_BENCH_CPU:-0} \
+DYNID_BENCH_GPU=1 DYNID_BENCH_ONLY_GPU=1 DYNID_BENCH_SUMMARY_ONLY=1 DYNID_BENCH_BACKENDS=${DYNID_BENCH_BACKENDS:-gpu} \
     DYNID_BENCH_REPS=${DYNID_BENCH_REPS:-702,100000,1000000} \
     timeout "$left" "$bin" --bench 2>&1 | grep --line-buffered -E "SUMMARY|gpu:|criteria_gpu|rror|panick" | tee "$log"
 status=${PIPESTATUS[0]}

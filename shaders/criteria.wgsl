@@ -39,7 +39,7 @@ const WORKGROUP_SIZE: u32 = 64u;
 const LANES: u32 = 8u; // threads per repetition
 const REPS: u32 = 8u; // repetitions per workgroup: WORKGROUP_SIZE / LANES
 const TILE: u32 = 8u; // queries per workgroup
-const SEG: u32 = 128u; // samples of one channel staged per query
+const SEG: u32 = 256u; // samples of one channel staged per query
 const NONE: u32 = 0xffffffffu;
 const SLICE: u32 = 1024u; // partials per workgroup of `reduce_partials`: 16 per thread
 
@@ -79,7 +79,7 @@ struct Params {
 @group(0) @binding(7) var<storage, read_write> best: array<u32>;
 @group(0) @binding(8) var<storage, read_write> slices: array<u32>;
 
-var<workgroup> staged: array<f32, 1024>; // TILE × SEG: the tile's queries, one channel, SEG samples
+var<workgroup> staged: array<f32, 2048>; // TILE × SEG: the tile's queries, one channel, SEG samples
 var<workgroup> lane_sums: array<u32, 512>; // TILE × WORKGROUP_SIZE
 var<workgroup> group_key: array<u32, 64>; // TILE × REPS (main) or WORKGROUP_SIZE (best_repetitions)
 var<workgroup> group_idx: array<u32, 64>;
@@ -124,10 +124,10 @@ fn main(
             let row_base = (rep * params.n_channels + c) * params.len;
             for (var s0 = 0u; s0 < params.len; s0 += SEG) {
                 let seg_n = min(SEG, params.len - s0);
-                for (var i = lid; i < TILE * SEG; i += WORKGROUP_SIZE) {
+                for (var i = lid; i < tile_n * SEG; i += WORKGROUP_SIZE) {
                     let t = i / SEG;
                     let s = i % SEG;
-                    if (t < tile_n && s < seg_n) {
+                    if (s < seg_n) {
                         staged[i] = queries[((q0 + t) * params.n_channels + c) * params.len + s0 + s];
                     }
                 }
@@ -164,23 +164,19 @@ fn main(
                 // The next segment overwrites the staged queries: wait until every thread has used them.
                 workgroupBarrier();
             }
-            // Sum the LANES partial counts of each repetition.
+            // Sum the LANES partial counts of each repetition (serially by its lane 0: one barrier instead of a
+            // tree's three; barriers are what a software adapter such as llvmpipe pays most for).
             for (var t = 0u; t < TILE; t++) {
                 lane_sums[t * WORKGROUP_SIZE + lid] = counts[t];
             }
             workgroupBarrier();
-            for (var stride = LANES / 2u; stride > 0u; stride >>= 1u) {
-                if (lane < stride) {
-                    for (var t = 0u; t < TILE; t++) {
-                        lane_sums[t * WORKGROUP_SIZE + lid] += lane_sums[t * WORKGROUP_SIZE + lid + stride];
-                    }
-                }
-                workgroupBarrier();
-            }
             if (lane == 0u && valid) {
                 for (var t = 0u; t < TILE; t++) {
                     if (t < tile_n) {
-                        let n = lane_sums[t * WORKGROUP_SIZE + lid];
+                        var n = 0u;
+                        for (var l = 0u; l < LANES; l++) {
+                            n += lane_sums[t * WORKGROUP_SIZE + lid + l];
+                        }
                         out[(q0 + t) * n_rows + rep * params.n_channels + c] = n;
                         total[t] += n;
                     }

@@ -37,8 +37,8 @@ const CRITERIA: KernelSource = KernelSource {
     wgsl: include_str!("../../../shaders/criteria.wgsl"),
     entry_point: "main",
     workgroup_size: WORKGROUP_SIZE,
-    // staged: 1024 f32; lane_sums: 512 u32; group_key, group_idx: 64 u32 each.
-    workgroup_storage_bytes: (1024 + 512 + 64 + 64) * 4,
+    // staged: 2048 f32; lane_sums: 512 u32; group_key, group_idx: 64 u32 each.
+    workgroup_storage_bytes: (2048 + 512 + 64 + 64) * 4,
 };
 
 const CRITERIA_REDUCE: KernelSource = KernelSource {
