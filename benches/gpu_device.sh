@@ -45,7 +45,8 @@ nproc
 
 # The Vulkan loader: wgpu opens libvulkan.so.1 at run time. Images without it can bring it as .deb files in .gl/
 # (see the device notes); the NVIDIA driver's ICD file is named if it sits where these machines keep it.
-if ! ldconfig -p 2>/dev/null | grep -q libvulkan.so.1; then
+# (grep without -q reads all of ldconfig's output: with pipefail an early exit would fail the pipeline.)
+if ! ldconfig -p 2>/dev/null | grep libvulkan.so.1 >/dev/null; then
     if compgen -G ".gl/*.deb" >/dev/null; then
         for f in .gl/*.deb; do dpkg -x "$f" /; done
         ldconfig
@@ -105,7 +106,7 @@ esac
 if [[ $peak -gt 0 ]]; then
     echo "== against ${peak} GB/s (${name})"
     sed -n 's/^SUMMARY \(gpu [^:]*\): .*, \([0-9.]*\) GB\/s of database read$/\1 \2/p' "$log" |
-        awk -v peak="$peak" '{ gbs = $NF; $NF = ""; printf "%s: %.0f GB/s = %.1f %% of %d GB/s\n", $0, gbs, 100 * gbs / peak, peak }'
+        awk -v peak="$peak" '{ gbs = $NF; sub(/ [^ ]*$/, ""); printf "%s: %.0f GB/s = %.1f %% of %d GB/s\n", $0, gbs, 100 * gbs / peak, peak }'
 fi
 echo "== done in $(($(date +%s) - start)) s"
 exit "$status"
