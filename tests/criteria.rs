@@ -304,6 +304,9 @@ fn resident_blocks_give_the_same_counts_call_after_call_on_both_backends() {
     assert!(dynid::compute::CriteriaBlocks::new(&cpu(), nc, vec![(&data[0][..10], 30, 100)]).is_err());
 }
 
+/// Per query: (best repetition, its total, its counts), or `None`.
+type Winners = Vec<Option<(usize, u64, Vec<u32>)>>;
+
 /// The reduction's definition, written plainly from the naive counts: per query the highest `Σ_c count`, ties
 /// to the lowest index, `exclude` skipped; and every total.
 fn naive_best(
@@ -312,7 +315,7 @@ fn naive_best(
     n_reps: usize,
     nc: usize,
     excludes: &[Option<usize>],
-) -> (Vec<Option<(usize, u64, Vec<u32>)>>, Vec<u32>) {
+) -> (Winners, Vec<u32>) {
     let mut totals = Vec::new();
     let mut best = Vec::new();
     for q in 0..n_queries {
@@ -333,7 +336,7 @@ fn naive_best(
     (best, totals)
 }
 
-fn as_tuples(b: &dynid::compute::BestRepetitions) -> Vec<Option<(usize, u64, Vec<u32>)>> {
+fn as_tuples(b: &dynid::compute::BestRepetitions) -> Winners {
     b.best.iter().map(|b| b.as_ref().map(|b| (b.repetition, b.total, b.counts.clone()))).collect()
 }
 
@@ -475,7 +478,7 @@ fn best_repetitions_reject_bad_inputs_with_the_sizes() {
     assert_eq!(best.totals, Some(vec![6; 7]));
     // One query's reduction buffers larger than a binding: refused with the sizes (best: (2 + 2) × 4 = 16 bytes).
     let Some(tiny) = gpu_with_chunk("best_repetitions_reject_bad_inputs_with_the_sizes (tiny)", 12) else { return };
-    let small = vec![0.0f32; 2 * 2 * 1];
+    let small = vec![0.0f32; 2 * 2]; // 2 repetitions × 2 channels × 1 sample
     let blocks = dynid::compute::CriteriaBlocks::new(&tiny, 2, vec![(&small, 2, 1)]).unwrap();
     match blocks.best_repetitions(0, &[0.0, 0.0], 1, 0.1, &[], false) {
         Err(Error::Gpu { operation, message }) => {

@@ -474,7 +474,7 @@ fn the_gpu_backend_recognises_exactly_as_the_cpu() {
     let queries: Vec<Query> =
         labelled_queries(db, &entries, "wrench.csv", true).unwrap().into_iter().map(|q| q.query).collect();
     let prepared = prepare_queries(db, &queries, None).unwrap();
-    let weights = vec![1.0, 0.5, 2.0, 0.0, 1.0, 1.0];
+    let weights = [1.0, 0.5, 2.0, 0.0, 1.0, 1.0];
     for weights in [None, Some(weights[..db.channels().len()].to_vec())] {
         let options = RecognizeOptions { eps: 0.05, weights, matching: Matching::Plain };
         let on_cpu = score(db, &Backend::cpu(), &prepared, &options).unwrap();

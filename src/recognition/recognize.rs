@@ -294,7 +294,8 @@ pub fn score_with(
         };
         // Per query: (best repetition and its criterion, every repetition's criterion), or None when every
         // repetition is excluded.
-        let scored: Vec<Option<((usize, f64), Vec<f64>)>> = match options.weights.as_deref() {
+        type Scored = Option<((usize, f64), Vec<f64>)>;
+        let scored: Vec<Scored> = match options.weights.as_deref() {
             None => {
                 // The unweighted criterion is 100 · Σ_c count_c / (n_channels · len): the best repetition is the
                 // highest total, found by the reduction (on the device with a GPU backend; only the totals and
