@@ -352,6 +352,7 @@ pub(crate) fn best_resident(
         ("partials", max_chunk_reps.div_ceil(REPS) as u64 * 8),
         ("slices", max_chunk_reps.div_ceil(REPS).div_ceil(SLICE) as u64 * 8),
         ("best", best_len as u64 * 4),
+        ("excludes", 4),
     ];
     if with_totals {
         per_query.push(("totals", max_chunk_reps as u64 * 4));
@@ -387,7 +388,7 @@ pub(crate) fn best_resident(
                 size("counts"),
                 size("partials"),
                 size("totals"),
-                batch as u64 * 4,
+                size("excludes"),
                 size("best"),
                 size("slices"),
             ],
