@@ -23,10 +23,14 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
+# The bench executable in cargo's JSON messages (the dynid binary is built beside it: skip it).
+bench_executable() {
+    grep '"kind":\["bench"\]' | sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -1
+}
+
 if [[ "${1:-}" == "--prepare" ]]; then
     set -e
-    out=$(cargo bench --bench criteria --no-run --message-format=json 2>/dev/null |
-        sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -1)
+    out=$(cargo bench --bench criteria --no-run --message-format=json 2>/dev/null | bench_executable)
     [[ -n "$out" && -x "$out" ]] || { echo "gpu_device.sh: cargo bench --no-run gave no executable" >&2; exit 1; }
     mkdir -p gpu-bench
     cp "$out" gpu-bench/criteria
@@ -80,8 +84,7 @@ if [[ -z "$bin" ]]; then
         fi
         exit 2
     fi
-    bin=$(cargo bench --offline --bench criteria --no-run --message-format=json 2>/dev/null |
-        sed -n 's/.*"executable":"\([^"]*\)".*/\1/p' | tail -1)
+    bin=$(cargo bench --offline --bench criteria --no-run --message-format=json 2>/dev/null | bench_executable)
 fi
 echo "$bin"
 
