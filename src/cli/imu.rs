@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use dynid::imu::csv::{read_imu_csv, write_orientation_csv};
 use dynid::imu::eval;
-use dynid::imu::ik::{Chain, IkInput, IkMode, IkOptions, ik};
+use dynid::imu::ik::{Chain, IkInput, IkMode, IkOptions, ik_batch};
 use dynid::imu::orientation::{OrientationMethod, OrientationOptions, estimate_orientation};
 use dynid::model::{Model, UrdfOptions};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -84,6 +84,10 @@ dynid imu ik --model builtin:human --chain pelvis:l_foot --imu foot.csv --rest 0
         /// The model world's gravity, m/s²: x,y,z.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         gravity: Option<Vec<f64>>,
+        /// auto, cpu or gpu (default: $DYNID_BACKEND, else auto). `auto` runs one trajectory on the CPU (the
+        /// GPU kernel runs one trajectory per invocation: it pays off on batches); `gpu` runs the f32 kernel.
+        #[arg(long)]
+        backend: Option<String>,
     },
     /// Print the report's Table 6 on simulated arms (ground truth known): % of samples above 1°, 3°, 5°.
     #[command(after_help = "Example:\n  dynid imu table6 --duration 20 --seed 7")]
@@ -140,6 +144,7 @@ pub fn imu_command(cmd: ImuCommand) -> Result<()> {
             velocity_limit,
             position_limit,
             gravity,
+            backend,
         } => {
             let m = Model::load(&model, &UrdfOptions { floating_base, ..UrdfOptions::default() })?;
             let chain = Chain::parse(&m, &chain).with_context(|| format!("--chain {chain}"))?;
@@ -187,7 +192,12 @@ pub fn imu_command(cmd: ImuCommand) -> Result<()> {
                 ..IkOptions::default()
             };
             let input = IkInput { imu: rec, initial_q: q0, sensor, report_frames: None, parent: None };
-            let result = ik(&m, &chain, &input, &options)
+            let backend = match backend.or_else(|| std::env::var(dynid::compute::BACKEND_ENV).ok()).as_deref() {
+                None | Some("auto") | Some("") => dynid::compute::Backend::cpu(),
+                Some(name) => dynid::compute::Backend::from_name(name)?,
+            };
+            let result = ik_batch(&backend, &m, &chain, std::slice::from_ref(&input), &options)
+                .map(|mut r| r.remove(0))
                 .with_context(|| format!("{}: IK of chain {} of model {}", imu.display(), chain.name, m.name()))?;
             dynid::io::csv::write_trajectory(&out, &m, &result.trajectory)?;
             println!(

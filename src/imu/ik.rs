@@ -70,7 +70,9 @@
 //! ## Batch
 //! [`ik_batch`] runs many trajectories (subjects × trials) on a [`Backend`]: on the CPU in parallel over all
 //! cores (`std::thread::scope`, one [`Workspace`] per thread, contiguous blocks of inputs), the time loop
-//! sequential inside each trajectory. The GPU twin is a later issue.
+//! sequential inside each trajectory. On [`Backend::Gpu`] the targets are prepared on the CPU and the time loop
+//! runs in `shaders/ik.wgsl`, f32, one invocation per trajectory (`src/compute/gpu/ik.rs`: tolerance, what is
+//! supported).
 
 use super::orientation::{
     ImuRecording, OrientationMethod, OrientationOptions, SAMPLE_STEP_TOLERANCE, estimate_orientation,
@@ -454,7 +456,7 @@ fn sensor_jacobian_into(
     Ok(world_from_frame.rotation * sensor.rotation)
 }
 
-fn check_options(options: &IkOptions) -> Result<()> {
+pub(crate) fn check_options(options: &IkOptions) -> Result<()> {
     for (what, v) in [("velocity_limit", options.velocity_limit), ("position_limit", options.position_limit)] {
         if let Some(v) = v
             && !(v > 0.0 && v.is_finite())
@@ -479,7 +481,7 @@ fn check_options(options: &IkOptions) -> Result<()> {
     Ok(())
 }
 
-fn use_linear(options: &IkOptions, chain: &Chain) -> bool {
+pub(crate) fn use_linear(options: &IkOptions, chain: &Chain) -> bool {
     match options.rows {
         IkRows::Angular => false,
         IkRows::Full => true,
@@ -982,10 +984,12 @@ fn ik_with(
 }
 
 /// Inverse kinematics of many trajectories at once (module docs, "Batch"): one [`IkOutput`] per input, in
-/// order. On [`Backend::Cpu`] the inputs are split in contiguous blocks over all cores.
+/// order. On [`Backend::Cpu`] the inputs are split in contiguous blocks over all cores; on [`Backend::Gpu`]
+/// the time loop runs on the device (module docs, "Batch").
 ///
-/// Errors: [`Error::Gpu`] on [`Backend::Gpu`] (the GPU IK kernel is a later issue); the first failing input's
-/// error, its index named (`IK input #i`).
+/// Errors: the first failing input's error, its index named (`IK input #i`); on [`Backend::Gpu`],
+/// [`Error::Gpu`] for what the kernel does not support (a parent sensor, [`DriftCorrection::Estimate`], more
+/// than 8 joints) and for device failures.
 pub fn ik_batch(
     backend: &Backend,
     model: &Model,
@@ -993,11 +997,11 @@ pub fn ik_batch(
     inputs: &[IkInput],
     options: &IkOptions,
 ) -> Result<Vec<IkOutput>> {
-    if let Backend::Gpu(_) = backend {
-        return Err(Error::Gpu {
-            operation: "ik".into(),
-            message: "the GPU IK kernel is not implemented yet; use the CPU backend".into(),
-        });
+    if let Backend::Gpu(ctx) = backend {
+        #[cfg(feature = "gpu")]
+        return crate::compute::gpu::ik::ik_batch(ctx, model, chain, inputs, options);
+        #[cfg(not(feature = "gpu"))]
+        ctx.unreachable();
     }
     check_options(options)?;
     let threads = crate::compute::available_threads().clamp(1, inputs.len().max(1));
@@ -1034,4 +1038,36 @@ pub fn world_from_sensor(model: &Model, chain: &Chain, sensor: &Isometry3<f64>, 
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &mut ws, q)?;
     Ok(*sensor_pose(model, &ws, chain, sensor)?.rotation.to_rotation_matrix().matrix())
+}
+
+/// One input's per-sample targets as [`ik`] prepares them on the CPU (bias removal, report mode's Algorithms
+/// 4–7), for the GPU kernel (`compute::gpu::ik`), which runs the time loop only.
+pub(crate) struct GpuTargets {
+    /// The target angular velocity: sensor axes, bias removed (default) or world axes (report), rad/s.
+    pub(crate) angular: Vec<Vector3<f64>>,
+    /// Default mode: the specific force, sensor axes, bias removed, m/s². Report mode with linear rows: the
+    /// sensor's velocity, world axes, m/s. Otherwise zeros.
+    pub(crate) second: Vec<Vector3<f64>>,
+    /// Report mode: Algorithm 5's cutoff, Hz.
+    pub(crate) cutoff_hz: Option<f64>,
+}
+
+/// [`check_input`] and [`prepare`] of one input, for the GPU kernel (`index` as in [`ik_batch`]'s messages).
+pub(crate) fn gpu_targets(
+    model: &Model,
+    chain: &Chain,
+    input: &IkInput,
+    options: &IkOptions,
+    ws: &mut Workspace,
+    index: &str,
+) -> Result<GpuTargets> {
+    check_input(model, input, index)?;
+    let t = prepare(model, chain, input, options, ws)?;
+    let n = t.angular.len();
+    let second = match (options.mode, t.linear) {
+        (IkMode::Default, _) => t.acc,
+        (IkMode::Report, Some(v)) => v,
+        (IkMode::Report, None) => vec![Vector3::zeros(); n],
+    };
+    Ok(GpuTargets { angular: t.angular, second, cutoff_hz: t.cutoff_hz })
 }

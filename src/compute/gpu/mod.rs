@@ -20,6 +20,7 @@
 
 pub(crate) mod chunks;
 pub(crate) mod criteria;
+pub mod ik;
 pub(crate) mod row_reduce;
 
 use crate::{Error, Result};
