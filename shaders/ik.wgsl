@@ -389,6 +389,7 @@ fn run(t: u32) {
         velocity_holds = holds[t * 2u];
         position_holds = holds[t * 2u + 1u];
     }
+    var steps = 0u;
     for (var k = params.k_start; k + 1u < n && k < params.k_end; k++) {
         let h = sample_target(t, k, 0u).w;
         if report {
@@ -435,6 +436,13 @@ fn run(t: u32) {
         }
         qd = next;
         write_sample(t, k + 1u, &q, &qd);
+        steps += 1u;
+    }
+    // A loop cut short by the adapter (llvmpipe's iteration limit, see above) leaves samples unwritten: flag it
+    // in the top bit of the holds count, and the host refuses the result.
+    let expected = min(params.k_end, max(n, 1u) - 1u) - min(params.k_start, max(n, 1u) - 1u);
+    if steps != expected {
+        velocity_holds |= 0x80000000u;
     }
     for (var c = 0u; c < MAX_DOF; c++) {
         state[sb + c / 4u][c % 4u] = q[c];

@@ -14,16 +14,24 @@
 //! σ_min and rank.
 //!
 //! ## Precision and tolerance
-//! The kernel computes in f32 (WGSL without `SHADER_F64`). One step's rounding is ~1e-7 relative; the time loop
-//! integrates it, and the closed-loop drift correction (gain 0.5/s by default) damps what the chain does not
-//! amplify. Measured against the f64 CPU kernel (`tests/imu_ik_gpu.rs`, llvmpipe): the 3-DOF arm's circles over
-//! 20 s, default mode, stay within ~1e-4 rad of the CPU in q; the tests assert 2e-3 rad (0.11°, a tenth of
-//! the report's smallest error threshold of 1°). Chains the IK itself does not determine (the 6-DOF arm with one
-//! sensor, whose accelerometer is integrated twice and diverges even with ideal data; see `src/imu/ik.rs`)
-//! amplify rounding like any other perturbation: there the GPU and CPU agree only while the solution is
-//! well-conditioned, and the tests compare them over the first seconds only (README "IK on the GPU").
-//! Decisions at a threshold — a rank drop at σ_min ≈ singular_threshold, a limit hold at |q̇| ≈ limit — can
-//! flip between the two precisions when a value lies within rounding of it.
+//! The kernel computes in f32 (no f64 variant yet: `SHADER_F64` is optional in wgpu and the device is opened
+//! without optional features). One step rounds at ~1e-7 relative; the time loop integrates that, and the
+//! closed-loop drift correction damps what the chain does not amplify. Measured against the f64 CPU kernel on
+//! llvmpipe (`tests/imu_ik_gpu.rs` prints every figure): the 3-DOF arm's circles over 20 s stay within
+//! 1.5e-6 rad in q and 2.4e-6 rad/s in q̇ (default mode with and without drift correction, report mode); a hip
+//! chain below a held free-flyer 2.5e-7 rad. The tests assert 1e-4 rad / 1e-4 rad/s there. The 6-DOF arm with
+//! one sensor, which the IK does not determine (the accelerometer integrated twice; it diverges from the truth
+//! even with ideal data, see `src/imu/ik.rs`), amplifies rounding like any perturbation: 1.1e-4 rad after 4 s
+//! (asserted: 2e-3 rad), but after 10–20 s the f32 and f64 runs are radians apart — both being > 130° from the
+//! truth by then. Decisions at a threshold — a rank drop at σ_min ≈ singular_threshold, a limit hold at
+//! |q̇| ≈ limit — can flip between the precisions when a value lies within rounding of it.
+//!
+//! ## llvmpipe
+//! Mesa's software Vulkan (what CI runs) ends every loop of a shader invocation once 65,535 loop iterations
+//! have run in it in total (LP_MAX_TGSI_LOOP_ITERATIONS), silently: a whole trajectory's solves exceed that, and
+//! its later samples were simply never written. On a software adapter the time loop is therefore split over
+//! dispatches of [`SOFTWARE_STEPS_PER_DISPATCH`] steps, the per-trajectory state kept in a buffer between them;
+//! on hardware one dispatch runs every step.
 //!
 //! ## Not supported (an [`Error::Gpu`] naming it, never other numbers)
 //! A parent sensor ([`crate::imu::ik::IkInput::parent`], two-sensor relative chains), the default mode's
@@ -58,13 +66,16 @@ const HEADER: usize = 11;
 const JOINT: usize = 5;
 /// vec4 of per-trajectory state between dispatches (`STATE` in the shader).
 const STATE: usize = 7;
+/// The kernel's flag in the holds count: a loop was cut short.
+const TRUNCATED: u32 = 1 << 31;
 /// `WG` in the shader.
 const WORKGROUP: usize = 64;
 /// Time steps per dispatch on a software adapter. llvmpipe ends every loop of an invocation after 65,535 loop
 /// iterations in total (Mesa's LP_MAX_TGSI_LOOP_ITERATIONS): one 6 × 6 solve takes up to ~1,200 iterations
-/// (Jacobi sweeps over column pairs), two per step, so 8 steps stay well inside. Hardware runs every step in one
+/// (Jacobi sweeps over column pairs, ~6 sweeps; 30 at most), two per step, so 4 steps stay inside. A loop
+/// cut short anyway is flagged by the kernel and refused ([`Error::Gpu`]). Hardware runs every step in one
 /// dispatch.
-const SOFTWARE_STEPS_PER_DISPATCH: usize = 8;
+const SOFTWARE_STEPS_PER_DISPATCH: usize = 4;
 
 const IK: KernelSource = KernelSource {
     name: "ik",
@@ -116,15 +127,13 @@ fn push_isometry(out: &mut Vec<[f32; 4]>, iso: &Isometry3<f64>) {
     out.push([t[0] as f32, t[1] as f32, t[2] as f32, 0.0]);
 }
 
+/// The chain buffer, `base` and `post` (see [`geometry`]).
+type Geometry = (Vec<[f32; 4]>, Isometry3<f64>, Isometry3<f64>);
+
 /// The chain's geometry at the workspace's configuration: `pre_c` (c ≥ 1: the frame of joint c before its
 /// motion, in body c−1) with each joint's axis and kind, as the chain buffer lays them out; and the pair
 /// (base, post) of this configuration.
-fn geometry(
-    model: &Model,
-    chain: &Chain,
-    ws: &Workspace,
-    sensor: &Isometry3<f64>,
-) -> Result<(Vec<[f32; 4]>, Isometry3<f64>, Isometry3<f64>)> {
+fn geometry(model: &Model, chain: &Chain, ws: &Workspace, sensor: &Isometry3<f64>) -> Result<Geometry> {
     let joints = model.joints();
     let pose = |b: usize| ws.body_poses[b];
     let joint_frame = |b: usize| match joints[b].parent {
@@ -456,6 +465,14 @@ fn assemble(
     let n = imu.len();
     let m = chain.dof();
     let (nq, nv) = (model.nq(), model.nv());
+    if holds[0] & TRUNCATED != 0 {
+        return Err(gpu_error(
+            &format!("ik: IK input #{i}"),
+            "the adapter ended the kernel's time loop early (llvmpipe stops a shader's loops after 65,535 \
+             iterations); its samples are incomplete"
+                .to_string(),
+        ));
+    }
     if let Some((k, c)) = (0..n).flat_map(|k| (0..2 * m).map(move |c| (k, c))).find(|&(k, c)| !value(k, c).is_finite())
     {
         return Err(gpu_error(
