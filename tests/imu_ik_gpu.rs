@@ -321,3 +321,48 @@ fn unsupported_configurations_are_refused_by_name() {
     assert!(matches!(err, Error::InvalidInput { .. }), "{err}");
     assert!(ik_batch(&Backend::Cpu, &case.model, &case.chain, &ins, &bad).is_err());
 }
+
+#[test]
+fn cli_backend_flag_runs_both_backends() {
+    let Some(_gpu) = gpu_backend_or_skip("cli_backend_flag_runs_both_backends") else { return };
+    let dir = std::env::temp_dir().join(format!("dynid_imu_ik_gpu_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let case = ArmCase::arm3().unwrap();
+    let truth = case.motion.trajectory(&case.model, 6.0, eval::RATE_HZ).unwrap();
+    let rec =
+        simulate_imu(&case.model, &truth, &case.placement(), &ImuErrors::none(), &case.gravity, &mut SimRng::new(1))
+            .unwrap();
+    let imu = dir.join("wrist.csv");
+    dynid::sim::imu::write_imu_csv(&imu, &rec).unwrap();
+    let q0 = case.motion.q0.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(",");
+    let run = |backend: &str| {
+        let out = dir.join(format!("{backend}.csv"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_dynid"))
+            .args(["imu", "ik", "--model", "builtin:arm3", "--chain", "world:arm_end", "--rest", "0:1.5"])
+            .arg("--imu")
+            .arg(&imu)
+            .arg("--out")
+            .arg(&out)
+            .arg(format!("--initial-q={q0}"))
+            .args(["--backend", backend])
+            .output()
+            .unwrap();
+        (o, out)
+    };
+    let read = |path: &std::path::Path| {
+        dynid::io::csv::read_trajectory(path, &case.model, &dynid::io::csv::TrajectoryReadOptions::default())
+            .unwrap()
+            .trajectory
+    };
+    let (o, cpu_path) = run("cpu");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (o, gpu_path) = run("gpu");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (c, g) = (read(&cpu_path), read(&gpu_path));
+    assert_eq!(c.len(), g.len());
+    let dq = c.q.iter().zip(&g.q).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(dq < Q_TOL, "CLI cpu vs gpu: {dq}");
+    let (o, _) = run("tpu");
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("tpu"));
+    std::fs::remove_dir_all(&dir).ok();
+}
