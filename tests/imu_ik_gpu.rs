@@ -138,6 +138,17 @@ fn arm6_matches_the_cpu_while_the_chain_is_determined() {
     let (cpu, g) = both(&gpu, &case.model, &case.chain, &ins, &options);
     let (dq, dqd) = compare("arm6 report 3 s consumer", &case.chain, &cpu, &g);
     assert!(dq < ARM6_Q_TOL && dqd < ARM6_QD_TOL, "{dq} {dqd}");
+    // The angular rows alone: 3 × 6, fewer rows than joints (the kernel's SVD runs on Jᵀ), minimum-norm q̇;
+    // and constant damping.
+    let ins = inputs(&case, 6.0, &ImuErrors::none(), 0..1);
+    for damping in
+        [dynid::linalg::Damping::Adaptive { threshold: 0.02, lambda_max: 0.05 }, dynid::linalg::Damping::Constant(0.01)]
+    {
+        let options = IkOptions { rows: IkRows::Angular, damping, ..eval::evaluation_options(&case, IkMode::Default) };
+        let (cpu, g) = both(&gpu, &case.model, &case.chain, &ins, &options);
+        let (dq, dqd) = compare(&format!("arm6 angular rows 6 s ideal, {damping:?}"), &case.chain, &cpu, &g);
+        assert!(dq < Q_TOL && dqd < QD_TOL, "{dq} {dqd}");
+    }
 }
 
 #[test]
