@@ -277,7 +277,13 @@ pub fn profile_ik_batch(
     let plan = RowChunks::plan(
         "ik",
         inputs.len(),
-        &[("targets", target_bytes), ("out", out_bytes), ("header", (HEADER * 16) as u64), ("holds", 8)],
+        &[
+            ("targets", target_bytes),
+            ("out", out_bytes),
+            ("header", (HEADER * 16) as u64),
+            ("state", (STATE * 16) as u64),
+            ("holds", 8),
+        ],
         ctx.max_chunk_bytes(),
     )?;
     let per = plan.rows_per_chunk();
