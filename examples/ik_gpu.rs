@@ -2,71 +2,84 @@
 //! with the GPU's phases (`compute::gpu::ik::profile_ik_batch`): `cargo run --release --example ik_gpu -- [BATCH]`
 //! (default 64). On llvmpipe the GPU figures measure the CPU running Vulkan, not a GPU.
 
-use dynid::compute::Backend;
-use dynid::compute::gpu::ik::profile_ik_batch;
-use dynid::imu::eval::{ArmCase, RATE_HZ};
-use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik_batch};
-use dynid::imu::orientation::ImuRecording;
-use dynid::sim::SimRng;
-use dynid::sim::imu::{ImuErrors, simulate_imu};
-use std::time::Instant;
+#[cfg(feature = "gpu")]
+mod run {
+    use dynid::compute::Backend;
+    use dynid::compute::gpu::ik::profile_ik_batch;
+    use dynid::imu::eval::{ArmCase, RATE_HZ};
+    use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik_batch};
+    use dynid::imu::orientation::ImuRecording;
+    use dynid::sim::SimRng;
+    use dynid::sim::imu::{ImuErrors, simulate_imu};
+    use std::time::Instant;
 
-const STEPS: usize = 1000;
+    const STEPS: usize = 1000;
 
-fn main() -> dynid::Result<()> {
-    let batch: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(64);
-    let backend = Backend::gpu()?;
-    let Backend::Gpu(ctx) = &backend else { unreachable!() };
-    println!("{}", ctx.describe());
-    let case = ArmCase::arm6()?;
-    let truth = case.motion.trajectory(&case.model, (STEPS - 1) as f64 / RATE_HZ, RATE_HZ)?;
-    let distinct: Vec<IkInput> = (0..16u64)
-        .map(|seed| {
-            let rec = simulate_imu(
-                &case.model,
-                &truth,
-                &case.placement(),
-                &ImuErrors::consumer(),
-                &case.gravity,
-                &mut SimRng::new(seed),
-            )?;
-            Ok(IkInput {
-                imu: ImuRecording::from_sim(&rec),
-                initial_q: case.motion.q0.clone(),
-                sensor: case.sensor,
-                report_frames: None,
-                parent: None,
+    pub fn main() -> dynid::Result<()> {
+        let batch: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(64);
+        let backend = Backend::gpu()?;
+        let Backend::Gpu(ctx) = &backend else { unreachable!() };
+        println!("{}", ctx.describe());
+        let case = ArmCase::arm6()?;
+        let truth = case.motion.trajectory(&case.model, (STEPS - 1) as f64 / RATE_HZ, RATE_HZ)?;
+        let distinct: Vec<IkInput> = (0..16u64)
+            .map(|seed| {
+                let rec = simulate_imu(
+                    &case.model,
+                    &truth,
+                    &case.placement(),
+                    &ImuErrors::consumer(),
+                    &case.gravity,
+                    &mut SimRng::new(seed),
+                )?;
+                Ok(IkInput {
+                    imu: ImuRecording::from_sim(&rec),
+                    initial_q: case.motion.q0.clone(),
+                    sensor: case.sensor,
+                    report_frames: None,
+                    parent: None,
+                })
             })
-        })
-        .collect::<dynid::Result<_>>()?;
-    let inputs: Vec<IkInput> = (0..batch).map(|i| distinct[i % distinct.len()].clone()).collect();
-    let options = IkOptions {
-        mode: IkMode::Default,
-        velocity_limit: None,
-        position_limit: None,
-        rest_window: Some((0.0, 1.5)),
-        gravity: case.gravity,
-        ..IkOptions::default()
-    };
-    let steps = (batch * STEPS) as f64;
-    let clock = Instant::now();
-    ik_batch(&Backend::Cpu, &case.model, &case.chain, &inputs, &options)?;
-    let cpu_s = clock.elapsed().as_secs_f64();
-    profile_ik_batch(ctx, &case.model, &case.chain, &inputs[..1], &options)?;
-    let clock = Instant::now();
-    let (_, t) = profile_ik_batch(ctx, &case.model, &case.chain, &inputs, &options)?;
-    let total_s = clock.elapsed().as_secs_f64();
-    println!(
-        "{batch} x {STEPS} steps: CPU ({} threads) {cpu_s:.3} s = {:.3e} steps/s; GPU end to end {total_s:.3} s = \
+            .collect::<dynid::Result<_>>()?;
+        let inputs: Vec<IkInput> = (0..batch).map(|i| distinct[i % distinct.len()].clone()).collect();
+        let options = IkOptions {
+            mode: IkMode::Default,
+            velocity_limit: None,
+            position_limit: None,
+            rest_window: Some((0.0, 1.5)),
+            gravity: case.gravity,
+            ..IkOptions::default()
+        };
+        let steps = (batch * STEPS) as f64;
+        let clock = Instant::now();
+        ik_batch(&Backend::Cpu, &case.model, &case.chain, &inputs, &options)?;
+        let cpu_s = clock.elapsed().as_secs_f64();
+        profile_ik_batch(ctx, &case.model, &case.chain, &inputs[..1], &options)?;
+        let clock = Instant::now();
+        let (_, t) = profile_ik_batch(ctx, &case.model, &case.chain, &inputs, &options)?;
+        let total_s = clock.elapsed().as_secs_f64();
+        println!(
+            "{batch} x {STEPS} steps: CPU ({} threads) {cpu_s:.3} s = {:.3e} steps/s; GPU end to end {total_s:.3} s = \
          {:.3e} steps/s (prepare {:.3} s, upload {:.3} s, kernel {:.3} s = {:.3e} steps/s, readback {:.3} s)",
-        dynid::compute::available_threads(),
-        steps / cpu_s,
-        steps / total_s,
-        t.prepare_s,
-        t.upload_s,
-        t.kernel_s,
-        steps / t.kernel_s,
-        t.readback_s
-    );
-    Ok(())
+            dynid::compute::available_threads(),
+            steps / cpu_s,
+            steps / total_s,
+            t.prepare_s,
+            t.upload_s,
+            t.kernel_s,
+            steps / t.kernel_s,
+            t.readback_s
+        );
+        Ok(())
+    }
+}
+
+#[cfg(feature = "gpu")]
+fn main() -> dynid::Result<()> {
+    run::main()
+}
+
+#[cfg(not(feature = "gpu"))]
+fn main() {
+    eprintln!("ik_gpu needs the `gpu` feature");
 }

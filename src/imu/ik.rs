@@ -1042,6 +1042,7 @@ pub fn world_from_sensor(model: &Model, chain: &Chain, sensor: &Isometry3<f64>, 
 
 /// One input's per-sample targets as [`ik`] prepares them on the CPU (bias removal, report mode's Algorithms
 /// 4–7), for the GPU kernel (`compute::gpu::ik`), which runs the time loop only.
+#[cfg_attr(not(feature = "gpu"), allow(dead_code))]
 pub(crate) struct GpuTargets {
     /// The target angular velocity: sensor axes, bias removed (default) or world axes (report), rad/s.
     pub(crate) angular: Vec<Vector3<f64>>,
@@ -1053,6 +1054,7 @@ pub(crate) struct GpuTargets {
 }
 
 /// [`check_input`] and [`prepare`] of one input, for the GPU kernel (`index` as in [`ik_batch`]'s messages).
+#[cfg_attr(not(feature = "gpu"), allow(dead_code))]
 pub(crate) fn gpu_targets(
     model: &Model,
     chain: &Chain,
