@@ -30,13 +30,13 @@
 //! Mesa's software Vulkan (what CI runs) ends every loop of a shader invocation once 65,535 loop iterations
 //! have run in it in total (LP_MAX_TGSI_LOOP_ITERATIONS), silently: a whole trajectory's solves exceed that, and
 //! its later samples were simply never written. On a software adapter the time loop is therefore split over
-//! dispatches of [`SOFTWARE_STEPS_PER_DISPATCH`] steps, the per-trajectory state kept in a buffer between them;
+//! dispatches of `SOFTWARE_STEPS_PER_DISPATCH` (4) steps, the per-trajectory state kept in a buffer between them;
 //! on hardware one dispatch runs every step.
 //!
 //! ## Not supported (an [`Error::Gpu`] naming it, never other numbers)
 //! A parent sensor ([`crate::imu::ik::IkInput::parent`], two-sensor relative chains), the default mode's
 //! [`crate::imu::ik::DriftCorrection::Estimate`] (the estimates' quaternion logarithm is not in the kernel), and
-//! chains of more than [`MAX_DOF`] joints.
+//! chains of more than `MAX_DOF` (8) joints.
 //!
 //! ## Chunking
 //! Trajectories are processed in chunks so that every binding (targets `[sample][2][trajectory]` vec4,
