@@ -224,3 +224,137 @@ fn placement_files_round_trip_and_errors_name_the_line() {
     let err = sensor_chains(&model, &wrong).unwrap_err().to_string();
     assert!(err.contains("no_such_frame"), "{err}");
 }
+
+#[test]
+fn rerooting_on_the_feet_restores_a_standing_subjects_base() {
+    use dynid::recognition::identify::{frame_poses_at, reroot_on_feet};
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+    // The true motion keeps both soles on the plates; a base moved away by a constant pose is put back by the
+    // feet alone, and its derivatives are the truth's to finite-difference accuracy.
+    let model = builtin("human").unwrap();
+    let specs: Vec<_> = series("taisou1").unwrap().into_iter().take(1).collect();
+    let (truth, _) = generate_series(&model, &specs, &[Variation::nominal()], 200.0).unwrap();
+    let feet = ["l_sole", "r_sole"];
+    let reference = frame_poses_at(&model, &truth, 0, &feet).unwrap();
+    let mut moved = truth.clone();
+    let shift = nalgebra::Isometry3::from_parts(
+        Translation3::new(0.05, -0.02, 0.03),
+        UnitQuaternion::from_euler_angles(0.05, -0.03, 0.2),
+    );
+    for k in 0..moved.len() {
+        let q = &mut moved.q[k * moved.nq..k * moved.nq + 7];
+        let pose = nalgebra::Isometry3::from_parts(
+            Translation3::new(q[0], q[1], q[2]),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[4], q[5], q[6])),
+        );
+        let p = shift * pose;
+        q[..3].copy_from_slice(p.translation.vector.as_slice());
+        q[3..].copy_from_slice(&[p.rotation.w, p.rotation.i, p.rotation.j, p.rotation.k]);
+    }
+    reroot_on_feet(&model, &mut moved, &feet, &reference).unwrap();
+    let (mut worst_p, mut worst_r, mut worst_v) = (0.0f64, 0.0f64, 0.0f64);
+    let vmax = (0..truth.len())
+        .map(|k| Vector3::from_column_slice(&truth.v[k * truth.nv..k * truth.nv + 3]).norm())
+        .fold(0.0, f64::max);
+    for k in 0..truth.len() {
+        let (a, b) = (&truth.q[k * truth.nq..k * truth.nq + 7], &moved.q[k * moved.nq..k * moved.nq + 7]);
+        worst_p = worst_p.max((Vector3::from_column_slice(&a[..3]) - Vector3::from_column_slice(&b[..3])).norm());
+        let ra = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(a[3], a[4], a[5], a[6]));
+        let rb = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(b[3], b[4], b[5], b[6]));
+        worst_r = worst_r.max(ra.angle_to(&rb));
+        for c in 0..6 {
+            worst_v = worst_v.max((truth.v[k * truth.nv + c] - moved.v[k * moved.nv + c]).abs());
+        }
+    }
+    println!(
+        "rerooted: position {worst_p:.2e} m, rotation {worst_r:.2e} rad, velocity {worst_v:.2e} (max |v| {vmax:.3} m/s)"
+    );
+    assert!(worst_p < 1e-9 && worst_r < 1e-9, "{worst_p} {worst_r}");
+    assert!(worst_v < 2e-3, "{worst_v}");
+    // Bad input: a model with a fixed base, reference poses that do not match the feet.
+    let err = reroot_on_feet(&model, &mut moved, &feet, &reference[..1]).unwrap_err().to_string();
+    assert!(err.contains("reference foot poses"), "{err}");
+    let arm = builtin("arm3").unwrap();
+    let mut t = dynid::model::Trajectory::new(&arm);
+    let z = vec![0.0; arm.nq()];
+    t.push(0.0, &z, &z, &z).unwrap();
+    t.push(0.01, &z, &z, &z).unwrap();
+    let err = reroot_on_feet(&arm, &mut t, &["arm_end"], &[nalgebra::Isometry3::identity()]).unwrap_err().to_string();
+    assert!(err.contains("floating base"), "{err}");
+}
+
+fn dynid(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dynid")).args(args).output().unwrap()
+}
+
+#[test]
+fn eval_identify_with_the_imu_corrected_regressor() {
+    // S1 (two repetitions of warmup, no IMU) is the database; S3 wears the suit. The IMU-corrected regressor's
+    // motion is closer to S3's true motion than the recognised repetition's, and the CLI reports both.
+    let dir = std::env::temp_dir().join(format!("dynid-imu-body-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (s1, s3) = (dir.join("s1"), dir.join("s3"));
+    let lab = |subject: &str, seed: &str, out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec!["sim", "lab", "--series", "warmup", "--subject", subject, "--repetitions"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--seed", seed, "--out", out.to_str().unwrap()]);
+        let o = dynid(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    lab("S1", "1", &s1, &["2", "--no-imu"]);
+    lab("S3", "3", &s3, &["1", "--imu-set", "suit"]);
+    let db = dir.join("s1.db");
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let o =
+        dynid(&["db", "build", "--manifest", &s(&s1.join("manifest.csv")), "--out", &s(&db), "--recut-channel", "fz"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = dynid(&[
+        "eval",
+        "identify",
+        "--db",
+        &s(&db),
+        "--queries",
+        &s(&s3.join("manifest.csv")),
+        "--model",
+        "builtin:human",
+        "--truth",
+        &s(&s3.join("S3.urdf")),
+        "--method",
+        "prior",
+        "--imu-sensors",
+        &s(&s3.join("imu_sensors.csv")),
+        "--out",
+        &s(&dir.join("id")),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let pose = &report["pose_error_deg"];
+    let (crossed, imu) = (pose["crossed"].as_f64().unwrap(), pose["crossed_imu"].as_f64().unwrap());
+    println!("pose error: crossed {crossed:.2}°, crossed + IMU {imu:.2}°; {}", report["crossed_imu"]);
+    assert!(imu < crossed, "{crossed} {imu}");
+    assert_eq!(report["crossed_imu"]["n"], report["total"]);
+    let csv = std::fs::read_to_string(dir.join("id/identification.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().contains("imu_pose_error_deg"));
+    // A sensor without its recording in a query's directory is an error naming the file.
+    let wrong = dir.join("wrong.csv");
+    std::fs::write(&wrong, "name,frame,qw,qx,qy,qz,x,y,z\nnobody,waist,1,0,0,0,0,0,0\n").unwrap();
+    let o = dynid(&[
+        "eval",
+        "identify",
+        "--db",
+        &s(&db),
+        "--queries",
+        &s(&s3.join("manifest.csv")),
+        "--model",
+        "builtin:human",
+        "--truth",
+        &s(&s3.join("S3.urdf")),
+        "--imu-sensors",
+        &s(&wrong),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("imu_nobody.csv"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
