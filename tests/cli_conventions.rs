@@ -74,9 +74,8 @@ fn all_subcommands() -> &'static Vec<(Vec<String>, String, bool)> {
     })
 }
 
-/// Subcommands without `--json`, and why: their files belong to other work in progress (the IMU commands and
-/// the pipeline) — listed here so that any other subcommand without `--json` fails this test.
-const WITHOUT_JSON: [&str; 4] = ["pipeline", "imu orientation", "imu ik", "imu table6"];
+/// Subcommands without `--json` (none): any subcommand without it fails this test.
+const WITHOUT_JSON: [&str; 0] = [];
 
 #[test]
 fn every_subcommand_has_help_with_examples() {

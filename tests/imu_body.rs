@@ -336,6 +336,36 @@ fn eval_identify_with_the_imu_corrected_regressor() {
     assert_eq!(report["crossed_imu"]["n"], report["total"]);
     let csv = std::fs::read_to_string(dir.join("id/identification.csv")).unwrap();
     assert!(csv.lines().next().unwrap().contains("imu_pose_error_deg"));
+    // The pipeline for one new recording: recognition, identification, the IMU-corrected regressor, again.
+    let motion = s3.join("S3/warmup/rep01/M2");
+    let out = dir.join("pipeline");
+    let o = dynid(&[
+        "pipeline",
+        "--db",
+        &s(&db),
+        "--model",
+        "builtin:human",
+        "--plates",
+        &s(&motion.join("wrench.csv")),
+        "--subject-mass",
+        "60",
+        "--subject-height",
+        "1.65",
+        "--imu-sensors",
+        &s(&s3.join("imu_sensors.csv")),
+        "--out",
+        &s(&out),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["imu"]["replaced_joints"], 30, "{summary}");
+    let id: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("identification_imu.json")).unwrap()).unwrap();
+    assert_eq!(id["imu"]["replaced_joints"].as_array().unwrap().len(), 30);
+    let joints = std::fs::read_to_string(out.join("imu_joints.csv")).unwrap();
+    assert!(joints.starts_with("time,"), "{}", &joints[..80.min(joints.len())]);
+    assert!(out.join("report/index.html").is_file());
     // A sensor without its recording in a query's directory is an error naming the file.
     let wrong = dir.join("wrong.csv");
     std::fs::write(&wrong, "name,frame,qw,qx,qy,qz,x,y,z\nnobody,waist,1,0,0,0,0,0,0\n").unwrap();

@@ -32,6 +32,9 @@ dynid imu orientation --imu wrist.csv --method madgwick --no-magnetometer --out 
         /// The orientation CSV to write.
         #[arg(long)]
         out: PathBuf,
+        /// Machine-readable output (a JSON summary on stdout).
+        #[arg(long)]
+        json: bool,
     },
     /// Inverse kinematics over time (report Algorithm 2) of a chain of a model from one IMU on its last frame.
     #[command(after_help = "The joints between FROM_FRAME and TO_FRAME are solved (FROM_FRAME may be `world`); the \
@@ -60,6 +63,9 @@ dynid imu ik --model builtin:human --chain pelvis:l_foot --imu foot.csv --rest 0
         /// The trajectory CSV to write.
         #[arg(long)]
         out: PathBuf,
+        /// Machine-readable output (a JSON summary on stdout).
+        #[arg(long)]
+        json: bool,
         /// default or report.
         #[arg(long, default_value = "default")]
         mode: String,
@@ -103,6 +109,9 @@ the 6D and 9D rows the same gyroscope and accelerometer readings.\n\nExample:\n 
         /// Seed of the simulated sensors' errors.
         #[arg(long, default_value_t = 7)]
         seed: u64,
+        /// Machine-readable output (every row with its per-joint figures).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -127,14 +136,20 @@ fn limit(value: &str, what: &str, unit_to_si: f64) -> Result<Option<f64>> {
 
 pub fn imu_command(cmd: ImuCommand) -> Result<()> {
     match cmd {
-        ImuCommand::Orientation { imu, method, no_magnetometer, out } => {
+        ImuCommand::Orientation { imu, method, no_magnetometer, out, json } => {
             let rec = read_imu_csv(&imu)?;
             let method: OrientationMethod = method.parse()?;
             let options = OrientationOptions { use_magnetometer: !no_magnetometer, ..OrientationOptions::default() };
             let q = estimate_orientation(&rec, method, &options)
                 .with_context(|| format!("{}: orientation ({method})", imu.display()))?;
             write_orientation_csv(&out, &rec.time, &q)?;
-            println!("wrote {} ({} samples, {method})", out.display(), q.len());
+            if json {
+                super::print_json(&serde_json::json!({
+                    "out": out.display().to_string(), "samples": q.len(), "method": method.to_string(),
+                }))?;
+            } else {
+                super::status(format_args!("wrote {} ({} samples, {method})", out.display(), q.len()));
+            }
         }
         ImuCommand::Ik {
             model,
@@ -151,6 +166,7 @@ pub fn imu_command(cmd: ImuCommand) -> Result<()> {
             position_limit,
             gravity,
             backend,
+            json,
         } => {
             let m = Model::load(&model, &UrdfOptions { floating_base, ..UrdfOptions::default() })?;
             let chain = Chain::parse(&m, &chain).with_context(|| format!("--chain {chain}"))?;
@@ -206,15 +222,24 @@ pub fn imu_command(cmd: ImuCommand) -> Result<()> {
                 .map(|mut r| r.remove(0))
                 .with_context(|| format!("{}: IK of chain {} of model {}", imu.display(), chain.name, m.name()))?;
             dynid::io::csv::write_trajectory(&out, &m, &result.trajectory)?;
-            println!(
-                "wrote {} ({} samples, {} joints, {mode} mode; {} near-singular steps, {} velocity and {} joint-limit holds)",
-                out.display(),
-                result.trajectory.len(),
-                chain.dof(),
-                result.rank_drops.len(),
-                result.velocity_holds,
-                result.position_holds
-            );
+            if json {
+                super::print_json(&serde_json::json!({
+                    "out": out.display().to_string(), "samples": result.trajectory.len(), "chain": chain.name,
+                    "joints": chain.joint_names(&m), "mode": mode.to_string(), "backend": backend.name(),
+                    "rank_drops": result.rank_drops.len(), "velocity_holds": result.velocity_holds,
+                    "position_holds": result.position_holds,
+                }))?;
+            } else {
+                super::status(format_args!(
+                    "wrote {} ({} samples, {} joints, {mode} mode; {} near-singular steps, {} velocity and {} joint-limit holds)",
+                    out.display(),
+                    result.trajectory.len(),
+                    chain.dof(),
+                    result.rank_drops.len(),
+                    result.velocity_holds,
+                    result.position_holds
+                ));
+            }
             if let Some(d) = result.rank_drops.first() {
                 log::warn!(
                     "the Jacobian was near-singular at {} steps, first at t = {} s (rank {}, σ_min {:.2e})",
@@ -225,12 +250,27 @@ pub fn imu_command(cmd: ImuCommand) -> Result<()> {
                 );
             }
         }
-        ImuCommand::Table6 { duration, seed } => {
+        ImuCommand::Table6 { duration, seed, json } => {
             if duration.is_nan() || duration <= eval::REST_S + 1.0 {
                 bail!("--duration: must be longer than {} s (the rest and the ramp)", eval::REST_S + 1.0);
             }
             let table = eval::table6(duration, seed)?;
-            println!("{}", eval::format_table6(&table));
+            if json {
+                let rows: Vec<serde_json::Value> = table
+                    .iter()
+                    .map(|e| {
+                        serde_json::json!({
+                            "case": e.case, "mode": e.mode.to_string(), "correction": format!("{:?}", e.correction),
+                            "sensor": e.sensor, "magnetometer": e.magnetometer, "joints": e.joints,
+                            "above_percent_1_3_5_deg": e.above_pct, "rms_deg": e.rms_deg, "max_deg": e.max_deg,
+                            "rank_drops": e.rank_drops,
+                        })
+                    })
+                    .collect();
+                super::print_json(&serde_json::json!({ "duration_s": duration, "seed": seed, "rows": rows }))?;
+            } else {
+                println!("{}", eval::format_table6(&table));
+            }
         }
     }
     Ok(())

@@ -49,10 +49,29 @@ pub struct PipelineArgs {
     /// Elastic matching with this band (fraction of a motion's length).
     #[arg(long)]
     elastic: Option<f64>,
+    /// The subject's IMUs: their placements (`imu::body` placement CSV: `name, frame, qw, qx, qy, qz, x, y, z`),
+    /// each sensor's recording `imu_<name>.csv` in --imu-dir, on the plates' clock. The joints that pairs of
+    /// sensors determine replace the closest repetition's, and the subject is identified again (report 3.1.3).
+    #[arg(long)]
+    imu_sensors: Option<PathBuf>,
+    /// Where the `imu_<name>.csv` files are (default: the directory of --plates).
+    #[arg(long, requires = "imu_sensors")]
+    imu_dir: Option<PathBuf>,
+    /// Give each replaced left/right joint's counterpart the mirrored values (symmetric motions).
+    #[arg(long, requires = "imu_sensors")]
+    imu_mirror: bool,
+    /// Frames of the feet on the plates: the base is moved so that they stay where the repetition had them
+    /// (comma-separated; `none` keeps the repetition's base).
+    #[arg(long, value_delimiter = ',', default_value = "l_sole,r_sole")]
+    stance_feet: Vec<String>,
     /// Output directory (recognition.json, identification.json, wrench_measured.csv and wrench_reconstructed.csv —
-    /// both on the filtered samples the identification used — and report/ with the plots and index.html).
+    /// both on the filtered samples the identification used —, with --imu-sensors identification_imu.json and
+    /// imu_joints.csv, and report/ with the plots and index.html).
     #[arg(long)]
     out: PathBuf,
+    /// Machine-readable output: a JSON summary on stdout (recognition, identification, files).
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
@@ -88,10 +107,12 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
     let r = score(&db, &Backend::cpu(), &prepared, &options)?.remove(0);
     let best = r.best().context("no candidate motion")?;
     let rep = &db.motion(best.motion).repetitions[best.best_repetition];
-    println!(
-        "recognised {} / {} ({:.1} %), closest repetition: subject {} repetition {} ({})",
-        best.series, best.name, best.criterion, rep.subject, rep.repetition, rep.source
-    );
+    if !args.json {
+        super::status(format_args!(
+            "recognised {} / {} ({:.1} %), closest repetition: subject {} repetition {} ({})",
+            best.series, best.name, best.criterion, rep.subject, rep.repetition, rep.source
+        ));
+    }
 
     let aligned = align_for_identification(&db, best, &model, &Default::default(), &wrench, wrench.time[0])?;
     let layout = ParameterLayout::new(&model)?;
@@ -116,8 +137,68 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         &[],
         &trial_options,
     )?;
-    let id = &result.identification;
-    let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
+    // The IMU-corrected regressor: the joints the sensors determine replace the repetition's; identify again.
+    let corrected = match &args.imu_sensors {
+        None => None,
+        Some(path) => {
+            let sensors = dynid::imu::body::read_sensor_placements(path)?;
+            let dir = match &args.imu_dir {
+                Some(d) => d.clone(),
+                None => args.plates.parent().map(std::path::Path::to_path_buf).unwrap_or_default(),
+            };
+            let mut recordings = Vec::with_capacity(sensors.len());
+            for s in &sensors {
+                let p = dir.join(format!("imu_{}.csv", s.name));
+                recordings.push(
+                    dynid::imu::csv::read_imu_csv(&p)
+                        .with_context(|| format!("the recording of sensor {} (from {})", s.name, path.display()))?,
+                );
+            }
+            let feet: Vec<String> =
+                args.stance_feet.iter().filter(|f| !f.trim().is_empty() && f.as_str() != "none").cloned().collect();
+            let ik_options = dynid::imu::ik::IkOptions {
+                velocity_limit: None,
+                position_limit: None,
+                correction_gain: 1.0,
+                ..Default::default()
+            };
+            let c = dynid::recognition::identify::imu_corrected_trial(
+                &model,
+                &aligned,
+                &sensors,
+                &recordings,
+                &ik_options,
+                args.imu_mirror,
+                &feet,
+            )?;
+            for ch in &c.body.chains {
+                if let dynid::imu::body::ChainStatus::Undetermined { dof } = ch.status {
+                    log::warn!(
+                        "IMU {}: {dof} joints from {} ({}), more than two sensors' relative orientation determines; \
+                         the repetition's are kept",
+                        ch.sensor,
+                        ch.parent.as_deref().unwrap_or("?"),
+                        ch.joints.join(" ")
+                    );
+                }
+            }
+            let name = format!("{} (IMU-corrected)", args.plates.display());
+            let r2 = identify_trial(
+                &model,
+                &Trial { name: &name, trajectory: &c.trajectory, wrench: &aligned.wrench },
+                &[],
+                &trial_options,
+            )?;
+            Some((c, r2))
+        }
+    };
+    // The final identification: the IMU-corrected one when there is one.
+    let (final_result, final_trajectory) = match &corrected {
+        Some((c, r2)) => (r2, &c.trajectory),
+        None => (&result, &aligned.trajectory),
+    };
+    let id = &final_result.identification;
+    let trial = Trial { name: &name, trajectory: final_trajectory, wrench: &aligned.wrench };
     let (measured, predicted) = super::wrench_comparison(&model, &trial, &trial_options, id)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let recognition = json!({
@@ -128,26 +209,100 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         "repetition_window_s": [aligned.repetition_window_s.0, aligned.repetition_window_s.1],
         "ranking": r.ranking.iter().map(|s| json!({"series": s.series, "motion": s.name, "criterion_percent": s.criterion, "best_repetition": s.best_repetition})).collect::<Vec<_>>(),
     });
-    let mut identification = id.to_json(&model, &result.layout);
+    let mut identification = result.identification.to_json(&model, &result.layout);
     identification["prior"] = json!(
         args.subject_mass.map(|m| format!("builtin:human:mass={m},height={}", args.subject_height.unwrap_or(f64::NAN)))
     );
     let write = |name: &str, text: String| dynid::io::write_atomic(&args.out.join(name), text.as_bytes());
     write("recognition.json", serde_json::to_string_pretty(&recognition)?)?;
     write("identification.json", serde_json::to_string_pretty(&identification)?)?;
+    if let Some((c, r2)) = &corrected {
+        let mut j = r2.identification.to_json(&model, &r2.layout);
+        j["prior"] = identification["prior"].clone();
+        j["imu"] = json!({
+            "sensors": args.imu_sensors.as_ref().map(|p| p.display().to_string()),
+            "replaced_joints": c.splice.replaced,
+            "mirrored_joints": c.splice.mirrored,
+            "rest_window_s": c.rest_window_s.map(|w| [w.0, w.1]),
+            "chains": c.body.chains.iter().map(|ch| json!({
+                "sensor": ch.sensor, "parent": ch.parent, "joints": ch.joints,
+                "status": match ch.status {
+                    dynid::imu::body::ChainStatus::Solved => "solved".to_string(),
+                    dynid::imu::body::ChainStatus::Root => "root".to_string(),
+                    dynid::imu::body::ChainStatus::Undetermined { dof } => format!("undetermined ({dof} joints)"),
+                },
+                "rank_drops": ch.rank_drops,
+            })).collect::<Vec<_>>(),
+            "stance_feet": args.stance_feet,
+        });
+        write("identification_imu.json", serde_json::to_string_pretty(&j)?)?;
+        let series = &c.body.series;
+        let mut text = String::from("time");
+        for n in &series.joints {
+            text.push_str(&format!(",{n}"));
+        }
+        text.push('\n');
+        for (k, t) in series.time.iter().enumerate() {
+            text.push_str(&format!("{t:?}"));
+            for x in &series.q[k] {
+                text.push_str(&format!(",{x:?}"));
+            }
+            text.push('\n');
+        }
+        write("imu_joints.csv", text)?;
+    }
     write("wrench_measured.csv", csv::wrench_to_csv(&measured)?)?;
     write("wrench_reconstructed.csv", csv::wrench_to_csv(&predicted)?)?;
     // The plots and index.html (report Figures 16–22) in OUT/report.
     let closest = dynid::report::ClosestRepetition::from_prepared(&db, &prepared, 0, best)?;
+    // The report's figure shows at most 12 joints: the first twelve the IMUs determined.
+    let joint_plot: Option<(Vec<String>, Vec<Vec<f64>>)> = corrected.as_ref().map(|(c, _)| {
+        let s = &c.body.series;
+        let m = s.joints.len().min(12);
+        (s.joints[..m].to_vec(), (0..m).map(|j| s.q.iter().map(|row| row[j]).collect()).collect())
+    });
     let report = dynid::report::RecognitionReport {
         recognition: &r,
         closest: Some(&closest),
         identification: Some(id),
         wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &predicted }),
-        joints: None,
+        joints: joint_plot.as_ref().map(|(names, angles)| dynid::report::JointAngles {
+            title: "Joint angles from the IMUs (report Figures 28-29)",
+            time: &corrected.as_ref().map(|(c, _)| &c.body.series.time[..]).unwrap_or(&[]),
+            names,
+            angles_rad: angles,
+            estimate_label: "IMU inverse kinematics",
+            truth_rad: None,
+        }),
     };
     dynid::report::write_recognition_report(&args.out.join("report"), &report)?;
-    println!(
+    if args.json {
+        return super::print_json(&json!({
+            "out": args.out.display().to_string(),
+            "recognised": {"series": best.series, "motion": best.name, "criterion_percent": best.criterion},
+            "closest_repetition": {"subject": rep.subject, "repetition": rep.repetition, "source": rep.source},
+            "method": method.name(),
+            "identified_percent": result.identification.identified_percent,
+            "total_mass_kg": result.identification.total_mass,
+            "imu": corrected.as_ref().map(|(c, r2)| json!({
+                "replaced_joints": c.splice.replaced.len(), "mirrored_joints": c.splice.mirrored.len(),
+                "identified_percent": r2.identification.identified_percent,
+                "total_mass_kg": r2.identification.total_mass,
+            })),
+        }));
+    }
+    if let Some((c, r2)) = &corrected {
+        let a = &result.identification;
+        super::status(format_args!(
+            "IMU-corrected regressor: {} joints replaced ({} mirrored); recognition alone {:.1} % identified, \
+             with the IMUs {:.1} %",
+            c.splice.replaced.len(),
+            c.splice.mirrored.len(),
+            a.identified_percent,
+            r2.identification.identified_percent
+        ));
+    }
+    super::status(format_args!(
         "identified {} base parameters ({}, {} samples): {:.1} % with σ ≤ 10 %, total mass {}; results in {}",
         id.base_values.len(),
         method.name(),
@@ -155,6 +310,6 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         id.identified_percent,
         id.total_mass.map_or("not identifiable".to_string(), |m| format!("{m:.2} kg")),
         args.out.display()
-    );
+    ));
     Ok(())
 }
