@@ -327,6 +327,65 @@ fn table6_rows_with_a_magnetometer() {
     assert!(!six.magnetometer);
 }
 
+/// The magnetometer inside the IK's loop (heading) with the gravity loop (inclination): exact on ideal data;
+/// over a minute of consumer-grade data the heading stays bounded where the 6D loop's drifts; errors without a
+/// magnetometer or a rest window.
+#[test]
+fn gravity_magnetometer_loop() {
+    use dynid::imu::ik::{DriftCorrection, IkInput, IkOptions, ik};
+    let case = ArmCase::arm3().unwrap();
+    let options = IkOptions {
+        correction: DriftCorrection::GravityMagnetometer { magnetometer_gain: eval::MAGNETOMETER_LOOP_GAIN },
+        ..eval::evaluation_options(&case, IkMode::Default)
+    };
+    let ideal = eval::evaluate_case_with(
+        &case,
+        &options,
+        &ImuErrors::none(),
+        Some(&MagnetometerErrors::none()),
+        "ideal + magnetometer",
+        20.0,
+        7,
+    )
+    .unwrap();
+    assert!(ideal.above_pct.iter().all(|p| p[0] == 0.0), "{:?}", ideal.above_pct);
+    assert!(ideal.max_deg < 0.6, "{}", ideal.max_deg);
+    // A minute: the 6D loop's heading drifts with the gyroscope's errors, the magnetometer bounds it.
+    let six = eval::evaluate_case(&case, IkMode::Default, &ImuErrors::consumer(), "consumer", 60.0, 5).unwrap();
+    let nine = eval::evaluate_case_with(
+        &case,
+        &options,
+        &ImuErrors::consumer(),
+        Some(&MagnetometerErrors::consumer()),
+        "consumer + magnetometer",
+        60.0,
+        5,
+    )
+    .unwrap();
+    println!(
+        "60 s, seed 5: 6D RMS {:.2?}° max {:.2}°; gravity + magnetometer RMS {:.2?}° max {:.2}°",
+        six.rms_deg, six.max_deg, nine.rms_deg, nine.max_deg
+    );
+    assert!(nine.max_deg < six.max_deg, "{} vs {}", nine.max_deg, six.max_deg);
+    // Errors: no magnetometer, no rest window.
+    let (_, rec, _) = eval::simulate_case(&case, &ImuErrors::none(), None, 4.0, 1).unwrap();
+    let input = IkInput {
+        imu: orientation::ImuRecording::from_sim(&rec),
+        initial_q: case.motion.q0.clone(),
+        sensor: case.sensor,
+        report_frames: None,
+        parent: None,
+    };
+    let err = ik(&case.model, &case.chain, &input, &options).unwrap_err().to_string();
+    assert!(err.contains("no magnetometer"), "{err}");
+    let (_, rec, mag) =
+        eval::simulate_case(&case, &ImuErrors::none(), Some(&MagnetometerErrors::none()), 4.0, 1).unwrap();
+    let input = IkInput { imu: orientation::ImuRecording::from_sim_with_mag(&rec, mag.as_ref()), ..input };
+    let err =
+        ik(&case.model, &case.chain, &input, &IkOptions { rest_window: None, ..options }).unwrap_err().to_string();
+    assert!(err.contains("rest window"), "{err}");
+}
+
 /// The investigation behind README's Table 6 paragraph on the magnetometer rows, seeds 1–7 (prints; run with
 /// `cargo test --release --no-default-features --test imu_mag -- --ignored --nocapture`): the 9D rows' joint
 /// errors against the correction gain and the VQF variant, VQF 9D's own orientation errors against the ENU truth

@@ -390,9 +390,24 @@ pub fn table6(duration_s: f64, seed: u64) -> Result<Vec<IkEvaluation>> {
         ] {
             out.push(evaluate_case_with(&case, &options, &errors, Some(&mag), label, duration_s, seed)?);
         }
+        // The magnetometer inside the IK's loop (heading only; inclination from the gravity loop).
+        let loop_options = IkOptions {
+            correction: DriftCorrection::GravityMagnetometer { magnetometer_gain: MAGNETOMETER_LOOP_GAIN },
+            ..evaluation_options(&case, IkMode::Default)
+        };
+        for (label, errors, mag) in [
+            ("ideal + magnetometer", ImuErrors::none(), MagnetometerErrors::none()),
+            ("consumer + magnetometer", ImuErrors::consumer(), MagnetometerErrors::consumer()),
+        ] {
+            out.push(evaluate_case_with(&case, &loop_options, &errors, Some(&mag), label, duration_s, seed)?);
+        }
     }
     Ok(out)
 }
+
+/// Gain of the magnetometer heading loop in [`table6`]'s `default, gravity + magnetometer` rows, 1/s (a 2 s
+/// time constant, as the gravity loop's).
+pub const MAGNETOMETER_LOOP_GAIN: f64 = 0.5;
 
 /// The evaluations as a Markdown table: one row per joint.
 pub fn format_table6(evaluations: &[IkEvaluation]) -> String {
@@ -404,6 +419,7 @@ pub fn format_table6(evaluations: &[IkEvaluation]) -> String {
             (IkMode::Default, DriftCorrection::Estimate { method, heading }) => {
                 format!("default, {method} {}", if heading && e.magnetometer { "9D" } else { "6D" })
             }
+            (IkMode::Default, DriftCorrection::GravityMagnetometer { .. }) => "default, gravity + magnetometer".into(),
             (m, _) => m.to_string(),
         };
         for (j, name) in e.joints.iter().enumerate() {

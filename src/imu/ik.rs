@@ -242,7 +242,7 @@ pub enum IkRows {
 }
 
 /// How the default mode corrects the drift of the integrated gyroscope.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum DriftCorrection {
     /// None: the gyroscope (bias removed over the rest window) is integrated alone.
     None,
@@ -253,6 +253,16 @@ pub enum DriftCorrection {
     /// Heading (rotation about gravity) is not observable this way and is left to the gyroscope.
     #[default]
     Gravity,
+    /// [`DriftCorrection::Gravity`] for the inclination and the magnetometer for the heading, inside the loop:
+    /// the reference field is the mean reading over the rest window rotated into the model world by the initial
+    /// configuration (so the sensor's residual offsets at that pose are absorbed); at each step the measured
+    /// field, rotated into the model world by the model's orientation, and the reference are projected on the
+    /// horizontal plane, and the target gets `k_m θ · up` (world axes, then the sensor's), θ the signed angle
+    /// about up from the measured to the reference horizontal field. Needs a magnetometer and a rest window;
+    /// `magnetometer_gain` is `k_m`, 1/s. Unlike [`DriftCorrection::Estimate`] with `heading`, the inclination
+    /// comes from the model's gravity loop, not from a filter's estimate that the arm's own acceleration and
+    /// the steep field's dip (64° in Europe: an inclination error becomes about twice that in heading) corrupt.
+    GravityMagnetometer { magnetometer_gain: f64 },
     /// Pull toward an orientation estimate ([`estimate_orientation`], no magnetometer): the target gets
     /// `k log(R_mᵀ Wᵀ R_e)`, `W` the earth-from-model-world rotation at the first sample. With
     /// `heading: false` the vertical component of the error (the estimate's heading, which drifts) is dropped.
@@ -378,6 +388,9 @@ struct Targets {
     /// With a parent sensor: its angular velocity (its axes, bias removed), its orientation estimates and their
     /// earth-from-model-world rotation.
     parent: Option<ParentTargets>,
+    /// [`DriftCorrection::GravityMagnetometer`]: the magnetometer's readings (sensor axes) and the reference
+    /// field in the model world.
+    magnetometer: Option<(Vec<Vector3<f64>>, Vector3<f64>)>,
     /// The drift correction in effect (with a parent sensor, [`DriftCorrection::Gravity`] becomes an
     /// estimate's inclination: module docs, "Two sensors").
     correction: DriftCorrection,
@@ -543,6 +556,7 @@ fn prepare(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions, w
                 orientation: None,
                 earth_from_world: UnitQuaternion::identity(),
                 parent: None,
+                magnetometer: None,
                 correction: options.correction,
                 use_linear,
                 cutoff_hz: s.cutoff_hz,
@@ -587,6 +601,27 @@ fn prepare(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions, w
                     Some(ParentTargets { angular, orientation, earth_from_world })
                 }
             };
+            let magnetometer = match correction {
+                DriftCorrection::GravityMagnetometer { magnetometer_gain } => {
+                    if !(magnetometer_gain >= 0.0 && magnetometer_gain.is_finite()) {
+                        return Err(Error::invalid(
+                            "IK options: magnetometer_gain",
+                            format!("must be finite and >= 0 (1/s), found {magnetometer_gain}"),
+                        ));
+                    }
+                    let what = || format!("IK of chain {} with the gravity-magnetometer correction", chain.name);
+                    let mag = imu
+                        .mag
+                        .as_ref()
+                        .ok_or_else(|| Error::invalid(what(), "the recording has no magnetometer (mx, my, mz)"))?;
+                    let window = options.rest_window.ok_or_else(|| {
+                        Error::invalid(what(), "needs a rest window (the reference field is measured there)")
+                    })?;
+                    let reference = r0 * mean_over(&imu.time, mag, window, "magnetometer reference")?;
+                    Some((mag.iter().map(|m| Vector3::from(*m)).collect(), reference))
+                }
+                _ => None,
+            };
             Ok(Targets {
                 angular,
                 linear: None,
@@ -594,6 +629,7 @@ fn prepare(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions, w
                 orientation,
                 earth_from_world,
                 parent,
+                magnetometer,
                 correction,
                 use_linear,
                 cutoff_hz: None,
@@ -772,12 +808,24 @@ fn solve(
         let gain = options.correction_gain;
         match targets.correction {
             DriftCorrection::None => {}
-            DriftCorrection::Gravity => {
+            DriftCorrection::Gravity | DriftCorrection::GravityMagnetometer { .. } => {
                 let g2 = options.gravity.norm_squared();
                 if gain > 0.0 && g2 > 0.0 {
                     let up_measured = targets.acc[k] - world_from_sensor.inverse() * carry.acc_model;
                     let up_model = -(world_from_sensor.inverse() * options.gravity);
                     w_target += gain * up_measured.cross(&up_model) / g2;
+                }
+                if let (DriftCorrection::GravityMagnetometer { magnetometer_gain }, Some((mag, reference))) =
+                    (targets.correction, &targets.magnetometer)
+                    && g2 > 0.0
+                {
+                    let up = -options.gravity / g2.sqrt();
+                    let horizontal = |v: Vector3<f64>| v - up * up.dot(&v);
+                    let (h_meas, h_ref) = (horizontal(world_from_sensor * mag[k]), horizontal(*reference));
+                    let angle = up.dot(&h_meas.cross(&h_ref)).atan2(h_meas.dot(&h_ref));
+                    if angle.is_finite() {
+                        w_target += magnetometer_gain * angle * (world_from_sensor.inverse() * up);
+                    }
                 }
             }
             DriftCorrection::Estimate { heading, .. } => {

@@ -201,6 +201,11 @@ fn check_supported(chain: &Chain, inputs: &[IkInput], options: &IkOptions) -> Re
     {
         return Err(unsupported(format!("drift correction Estimate ({method:?} orientation estimates)")));
     }
+    if options.mode == IkMode::Default
+        && let DriftCorrection::GravityMagnetometer { .. } = options.correction
+    {
+        return Err(unsupported("drift correction GravityMagnetometer (the magnetometer heading loop)".to_string()));
+    }
     if let Some(i) = inputs.iter().position(|input| input.parent.is_some()) {
         return Err(unsupported(format!("IK input #{i}: a parent sensor (two-sensor relative chain {})", chain.name)));
     }
