@@ -1063,6 +1063,21 @@ const REFERENCE_STATURE: f64 = 1.741;
 ///
 /// Errors: a model without the frames `r_wrist_site`, `r_palm`, `l_sole`, `waist` and `head_top`.
 pub fn default_placements(model: &Model) -> Result<Vec<ImuPlacement>> {
+    let s = stature_scale(model)?;
+    let make = |name: &str, frame: &str, offset: [f64; 3], degrees: f64, axis: [f64; 3]| {
+        strapped(model, name, frame, Vector3::from(offset) * s, degrees, axis)
+    };
+    Ok(vec![
+        make("r_wrist", "r_wrist_site", [0.0, -0.025, 0.02], 12.0, [0.31, -0.78, 0.54])?,
+        make("r_palm", "r_palm", [0.0, -0.02, 0.0], 8.0, [-0.62, 0.21, 0.76])?,
+        make("l_foot", "l_sole", [0.05, 0.0, 0.065], 15.0, [0.69, 0.58, -0.43])?,
+        make("waist", "waist", [-0.01, 0.015, -0.02], 6.0, [-0.22, 0.91, 0.35])?,
+    ])
+}
+
+/// The subject's stature over the reference 1.75 m (`head_top` above `l_sole` at q = 0): the scale of the
+/// placements' offsets. Errors: a model without those frames, or with `head_top` not above `l_sole`.
+pub(crate) fn stature_scale(model: &Model) -> Result<f64> {
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &mut ws, &model.neutral_configuration())?;
     let z = |name: &str| -> Result<f64> { Ok(frame_pose(model, &ws, model.frame_id(name)?)?.translation.z) };
@@ -1073,23 +1088,26 @@ pub fn default_placements(model: &Model) -> Result<Vec<ImuPlacement>> {
             message: format!("head_top is not above l_sole at q = 0 ({stature} m): not a builtin:human model"),
         });
     }
-    let s = stature / REFERENCE_STATURE;
-    let make = |name: &str, frame: &str, offset: [f64; 3], degrees: f64, axis: [f64; 3]| -> Result<ImuPlacement> {
-        model.frame_id(frame)?;
-        Ok(ImuPlacement {
-            name: name.to_string(),
-            frame: frame.to_string(),
-            frame_from_sensor: UnitQuaternion::from_axis_angle(
-                &Unit::new_normalize(Vector3::from(axis)),
-                degrees.to_radians(),
-            ),
-            offset: Vector3::from(offset) * s,
-        })
-    };
-    Ok(vec![
-        make("r_wrist", "r_wrist_site", [0.0, -0.025, 0.02], 12.0, [0.31, -0.78, 0.54])?,
-        make("r_palm", "r_palm", [0.0, -0.02, 0.0], 8.0, [-0.62, 0.21, 0.76])?,
-        make("l_foot", "l_sole", [0.05, 0.0, 0.065], 15.0, [0.69, 0.58, -0.43])?,
-        make("waist", "waist", [-0.01, 0.015, -0.02], 6.0, [-0.22, 0.91, 0.35])?,
-    ])
+    Ok(stature / REFERENCE_STATURE)
+}
+
+/// A sensor on `frame` (checked to exist), `offset` (m) from its origin, misaligned by `degrees` about `axis`.
+pub(crate) fn strapped(
+    model: &Model,
+    name: &str,
+    frame: &str,
+    offset: Vector3<f64>,
+    degrees: f64,
+    axis: [f64; 3],
+) -> Result<ImuPlacement> {
+    model.frame_id(frame)?;
+    Ok(ImuPlacement {
+        name: name.to_string(),
+        frame: frame.to_string(),
+        frame_from_sensor: UnitQuaternion::from_axis_angle(
+            &Unit::new_normalize(Vector3::from(axis)),
+            degrees.to_radians(),
+        ),
+        offset,
+    })
 }

@@ -2,11 +2,11 @@
 //! segment, as commercial inertial motion-capture suits place them), so that every joint of `builtin:human` is
 //! determined by a pair of sensors ([`crate::imu::body`]).
 
-use super::imu::{ImuPlacement, default_placements};
+use super::imu::{ImuPlacement, default_placements, stature_scale, strapped};
 use crate::imu::body::SensorPlacement;
-use crate::model::{Model, Workspace, forward_kinematics, frame_pose};
+use crate::model::Model;
 use crate::{Error, Result};
-use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, Vector3};
 use std::fmt;
 use std::str::FromStr;
 
@@ -50,9 +50,6 @@ impl ImuSet {
     }
 }
 
-/// Stature of `builtin:human`'s reference subject, m: offsets below are for it and scale with the subject.
-const REFERENCE_STATURE: f64 = 1.75;
-
 /// The report's four sensors ([`default_placements`]) and eleven more, every one a few degrees misaligned and
 /// off its frame's origin as a strap sits (offsets for a 1.75 m subject, scaled with stature; `l_`/`r_` pairs
 /// mirrored through the sagittal plane, with different misalignments):
@@ -65,21 +62,9 @@ const REFERENCE_STATURE: f64 = 1.75;
 ///
 /// Errors: a model without these frames (not a `builtin:human`).
 pub fn suit_placements(model: &Model) -> Result<Vec<ImuPlacement>> {
-    let mut ws = Workspace::new(model);
-    forward_kinematics(model, &mut ws, &model.neutral_configuration())?;
-    let z = |name: &str| -> Result<f64> { Ok(frame_pose(model, &ws, model.frame_id(name)?)?.translation.z) };
-    let s = (z("head_top")? - z("l_sole")?) / REFERENCE_STATURE;
-    let make = |name: &str, frame: &str, offset: [f64; 3], degrees: f64, axis: [f64; 3]| -> Result<ImuPlacement> {
-        model.frame_id(frame)?;
-        Ok(ImuPlacement {
-            name: name.to_string(),
-            frame: frame.to_string(),
-            frame_from_sensor: UnitQuaternion::from_axis_angle(
-                &Unit::new_normalize(Vector3::from(axis)),
-                degrees.to_radians(),
-            ),
-            offset: Vector3::from(offset) * s,
-        })
+    let s = stature_scale(model)?;
+    let make = |name: &str, frame: &str, offset: [f64; 3], degrees: f64, axis: [f64; 3]| {
+        strapped(model, name, frame, Vector3::from(offset) * s, degrees, axis)
     };
     let report = default_placements(model)?;
     let find = |name: &str| report.iter().find(|p| p.name == name).cloned();
