@@ -114,9 +114,10 @@ dynid reconstruct --model subject.urdf --floating-base --params id.json --trajec
         after_help = "The manifest lists `subject, path[, series, wrench]`. Finished rows are skipped on a rerun; --shard I/N runs every N-th row (see README for a Slurm job array).\n\nExamples:\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results --shard 2/8"
     )]
     Batch(cli::batch::BatchArgs),
-    /// The report's method for one new subject: force plates (C3D or CSV) → recognition → identification.
+    /// The report's method for one new subject: force plates (C3D or CSV) → recognition → identification
+    /// [→ IMU-corrected regressor → identification again].
     #[command(
-        after_help = "Examples:\n  dynid pipeline --db s1.db --model lab_s1/S1.urdf --plates trial.c3d --subject-mass 68 --subject-height 1.72 --out subject1\n  dynid pipeline --db s1.db --model lab_s1/S1.urdf --plates lab_s2/S2/taisou1/rep01/M3/wrench.csv --series taisou1 --out s2_m3"
+        after_help = "Examples:\n  dynid pipeline --db s1.db --model lab_s1/S1.urdf --plates trial.c3d --subject-mass 68 --subject-height 1.72 --out subject1\n  dynid pipeline --db s1.db --model lab_s1/S1.urdf --plates lab_s2/S2/taisou1/rep01/M3/wrench.csv --series taisou1 --out s2_m3\n  dynid pipeline --db s1.db --model builtin:human --plates lab_s2/S2/taisou1/rep01/M3/wrench.csv --subject-mass 62 --subject-height 1.65 --imu-sensors lab_s2/imu_sensors.csv --out s2_m3_imu"
     )]
     Pipeline(cli::pipeline::PipelineArgs),
     /// Evaluations that reproduce the report's tables.
