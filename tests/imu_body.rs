@@ -76,6 +76,18 @@ fn which_joints_a_sensor_set_determines() {
     assert_eq!(suit[knee.parent.unwrap()].name, "l_thigh");
     assert_eq!(knee.chain.as_ref().unwrap().joint_names(&model), ["l_knee"]);
 
+    // The same body as a URDF (sites become fixed links): sensors on a site ride on the body it is fixed to.
+    let path = std::env::temp_dir().join(format!("dynid-imu-body-{}.urdf", std::process::id()));
+    dynid::model::write_urdf(&model, &path).unwrap();
+    let urdf = Model::load(path.to_str().unwrap(), &Default::default()).unwrap();
+    std::fs::remove_file(&path).ok();
+    let chains = sensor_chains(&urdf, &suit).unwrap();
+    let solved: usize =
+        chains.iter().filter(|c| c.status == ChainStatus::Solved).map(|c| c.chain.as_ref().unwrap().dof()).sum();
+    assert_eq!(solved, 30);
+    let thigh = chains.iter().find(|c| suit[c.sensor].name == "l_thigh").unwrap();
+    assert_eq!(suit[thigh.parent.unwrap()].name, "waist");
+
     // The report's set: the palm's chain from the wrist sensor (the wrist joint) is the only one determined.
     let report: Vec<SensorPlacement> =
         ImuSet::Report.placements(&model).unwrap().iter().map(sensor_placement).collect();

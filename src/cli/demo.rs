@@ -1,6 +1,7 @@
 //! `dynid demo`: the method end to end on built-in data — the synthetic lab records S1, S2 and S3, S1's
 //! recordings become the motion database, S2's and S3's motions are recognised against it and their parameters
-//! identified with the recognised repetitions' regressors, and a summary is written, with a report directory
+//! identified with the recognised repetitions' regressors and, for S2's and S3's 15-IMU suit, with IMU-corrected
+//! regressors (report 3.1.3), and a summary is written, with a report directory
 //! (plots of Figures 16–22 and `index.html`) for the first correctly recognised query of each series of S2 and
 //! S3, under `OUT/reports/`, and an `OUT/reports/index.html` that links them.
 
@@ -25,14 +26,19 @@ fn bar(total: u64, what: &str) -> indicatif::ProgressBar {
     super::progress_bar(total as usize, what)
 }
 
-fn record(out: &Path, subject: &str, repetitions: usize, seed: u64) -> Result<std::path::PathBuf> {
+/// Records `subject`; with `suit`, wearing the 15-sensor IMU suit (consumer-grade sensors).
+fn record(out: &Path, subject: &str, repetitions: usize, seed: u64, suit: bool) -> Result<std::path::PathBuf> {
     let mut config = LabConfig::new(
         SERIES.iter().map(|s| s.to_string()).collect(),
         SubjectProfile::builtin(subject).with_context(|| format!("subject {subject}"))?,
         seed,
     );
     config.repetitions = repetitions;
-    config.imu_errors = None;
+    if suit {
+        config.imu_set = dynid::sim::suit::ImuSet::Suit;
+    } else {
+        config.imu_errors = None;
+    }
     let dir = out.join(format!("lab_{}", subject.to_lowercase()));
     let takes = (repetitions * SERIES.len()) as u64;
     let b = bar(takes, &format!("recording {subject}"));
@@ -60,11 +66,11 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
         "dynid demo: the synthetic lab → a motion database → recognition → identification, in {}",
         out.display()
     ));
-    let s1 = record(out, "S1", repetitions, 1)?;
-    let s2 = record(out, "S2", 2, 2)?;
-    let s3 = record(out, "S3", 1, 3)?;
+    let s1 = record(out, "S1", repetitions, 1, false)?;
+    let s2 = record(out, "S2", 2, 2, true)?;
+    let s3 = record(out, "S3", 1, 3, true)?;
     say(format_args!(
-        "  recorded S1 ({repetitions} repetitions of 3 series, 26 motions), S2 (2), S3 (1): {:.1} s",
+        "  recorded S1 ({repetitions} repetitions of 3 series, 26 motions), S2 (2) and S3 (1) with a 15-IMU suit: {:.1} s",
         started.elapsed().as_secs_f64()
     ));
 
@@ -126,6 +132,18 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
         let plain: Vec<_> = answers.iter().filter(|a| a.matching == Matching::Plain && a.correct).collect();
         let b = bar(plain.len() as u64, &format!("identifying {subject}"));
         let (mut identified, mut within, mut mass_err, mut n, mut n_base) = (0.0, 0.0, 0.0, 0usize, 0usize);
+        let sensors = dynid::imu::body::read_sensor_placements(&dir.join("imu_sensors.csv"))?;
+        let ik_options = dynid::imu::ik::IkOptions {
+            velocity_limit: None,
+            position_limit: None,
+            correction_gain: 1.0,
+            ..Default::default()
+        };
+        let feet = ["l_sole".to_string(), "r_sole".to_string()];
+        // (pose error of the recognised repetition, of the IMU-corrected one) per query, degrees; the
+        // identification with the IMU-corrected regressor for the reported queries (one per series).
+        let mut poses: Vec<(f64, f64)> = Vec::new();
+        let mut imu_ids: Vec<(f64, f64, f64, f64)> = Vec::new();
         let mut reported_series: Vec<String> = Vec::new();
         for a in plain {
             b.inc(1);
@@ -138,6 +156,31 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
             let options = TrialOptions::default();
             let result = identify_trial(&model, &trial, &[], &options)?;
             let q = &queries[a.index];
+            // The IMU-corrected regressor: the suit's joints replace the repetition's, the feet stay on the plates.
+            let recordings = sensors
+                .iter()
+                .map(|s| dynid::imu::csv::read_imu_csv(&e.path.join(format!("imu_{}.csv", s.name))))
+                .collect::<dynid::Result<Vec<_>>>()?;
+            let corrected = dynid::recognition::identify::imu_corrected_trial(
+                &model,
+                &aligned,
+                &sensors,
+                &recordings,
+                &ik_options,
+                false,
+                &feet,
+            )?;
+            let true_motion = csv::read_trajectory(&e.path.join("truth.csv"), &truth_model, &Default::default())?;
+            let pose = |t: &dynid::model::Trajectory| {
+                dynid::recognition::identify::pose_error_deg(
+                    &truth_model,
+                    t,
+                    &true_motion.trajectory,
+                    aligned.repetition_window_s,
+                    aligned.query_window_s,
+                )
+            };
+            poses.push((pose(&aligned.trajectory.trajectory)?, pose(&corrected.trajectory.trajectory)?));
             // One report per series and subject (the first correctly recognised query): each costs about as
             // much as an identification (six plots in SVG and PNG), so one per query would double the demo.
             if !reported_series.contains(&q.series) {
@@ -147,6 +190,19 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
                 write_report(&db, &backend, q, &model, &trial, &options, &result.identification, &dir)?;
                 report_seconds += t.elapsed().as_secs_f64();
                 reports.push((subject.to_string(), format!("{} {} ({})", q.series, q.motion, e.path_text), dir));
+                // Identified again with the IMU-corrected regressor (for these queries only: an identification
+                // per query more would take the demo past a minute).
+                let name = format!("{} (IMU-corrected)", e.path_text);
+                let trial2 = Trial { name: &name, trajectory: &corrected.trajectory, wrench: &aligned.wrench };
+                let r2 = identify_trial(&model, &trial2, &[], &options)?;
+                let s1 = score_identification(&result, &truth, true_mass, 1e-4)?;
+                let s2 = score_identification(&r2, &truth, true_mass, 1e-4)?;
+                imu_ids.push((
+                    s1.identified_percent,
+                    s2.identified_percent,
+                    s1.median_relative_error,
+                    s2.median_relative_error,
+                ));
             }
             let score = score_identification(&result, &truth, true_mass, 1e-4)?;
             n_base = result.identification.base_values.len();
@@ -164,12 +220,31 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
             within / nf,
             mass_err / nf
         ));
+        let np = poses.len().max(1) as f64;
+        let (pose_rep, pose_imu) =
+            (poses.iter().map(|p| p.0).sum::<f64>() / np, poses.iter().map(|p| p.1).sum::<f64>() / np);
+        let ni = imu_ids.len().max(1) as f64;
+        let mean = |f: fn(&(f64, f64, f64, f64)) -> f64| imu_ids.iter().map(f).sum::<f64>() / ni;
+        say(format_args!(
+            "    {subject}: IMU-corrected regressors: pose error vs the true motion {pose_rep:.1}° → {pose_imu:.1}° ({} motions); on the {} reported motions {:.1} % → {:.1} % identified, median relative error {:.2} → {:.2}",
+            poses.len(),
+            imu_ids.len(),
+            mean(|x| x.0),
+            mean(|x| x.1),
+            mean(|x| x.2),
+            mean(|x| x.3)
+        ));
         summary["identification"].as_array_mut().context("summary.identification")?.push(json!({
             "subject": subject, "motions": n, "identified_percent": identified / nf,
             "within_10_percent": within / nf, "abs_mass_error_percent": mass_err / nf,
+            "imu": {
+                "pose_error_deg": {"recognition": pose_rep, "recognition_imu": pose_imu, "motions": poses.len()},
+                "reported_motions": imu_ids.len(),
+                "identified_percent": {"recognition": mean(|x| x.0), "recognition_imu": mean(|x| x.1)},
+                "median_relative_error": {"recognition": mean(|x| x.2), "recognition_imu": mean(|x| x.3)},
+            },
         }));
     }
-    say(format_args!("  IMU-corrected regressors: not yet (see README, \"IMU inverse kinematics\")"));
     let index = out.join("reports").join("index.html");
     dynid::io::write_atomic(&index, reports_index(out, &reports).as_bytes())?;
     summary["reports"] = json!(reports

@@ -85,13 +85,14 @@ pub fn sensor_chains(model: &Model, placements: &[SensorPlacement]) -> Result<Ve
         if placements[..i].iter().any(|o| o.name == p.name) {
             return Err(Error::invalid("IMU sensor set", format!("two sensors are named {:?}", p.name)));
         }
-        bodies.push(model.frames()[model.frame_id(&p.frame)?].body);
+        bodies.push(rigid_body(model, model.frames()[model.frame_id(&p.frame)?].body));
     }
     let mut out = Vec::with_capacity(placements.len());
     for (i, p) in placements.iter().enumerate() {
         // The nearest strict ancestor body that carries a sensor (the first such sensor in the list).
         let parent =
             model.ancestors(bodies[i]).skip(1).find_map(|b| (0..placements.len()).find(|&k| k != i && bodies[k] == b));
+        // (`bodies` are the moving bodies: an ancestor that is a fixed link carries no sensor of its own.)
         let Some(parent) = parent else {
             out.push(SensorChain { sensor: i, parent: None, chain: None, status: ChainStatus::Root });
             continue;
@@ -102,6 +103,12 @@ pub fn sensor_chains(model: &Model, placements: &[SensorPlacement]) -> Result<Ve
         out.push(SensorChain { sensor: i, parent: Some(parent), chain: Some(chain), status });
     }
     Ok(out)
+}
+
+/// The body that moves `body`: `body` itself, or, through fixed joints (a URDF's site links), the first
+/// ancestor whose joint moves. Sensors on rigidly joined bodies ride on the same segment.
+pub(crate) fn rigid_body(model: &Model, body: usize) -> usize {
+    model.ancestors(body).find(|&b| !matches!(model.joints()[b].kind, crate::model::JointKind::Fixed)).unwrap_or(body)
 }
 
 /// One chain's outcome in [`body_ik`].

@@ -132,7 +132,8 @@ impl Chain {
         let err = |message: String| Error::Model { model: model.name().to_string(), message };
         let f = if from == "world" { None } else { Some(model.frame_id(from)?) };
         let t = model.frame_id(to)?;
-        let from_body = f.map(|f| model.frames()[f].body);
+        // A frame on a fixed link (a URDF's site) moves with the body the link is fixed to.
+        let from_body = f.map(|f| super::body::rigid_body(model, model.frames()[f].body));
         let to_body = model.frames()[t].body;
         let mut bodies = Vec::new();
         let mut found = from_body.is_none();
