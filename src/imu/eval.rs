@@ -390,6 +390,11 @@ pub fn table6(duration_s: f64, seed: u64) -> Result<Vec<IkEvaluation>> {
         ] {
             out.push(evaluate_case_with(&case, &options, &errors, Some(&mag), label, duration_s, seed)?);
         }
+        if case.chain.dof() == 6 {
+            for (label, errors) in [("ideal", ImuErrors::none()), ("consumer", ImuErrors::consumer())] {
+                out.push(evaluate_arm6_two_sensors(&errors, label, duration_s, seed)?);
+            }
+        }
         // The magnetometer inside the IK's loop (heading only; inclination from the gravity loop).
         let loop_options = IkOptions {
             correction: DriftCorrection::GravityMagnetometer { magnetometer_gain: MAGNETOMETER_LOOP_GAIN },
@@ -403,6 +408,73 @@ pub fn table6(duration_s: f64, seed: u64) -> Result<Vec<IkEvaluation>> {
         }
     }
     Ok(out)
+}
+
+/// The 6-DOF arm with a second IMU on the upper arm (`upper_arm`, same strap offset and tilt as the palm's): the
+/// shoulder's three joints from the upper-arm sensor alone (chain `world:upper_arm`), the elbow, forearm rotation
+/// and wrist from the palm sensor relative to it (chain `upper_arm:palm`, [`crate::imu::ik::IkInput::parent`]).
+/// Default mode, the case's options; one [`IkEvaluation`] over the six joints.
+pub fn evaluate_arm6_two_sensors(
+    errors: &ImuErrors,
+    sensor_label: &str,
+    duration_s: f64,
+    seed: u64,
+) -> Result<IkEvaluation> {
+    use crate::imu::ik::ParentSensor;
+    let case = ArmCase::arm6()?;
+    let truth = case.motion.trajectory(&case.model, duration_s, RATE_HZ)?;
+    let mut rng = SimRng::new(seed);
+    let palm = simulate_imu(&case.model, &truth, &case.placement(), errors, &case.gravity, &mut rng)?;
+    let upper = ImuPlacement { frame: "upper_arm".into(), name: "upper_arm".into(), ..case.placement() };
+    let arm = simulate_imu(&case.model, &truth, &upper, errors, &case.gravity, &mut rng)?;
+    let options = evaluation_options(&case, IkMode::Default);
+    let shoulder = Chain::new(&case.model, "world", "upper_arm")?;
+    let forearm = Chain::new(&case.model, "upper_arm", "palm")?;
+    let first = ik(
+        &case.model,
+        &shoulder,
+        &IkInput {
+            imu: ImuRecording::from_sim(&arm),
+            initial_q: case.motion.q0.clone(),
+            sensor: case.sensor,
+            report_frames: None,
+            parent: None,
+        },
+        &options,
+    )?;
+    let second = ik(
+        &case.model,
+        &forearm,
+        &IkInput {
+            imu: ImuRecording::from_sim(&palm),
+            initial_q: case.motion.q0.clone(),
+            sensor: case.sensor,
+            report_frames: None,
+            parent: Some(ParentSensor { imu: ImuRecording::from_sim(&arm), sensor: case.sensor }),
+        },
+        &options,
+    )?;
+    // Both chains' joints in one trajectory.
+    let mut estimate = first.trajectory.clone();
+    let nq = estimate.nq;
+    for k in 0..estimate.len() {
+        for &qi in &forearm.q_index {
+            estimate.q[k * nq + qi] = second.trajectory.q[k * nq + qi];
+        }
+    }
+    let (above_pct, rms_deg, max_deg) = joint_errors(&truth, &estimate, &case.chain)?;
+    Ok(IkEvaluation {
+        case: "6-DOF arm, free movement, upper arm + palm".into(),
+        mode: IkMode::Default,
+        correction: options.correction,
+        sensor: sensor_label.into(),
+        magnetometer: false,
+        joints: case.chain.joint_names(&case.model).iter().map(|s| s.to_string()).collect(),
+        above_pct,
+        rms_deg,
+        max_deg,
+        rank_drops: first.rank_drops.len() + second.rank_drops.len(),
+    })
 }
 
 /// Gain of the magnetometer heading loop in [`table6`]'s `default, gravity + magnetometer` rows, 1/s (a 2 s

@@ -1,0 +1,60 @@
+//! Batch IK of the 6-DOF arm on the CPU backend, all cores (default mode, 1,000 steps per trajectory, one IMU on
+//! the palm, consumer-grade): `cargo run --release --no-default-features --example ik_batch_cpu -- [BATCH]`
+//! (default 10000). Prints the wall time and steps per second of one `ik_batch` call (inputs prepared before).
+
+use dynid::compute::Backend;
+use dynid::imu::eval::{ArmCase, RATE_HZ};
+use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik, ik_batch};
+use dynid::imu::orientation::ImuRecording;
+use dynid::sim::SimRng;
+use dynid::sim::imu::{ImuErrors, simulate_imu};
+use std::time::Instant;
+
+const STEPS: usize = 1000;
+
+fn main() -> dynid::Result<()> {
+    let batch: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(10_000);
+    let case = ArmCase::arm6()?;
+    let truth = case.motion.trajectory(&case.model, (STEPS - 1) as f64 / RATE_HZ, RATE_HZ)?;
+    // 16 distinct recordings (sensor errors drawn per seed), repeated to the batch size.
+    let distinct: Vec<IkInput> = (0..16u64)
+        .map(|seed| {
+            let rec = simulate_imu(
+                &case.model,
+                &truth,
+                &case.placement(),
+                &ImuErrors::consumer(),
+                &case.gravity,
+                &mut SimRng::new(seed),
+            )?;
+            Ok(IkInput {
+                imu: ImuRecording::from_sim(&rec),
+                initial_q: case.motion.q0.clone(),
+                sensor: case.sensor,
+                report_frames: None,
+                parent: None,
+            })
+        })
+        .collect::<dynid::Result<_>>()?;
+    let inputs: Vec<IkInput> = (0..batch).map(|i| distinct[i % distinct.len()].clone()).collect();
+    let options = IkOptions {
+        mode: IkMode::Default,
+        rest_window: Some((0.0, 1.5)),
+        gravity: case.gravity,
+        ..IkOptions::default()
+    };
+    let clock = Instant::now();
+    ik(&case.model, &case.chain, &inputs[0], &options)?;
+    let one = clock.elapsed().as_secs_f64();
+    let clock = Instant::now();
+    ik_batch(&Backend::Cpu, &case.model, &case.chain, &inputs, &options)?;
+    let all = clock.elapsed().as_secs_f64();
+    let threads = dynid::compute::available_threads();
+    println!(
+        "6-DOF arm, {STEPS} steps: one trajectory {:.1} ms ({:.0} steps/s); {batch} trajectories on {threads} threads {all:.1} s ({:.0} steps/s)",
+        one * 1e3,
+        STEPS as f64 / one,
+        (batch * STEPS) as f64 / all
+    );
+    Ok(())
+}
