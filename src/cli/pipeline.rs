@@ -268,7 +268,7 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &predicted }),
         joints: joint_plot.as_ref().map(|(names, angles)| dynid::report::JointAngles {
             title: "Joint angles from the IMUs (report Figures 28-29)",
-            time: &corrected.as_ref().map(|(c, _)| &c.body.series.time[..]).unwrap_or(&[]),
+            time: corrected.as_ref().map(|(c, _)| &c.body.series.time[..]).unwrap_or(&[]),
             names,
             angles_rad: angles,
             estimate_label: "IMU inverse kinematics",

@@ -684,13 +684,12 @@ fn check_parent(
     Ok(())
 }
 
+/// Per-sample 3-vectors (sensor axes).
+type Readings = Vec<Vector3<f64>>;
+
 /// The gyroscope's and accelerometer's readings with their biases over the rest window removed: the gyroscope
 /// reads zero there, the accelerometer `−R(q₀)ᵀ g` (`r0`: world-from-sensor at the initial configuration).
-fn remove_biases(
-    imu: &ImuRecording,
-    r0: UnitQuaternion<f64>,
-    options: &IkOptions,
-) -> Result<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)> {
+fn remove_biases(imu: &ImuRecording, r0: UnitQuaternion<f64>, options: &IkOptions) -> Result<(Readings, Readings)> {
     let (gyro_bias, acc_bias) = match options.rest_window {
         Some(w) => (
             mean_over(&imu.time, &imu.gyro, w, "gyroscope bias")?,
