@@ -10,34 +10,15 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dynid::compute::Backend;
-use dynid::imu::eval::{ArmCase, RATE_HZ};
+use dynid::imu::eval::ArmCase;
 use dynid::imu::ik::{DriftCorrection, IkInput, IkMode, IkOptions, ik, ik_batch};
-use dynid::imu::orientation::ImuRecording;
-use dynid::sim::SimRng;
-use dynid::sim::imu::{ImuErrors, simulate_imu};
 use std::hint::black_box;
 
 /// Samples per trajectory: 1,000 steps at 60 Hz (16.7 s, 2 s of rest first).
 const STEPS: usize = 1000;
 
 fn input(case: &ArmCase, seed: u64) -> IkInput {
-    let truth = case.motion.trajectory(&case.model, (STEPS - 1) as f64 / RATE_HZ, RATE_HZ).unwrap();
-    let rec = simulate_imu(
-        &case.model,
-        &truth,
-        &case.placement(),
-        &ImuErrors::consumer(),
-        &case.gravity,
-        &mut SimRng::new(seed),
-    )
-    .unwrap();
-    IkInput {
-        imu: ImuRecording::from_sim(&rec),
-        initial_q: case.motion.q0.clone(),
-        sensor: case.sensor,
-        report_frames: None,
-        parent: None,
-    }
+    dynid::imu::eval::consumer_input(case, STEPS, seed).unwrap()
 }
 
 fn bench_ik(c: &mut Criterion) {

@@ -3,11 +3,8 @@
 //! (default 10000). Prints the wall time and steps per second of one `ik_batch` call (inputs prepared before).
 
 use dynid::compute::Backend;
-use dynid::imu::eval::{ArmCase, RATE_HZ};
+use dynid::imu::eval::ArmCase;
 use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik, ik_batch};
-use dynid::imu::orientation::ImuRecording;
-use dynid::sim::SimRng;
-use dynid::sim::imu::{ImuErrors, simulate_imu};
 use std::time::Instant;
 
 const STEPS: usize = 1000;
@@ -15,27 +12,9 @@ const STEPS: usize = 1000;
 fn main() -> dynid::Result<()> {
     let batch: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(10_000);
     let case = ArmCase::arm6()?;
-    let truth = case.motion.trajectory(&case.model, (STEPS - 1) as f64 / RATE_HZ, RATE_HZ)?;
     // 16 distinct recordings (sensor errors drawn per seed), repeated to the batch size.
-    let distinct: Vec<IkInput> = (0..16u64)
-        .map(|seed| {
-            let rec = simulate_imu(
-                &case.model,
-                &truth,
-                &case.placement(),
-                &ImuErrors::consumer(),
-                &case.gravity,
-                &mut SimRng::new(seed),
-            )?;
-            Ok(IkInput {
-                imu: ImuRecording::from_sim(&rec),
-                initial_q: case.motion.q0.clone(),
-                sensor: case.sensor,
-                report_frames: None,
-                parent: None,
-            })
-        })
-        .collect::<dynid::Result<_>>()?;
+    let distinct: Vec<IkInput> =
+        (0..16u64).map(|seed| dynid::imu::eval::consumer_input(&case, STEPS, seed)).collect::<dynid::Result<_>>()?;
     let inputs: Vec<IkInput> = (0..batch).map(|i| distinct[i % distinct.len()].clone()).collect();
     let options = IkOptions {
         mode: IkMode::Default,

@@ -6,11 +6,8 @@
 mod run {
     use dynid::compute::Backend;
     use dynid::compute::gpu::ik::profile_ik_batch;
-    use dynid::imu::eval::{ArmCase, RATE_HZ};
+    use dynid::imu::eval::ArmCase;
     use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik_batch};
-    use dynid::imu::orientation::ImuRecording;
-    use dynid::sim::SimRng;
-    use dynid::sim::imu::{ImuErrors, simulate_imu};
     use std::time::Instant;
 
     const STEPS: usize = 1000;
@@ -21,25 +18,8 @@ mod run {
         let Backend::Gpu(ctx) = &backend else { unreachable!() };
         println!("{}", ctx.describe());
         let case = ArmCase::arm6()?;
-        let truth = case.motion.trajectory(&case.model, (STEPS - 1) as f64 / RATE_HZ, RATE_HZ)?;
         let distinct: Vec<IkInput> = (0..16u64)
-            .map(|seed| {
-                let rec = simulate_imu(
-                    &case.model,
-                    &truth,
-                    &case.placement(),
-                    &ImuErrors::consumer(),
-                    &case.gravity,
-                    &mut SimRng::new(seed),
-                )?;
-                Ok(IkInput {
-                    imu: ImuRecording::from_sim(&rec),
-                    initial_q: case.motion.q0.clone(),
-                    sensor: case.sensor,
-                    report_frames: None,
-                    parent: None,
-                })
-            })
+            .map(|seed| dynid::imu::eval::consumer_input(&case, STEPS, seed))
             .collect::<dynid::Result<_>>()?;
         let inputs: Vec<IkInput> = (0..batch).map(|i| distinct[i % distinct.len()].clone()).collect();
         let options = IkOptions {

@@ -477,6 +477,27 @@ pub fn evaluate_arm6_two_sensors(
     })
 }
 
+/// The IK input of `case` for a consumer-grade sensor (errors drawn from `seed`) over `steps` samples at
+/// [`RATE_HZ`], starting at the case's `q₀`: what the IK benchmarks and examples solve.
+pub fn consumer_input(case: &ArmCase, steps: usize, seed: u64) -> Result<IkInput> {
+    let truth = case.motion.trajectory(&case.model, (steps.max(2) - 1) as f64 / RATE_HZ, RATE_HZ)?;
+    let rec = simulate_imu(
+        &case.model,
+        &truth,
+        &case.placement(),
+        &ImuErrors::consumer(),
+        &case.gravity,
+        &mut SimRng::new(seed),
+    )?;
+    Ok(IkInput {
+        imu: ImuRecording::from_sim(&rec),
+        initial_q: case.motion.q0.clone(),
+        sensor: case.sensor,
+        report_frames: None,
+        parent: None,
+    })
+}
+
 /// Gain of the magnetometer heading loop in [`table6`]'s `default, gravity + magnetometer` rows, 1/s (a 2 s
 /// time constant, as the gravity loop's).
 pub const MAGNETOMETER_LOOP_GAIN: f64 = 0.5;
