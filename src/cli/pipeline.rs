@@ -33,13 +33,17 @@ pub struct PipelineArgs {
     /// Attach the URDF's root link to the world by a free-flyer joint.
     #[arg(long)]
     floating_base: bool,
-    /// The subject's mass, kg: with --subject-height, identification is regularised toward
-    /// builtin:human scaled to them (method `prior`); without, plain least squares (the report's ΦB = YB1⁺F).
+    /// The subject's mass, kg: with --subject-height, identification runs on builtin:human scaled to them
+    /// (--subject-sex; the subject's own proportions) and is regularised toward its tables (method `prior`);
+    /// without, plain least squares on the database's model (the report's ΦB = YB1⁺F).
     #[arg(long, requires = "subject_height")]
     subject_mass: Option<f64>,
     /// The subject's height, m.
     #[arg(long, requires = "subject_mass")]
     subject_height: Option<f64>,
+    /// The subject's sex for the segment tables (de Leva 1996): male or female.
+    #[arg(long, default_value = "male")]
+    subject_sex: String,
     /// Compare only with the motions of this series.
     #[arg(long)]
     series: Option<String>,
@@ -114,19 +118,38 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         ));
     }
 
+    // With the subject's mass and height, the identification runs on builtin:human scaled to them (the
+    // subject's own proportions: the trajectories are read into it by joint name) and is regularised toward its
+    // tables; otherwise on the database's model with plain least squares.
+    let subject_spec = match (args.subject_mass, args.subject_height) {
+        (Some(mass), Some(height)) => Some(format!("builtin:human:mass={mass},height={height},sex={}", args.subject_sex)),
+        _ => None,
+    };
+    let model = match &subject_spec {
+        Some(spec) => {
+            let p = dynid::model::Model::load(spec, &Default::default())?;
+            let joints = |m: &dynid::model::Model| {
+                let mut v: Vec<String> = m
+                    .joints()
+                    .iter()
+                    .filter(|j| !matches!(j.kind, dynid::model::JointKind::Fixed))
+                    .map(|j| j.name.clone())
+                    .collect();
+                v.sort();
+                v
+            };
+            if joints(&p) != joints(&model) {
+                bail!("{spec}'s joints differ from those of --model {}: the subject's model cannot replace it", args.model);
+            }
+            p
+        }
+        None => model,
+    };
     let aligned = align_for_identification(&db, best, &model, &Default::default(), &wrench, wrench.time[0])?;
     let layout = ParameterLayout::new(&model)?;
-    let (method, prior) = match (args.subject_mass, args.subject_height) {
-        (Some(mass), Some(height)) => {
-            let spec = format!("builtin:human:mass={mass},height={height}");
-            let p = dynid::model::Model::load(&spec, &Default::default())?;
-            let pl = ParameterLayout::new(&p)?;
-            if pl.body_names != layout.body_names {
-                bail!("{spec}'s bodies differ from those of --model {}: no prior in its layout", args.model);
-            }
-            (Method::Prior, Some(pl.model_parameters(&p)))
-        }
-        _ => (Method::Ols, None),
+    let (method, prior) = match &subject_spec {
+        Some(_) => (Method::Prior, Some(layout.model_parameters(&model))),
+        None => (Method::Ols, None),
     };
     let trial_options =
         TrialOptions { identify: IdentifyOptions { method, prior, ..Default::default() }, ..Default::default() };
@@ -211,7 +234,7 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
     });
     let mut identification = result.identification.to_json(&model, &result.layout);
     identification["prior"] = json!(
-        args.subject_mass.map(|m| format!("builtin:human:mass={m},height={}", args.subject_height.unwrap_or(f64::NAN)))
+        subject_spec
     );
     let write = |name: &str, text: String| dynid::io::write_atomic(&args.out.join(name), text.as_bytes());
     write("recognition.json", serde_json::to_string_pretty(&recognition)?)?;
