@@ -122,7 +122,9 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
     // subject's own proportions: the trajectories are read into it by joint name) and is regularised toward its
     // tables; otherwise on the database's model with plain least squares.
     let subject_spec = match (args.subject_mass, args.subject_height) {
-        (Some(mass), Some(height)) => Some(format!("builtin:human:mass={mass},height={height},sex={}", args.subject_sex)),
+        (Some(mass), Some(height)) => {
+            Some(format!("builtin:human:mass={mass},height={height},sex={}", args.subject_sex))
+        }
         _ => None,
     };
     let model = match &subject_spec {
@@ -139,7 +141,10 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
                 v
             };
             if joints(&p) != joints(&model) {
-                bail!("{spec}'s joints differ from those of --model {}: the subject's model cannot replace it", args.model);
+                bail!(
+                    "{spec}'s joints differ from those of --model {}: the subject's model cannot replace it",
+                    args.model
+                );
             }
             p
         }
@@ -233,9 +238,7 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         "ranking": r.ranking.iter().map(|s| json!({"series": s.series, "motion": s.name, "criterion_percent": s.criterion, "best_repetition": s.best_repetition})).collect::<Vec<_>>(),
     });
     let mut identification = result.identification.to_json(&model, &result.layout);
-    identification["prior"] = json!(
-        subject_spec
-    );
+    identification["prior"] = json!(subject_spec);
     let write = |name: &str, text: String| dynid::io::write_atomic(&args.out.join(name), text.as_bytes());
     write("recognition.json", serde_json::to_string_pretty(&recognition)?)?;
     write("identification.json", serde_json::to_string_pretty(&identification)?)?;
