@@ -1080,6 +1080,12 @@ pub fn ik_batch(
             });
         }
     });
+    collect_batch(results)
+}
+
+/// The per-input results of a batch, in order, or the first error with its input's index in the message
+/// (`IK input #i: …`); an input no worker reached is an error too. Shared by both backends' batches.
+pub(crate) fn collect_batch<T>(results: Vec<Option<Result<T>>>) -> Result<Vec<T>> {
     results
         .into_iter()
         .enumerate()

@@ -445,19 +445,7 @@ fn prepare_all(model: &Model, chain: &Chain, inputs: &[IkInput], options: &IkOpt
             });
         }
     });
-    results
-        .into_iter()
-        .enumerate()
-        .map(|(i, r)| {
-            r.unwrap_or_else(|| Err(Error::invalid(format!("IK input #{i}"), "was not processed"))).map_err(|e| match e
-            {
-                Error::InvalidInput { what, message } if !what.contains('#') => {
-                    Error::InvalidInput { what: format!("IK input #{i}: {what}"), message }
-                }
-                other => other,
-            })
-        })
-        .collect()
+    crate::imu::ik::collect_batch(results)
 }
 
 /// The [`IkOutput`] of input `i` from the kernel's values (`value(k, component)` of the output layout).
