@@ -8,7 +8,7 @@ use common::rng::Rng;
 use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::prior::{GaussianPrior, Variability, draw_body};
 use dynid::dynamics::session::{
-    Cutoff, Estimator, Offsets, SessionOptions, SessionTrial, identify_session, predict_standard,
+    Cutoff, Estimator, NoiseModel, Offsets, SessionOptions, SessionTrial, identify_session, predict_standard,
 };
 use dynid::io::csv::{DerivativeSource, TrajectoryFile, WrenchSeries};
 use dynid::model::{Model, Trajectory};
@@ -280,4 +280,114 @@ fn uninformative_data_return_the_prior() {
             s.prior_mass_sd
         );
     }
+}
+
+/// Kinematics that are not the ones the plates measured (every trial's regressor computed on another motion, as a
+/// borrowed repetition that was performed differently): the trials' scores scatter far more than the noise model
+/// allows, the data are tempered, and the segments stay about as close to the truth as the tables — while the
+/// untempered per-channel posterior (the previous estimator) moves far from them. Exact kinematics are not tempered.
+#[test]
+fn kinematics_that_do_not_explain_the_wrench_are_tempered_toward_the_tables() {
+    let tables = tables();
+    let layout = ParameterLayout::new(&tables).unwrap();
+    let mut rng = Rng::new(4242);
+    let truth = subject(&tables, &mut rng);
+    let tl = layout.model_parameters(&truth);
+    let t0 = layout.model_parameters(&tables);
+    let (mut measured, mut wrong, mut wrenches) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..4u64 {
+        let traj = smooth_trajectory(&truth, 5.0, 100.0, 300 + k, 0.5);
+        let mut w = wrench_of(&truth, &traj);
+        for x in &mut w.values {
+            for c in 0..6 {
+                x[c] += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
+            }
+        }
+        wrenches.push(w);
+        measured.push(exact_file(traj));
+        // The same kind of movement, not the same one: a small difference from the measured motion.
+        let other = smooth_trajectory(&truth, 5.0, 100.0, 900 + k, 0.5);
+        let mut borrowed = measured[k as usize].trajectory.clone();
+        for i in 0..borrowed.len() {
+            // Joint coordinates past the base (7 position coordinates, 6 velocity ones).
+            for j in 7..borrowed.nq {
+                borrowed.q[i * borrowed.nq + j] +=
+                    0.15 * (other.q[i * other.nq + j] - measured[k as usize].trajectory.q[i * borrowed.nq + j]);
+            }
+            for j in 6..borrowed.nv {
+                borrowed.v[i * borrowed.nv + j] +=
+                    0.15 * (other.v[i * other.nv + j] - measured[k as usize].trajectory.v[i * borrowed.nv + j]);
+                borrowed.a[i * borrowed.nv + j] +=
+                    0.15 * (other.a[i * other.nv + j] - measured[k as usize].trajectory.a[i * borrowed.nv + j]);
+            }
+        }
+        wrong.push(exact_file(borrowed));
+    }
+    let names = ["1", "2", "3", "4"];
+    let session = |files: &[TrajectoryFile], opts: &SessionOptions| {
+        let trials: Vec<SessionTrial> = (0..4)
+            .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
+            .collect();
+        identify_session(&tables, &trials, opts).unwrap()
+    };
+    let mass_error = |phi: &[f64]| (0..15).map(|b| (phi[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0;
+    let tables_error = mass_error(&t0);
+    let opts = options(&tables);
+    let good = session(&measured, &opts);
+    let bad = session(&wrong, &opts);
+    let old = session(&wrong, &SessionOptions { noise: NoiseModel::PerChannel, dispersion: false, ..options(&tables) });
+    let e = |r: &dynid::dynamics::session::SessionResult| mass_error(r.identification.standard.as_ref().unwrap());
+    eprintln!(
+        "tempering: measured {:.3}, borrowed {:.4}; mass error kg: tables {tables_error:.4}, measured {:.4}, borrowed {:.4}, untempered {:.4}",
+        good.data_tempering,
+        bad.data_tempering,
+        e(&good),
+        e(&bad),
+        e(&old)
+    );
+    assert!(good.data_tempering > 0.5, "exact kinematics tempered: {}", good.data_tempering);
+    assert!(bad.data_tempering < 0.5, "borrowed kinematics not tempered: {}", bad.data_tempering);
+    assert!(e(&good) < 0.8 * tables_error);
+    assert!(e(&bad) < 1.05 * tables_error, "borrowed: {} vs tables {tables_error}", e(&bad));
+    assert!(e(&old) > tables_error, "untempered: {} vs tables {tables_error}", e(&old));
+    assert!(e(&old) > e(&bad), "the tempering did not help: {} vs {}", e(&old), e(&bad));
+}
+
+/// A wrench whose noise is coloured (a recognised query's wrench read at the repetition's warped times by linear
+/// interpolation; plate noise large beside the movement's forces, as fx, fy are) has no white tail for Winter's rule; the automatic cutoffs still stay within the movement's
+/// content (≤ `MAX_MOVEMENT_CONTENT_HZ`), so that differentiated positions are not left unfiltered.
+#[test]
+fn coloured_plate_noise_does_not_open_the_kinematics_filter() {
+    let tables = tables();
+    let mut rng = Rng::new(5);
+    let truth = subject(&tables, &mut rng);
+    let fs = 200.0;
+    let traj = smooth_trajectory(&truth, 6.0, fs, 41, 0.5);
+    let exact = wrench_of(&truth, &traj);
+    let n = exact.len();
+    // White noise read at positions 0.6 i (linear interpolation between neighbours): low-passed, coloured.
+    let white: Vec<[f64; 6]> =
+        (0..n).map(|_| std::array::from_fn(|c| if c < 3 { 40.0 } else { 10.0 } * rng.normal())).collect();
+    let mut w = exact.clone();
+    for i in 0..n {
+        let x = 0.59 * i as f64;
+        let (j, u) = (x.floor() as usize, x - x.floor());
+        for c in 0..6 {
+            w.values[i][c] += white[j][c] * (1.0 - u) + white[(j + 1).min(n - 1)][c] * u;
+        }
+    }
+    let file = TrajectoryFile {
+        trajectory: traj,
+        velocities: DerivativeSource::Differentiated,
+        accelerations: DerivativeSource::Differentiated,
+    };
+    let trials = [SessionTrial { name: "coloured", trajectory: &file, wrench: &w, weight: 1.0 }];
+    let r = identify_session(&tables, &trials, &options(&tables)).unwrap();
+    let t = &r.trials[0];
+    eprintln!("cutoffs: kinematics {:?} Hz, regressor {:?} Hz", t.kinematics_cutoff_hz, t.regressor_cutoff_hz);
+    // Measured without the limit: 14.25 Hz for both (Winter finds no white tail on any channel).
+    let max = 12.0;
+    assert_eq!(dynid::dynamics::session::MAX_MOVEMENT_CONTENT_HZ, max);
+    assert!(t.kinematics_cutoff_hz.unwrap() <= max + 1e-9);
+    assert!(t.regressor_cutoff_hz.unwrap() <= max + 1e-9);
 }

@@ -386,13 +386,15 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
         "estimator": {
             "name": match result.estimator { Estimator::Bayes => "bayes", Estimator::Ols => "ols" },
             "assumptions": match result.estimator {
-                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: independent Gaussian per channel after decimation, variance by evidence maximisation; plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
+                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: Gaussian per trial and channel after decimation (AR(1) correlation), variance by evidence maximisation leaning on the channel's pooled value; the data tempered by the trials' overdispersion (trials as independent clusters); plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
                 Estimator::Ols => "least squares on the base parameters, equal channel weights, flat plate offsets per trial and channel; σ from the residual variance",
             },
             "offsets": options.offsets.name(),
             "offset_sd": options.offset_sd,
             "measured_mass": options.measured_mass.map(|(m, s)| json!({"mass": m, "sd": s})),
             "noise_iterations": result.iterations,
+            "noise_model": match options.noise { dynid::dynamics::session::NoiseModel::PerTrial => "per trial and channel", dynid::dynamics::session::NoiseModel::PerChannel => "per channel" },
+            "data_tempering": result.data_tempering,
             "consistency_constraint_active": result.constraint_active,
         },
         "noise_sd": result.noise_sd,
@@ -411,7 +413,22 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
             "trial": t.name, "samples": t.samples, "dropped_samples": t.dropped, "rows": t.rows, "rate_hz": t.rate_hz,
             "kinematics_cutoff_hz": t.kinematics_cutoff_hz, "regressor_cutoff_hz": t.regressor_cutoff_hz,
             "decimation": t.decimation, "offset": t.offset, "drift": t.drift,
+            "noise_sd": t.noise_sd.map(|x| if x.is_finite() { json!(x) } else { serde_json::Value::Null }),
+            "residual_lag1_correlation": t.residual_correlation,
         })).collect::<Vec<_>>(),
+    })
+}
+
+/// What to tell a user whose trials scattered more than their noise model says (the data were tempered).
+pub fn tempering_warning(result: &SessionResult) -> Option<String> {
+    let t = result.data_tempering;
+    (t < 0.5).then(|| {
+        format!(
+            "note: the trials' scores scatter {:.0}× more than their noise model allows: the kinematics explain the \
+             wrench poorly (borrowed repetitions, a poor alignment, marker errors), so the data were weighed {t:.3}× \
+             and the estimate leans on the tables",
+            1.0 / t
+        )
     })
 }
 
@@ -530,6 +547,9 @@ fn print_session(result: &SessionResult, model: &Model, predictions: &[Predictio
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if let Some(w) = tempering_warning(result) {
+        println!("{w}");
+    }
     if !result.segments.is_empty() {
         println!(
             "{:<12} {:>16} {:>10} {:>32} {:>30}",

@@ -485,10 +485,16 @@ fn session_pipeline(
         dynid::report::write_recognition_report_with_segments(&args.out.join("report"), &report, &segments)?;
     }
     let id = &result.identification;
+    if let Some(w) = super::identify::tempering_warning(&result)
+        && !args.json
+    {
+        super::status(format_args!("{w}"));
+    }
     if args.json {
         return super::print_json(&json!({
             "out": args.out.display().to_string(),
             "recordings": recognition.len(),
+            "data_tempering": result.data_tempering,
             "method": id.method.name(),
             "identified_percent": id.identified_percent,
             "total_mass_kg": id.total_mass,

@@ -6,9 +6,19 @@
 //! - Φ: the standard parameters of every body (10 per body, [`ParameterLayout`] order), the same in all trials;
 //! - `o_tc`, `d_tc`: the plates' offset and linear drift in that trial and channel (nuisance parameters,
 //!   [`Offsets`]), τ the trial's time rescaled to [−1, 1]; a priori `N(0, σ_o,c²)` ([`SessionOptions::offset_sd`]);
-//! - `e_tc`: noise, independent between samples after decimation, `N(0, σ_c²)` with one unknown variance per
-//!   channel, shared by the trials (errors of the kinematics included: borrowed kinematics show up as a larger σ_c,
-//!   which moves the estimate back toward the prior);
+//! - `e_tc`: noise after decimation, `N(0, σ_tc²)` with one unknown variance per trial and channel
+//!   ([`NoiseModel::PerTrial`], the default; leaning on the channel's pooled variance with
+//!   [`NOISE_POOLING_ROWS`] pseudo-rows) or per channel ([`NoiseModel::PerChannel`]), AR(1)-correlated within a
+//!   trial (lag-1 ρ estimated from the residuals; the weights use σ²(1 + ρ)/(1 − ρ)). Errors of the kinematics are
+//!   part of it: a trial whose kinematics explain its wrench badly gets a larger σ_tc of its own;
+//! - trials are independent clusters: the scatter of the trials' scores `s_t = Y_tᵀ W_t e_t` is compared with
+//!   what the noise model gives them (`Σ_t s_tᵀ H⁻¹ s_t` against γ, the number of parameters the data determine),
+//!   and the data's precision is divided by that overdispersion when it exceeds 1
+//!   ([`SessionResult::data_tempering`]; a quasi-likelihood dispersion, as a cluster-robust sandwich would give
+//!   it in one number). Kinematics in error the same way along a trial — a borrowed repetition — make the
+//!   scores scatter tens of times more than white noise would, and the estimate moves back toward the prior;
+//!   measured own motion capture gives a dispersion of 1. An error common to **all** trials (every repetition
+//!   borrowed from one database subject who moves differently) is not seen by it;
 //! - prior: Φ ~ N(Φ₀, Σ₀) from the anthropometric tables and their published spreads ([`super::prior`]); the
 //!   weighed body mass, when given, is one more measurement `Σ m_b = M ± σ_M`.
 //!
@@ -27,9 +37,11 @@
 //! `fc_reg ≤ fc_kin` and are decimated to about 2·fc_reg samples per second. The filter is linear, so
 //! `filt(Y) Φ = filt(F)` holds exactly whenever `Y Φ = F` does: with exact kinematics and derivatives the answer
 //! does not depend on the cutoffs. Decimation keeps the samples nearly independent, so that σ is not
-//! √(fs / 2 fc) times too small. Cutoffs are chosen per trial from the data ([`Cutoff::Auto`]): `fc_kin` by
-//! Winter's residual analysis of the positions, `fc_reg` the lower of `fc_kin` and the frequency below which
-//! 99 % of the measured wrench's power lies.
+//! √(fs / 2 fc) times too small. Cutoffs are chosen per trial from the data ([`Cutoff::Auto`]): the wrench's
+//! movement content by Winter's residual analysis (the 99 %-power frequency for a channel without a noise tail),
+//! at most [`MAX_MOVEMENT_CONTENT_HZ`]; with a prior, `fc_kin` is the cutoff of a grid, not below that content, at
+//! which the prior's body explains the wrench best; without, the largest of Winter's choices on the positions;
+//! `fc_reg` the lower of `fc_kin` and the wrench's content.
 //!
 //! ## Memory and numerics
 //! Trials are processed one at a time, in segments of at most [`SessionOptions::segment_samples`] samples (the
@@ -137,6 +149,23 @@ pub struct SessionOptions {
     pub negligible: f64,
     /// Correct the weights for the residuals' lag-1 correlation after decimation (default on).
     pub correlation: bool,
+    /// Which rows share a noise variance (Bayes).
+    pub noise: NoiseModel,
+    /// Tempering of the data's precision (Bayes): the rows weigh `data_scale / σ²` (1: the plain posterior).
+    pub data_scale: f64,
+    /// Estimate the trials' overdispersion and temper the data by it (Bayes with [`NoiseModel::PerTrial`]).
+    pub dispersion: bool,
+}
+
+/// Which rows share one noise variance (and one lag-1 correlation) in the Bayesian estimator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoiseModel {
+    /// One per channel, shared by all trials.
+    PerChannel,
+    /// One per trial and channel, leaning on the channel's pooled value with [`NOISE_POOLING_ROWS`] rows: a trial
+    /// whose kinematics explain its wrench badly (a borrowed repetition performed differently, a poor alignment)
+    /// weighs what its own residual says, instead of setting the weight of every trial.
+    PerTrial,
 }
 
 impl Default for SessionOptions {
@@ -157,6 +186,9 @@ impl Default for SessionOptions {
             segment_samples: 4096,
             negligible: 1e-4,
             correlation: true,
+            noise: NoiseModel::PerTrial,
+            data_scale: 1.0,
+            dispersion: true,
         }
     }
 }
@@ -187,6 +219,11 @@ pub struct TrialSummary {
     /// end) when estimated.
     pub offset: [f64; 6],
     pub drift: Option<[f64; 6]>,
+    /// The noise standard deviation of each channel in this trial (N, N·m per decimated row; Bayes): its own
+    /// with [`NoiseModel::PerTrial`], the channel's with [`NoiseModel::PerChannel`].
+    pub noise_sd: [f64; 6],
+    /// The lag-1 correlation of its decimated residuals per channel (Bayes, with the correlation correction).
+    pub residual_correlation: [f64; 6],
 }
 
 /// One body's identified quantities, their σ and the prior's.
@@ -231,6 +268,9 @@ pub struct SessionResult {
     pub iterations: usize,
     /// Whether the consistency constraint changed the unconstrained MAP.
     pub constraint_active: bool,
+    /// The factor the data's precision was tempered by: 1 / the overdispersion of the trials' scores (1 when not
+    /// estimated, or when the trials scatter no more than their noise model says).
+    pub data_tempering: f64,
 }
 
 /// Channel data folded so far.
@@ -427,7 +467,15 @@ fn winter_choices(channels: &[Vec<f64>], fs: f64, threads: usize) -> Result<(f64
 }
 
 /// Candidate kinematics cutoffs, Hz, of the prior-consistency rule.
-const KINEMATICS_GRID_HZ: [f64; 7] = [1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0];
+pub const KINEMATICS_GRID_HZ: [f64; 7] = [1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0];
+
+/// The highest movement content the automatic cutoffs accept from the wrench, Hz (the top of
+/// [`KINEMATICS_GRID_HZ`]): whole-body movement measured by motion capture carries nothing the kinematics resolve
+/// above it, and a wrench whose content rule answers more is reading its noise — measured: a recognised query's
+/// wrench, interpolated onto the repetition's warped clock, had its noise coloured by the interpolation, Winter's
+/// rule found no white tail and the 99 %-power rule answered 46–83 Hz; the unfiltered borrowed kinematics then
+/// predicted a wrench 1 000 N RMS away from the plates and the whole session's estimate with it.
+pub const MAX_MOVEMENT_CONTENT_HZ: f64 = 12.0;
 
 /// The cutoffs of one trial (module docs): (kinematics cutoff or None when derivatives are read, regressor
 /// cutoff or None for no filter).
@@ -445,7 +493,7 @@ fn choose_cutoffs(
     // what the plates measured of the movement.
     let wrench_content = || -> Result<f64> {
         let channels: Vec<Vec<f64>> = (0..6).map(|c| wrench.values.iter().map(|w| w[c]).collect()).collect();
-        Ok(winter_choices(&channels, fs, options.threads)?.0.min(nyq_cap))
+        Ok(winter_choices(&channels, fs, options.threads)?.0.min(nyq_cap).min(MAX_MOVEMENT_CONTENT_HZ))
     };
     let fc_kin = match options.kinematics_cutoff {
         Cutoff::Off => None,
@@ -802,6 +850,8 @@ pub fn identify_session_with_progress(
             decimation,
             offset: [0.0; 6],
             drift: None,
+            noise_sd: [f64::NAN; 6],
+            residual_correlation: [0.0; 6],
         });
         progress(ti + 1, trials.len());
     }
@@ -926,6 +976,93 @@ fn solve_triangular(r: &DMatrix<f64>, n: usize) -> Result<(Vec<f64>, DMatrix<f64
     Ok((x.as_slice().to_vec(), inv))
 }
 
+/// The rows whose noise shares one variance: a channel of every trial ([`NoiseModel::PerChannel`]) or a channel
+/// of one trial ([`NoiseModel::PerTrial`]).
+struct NoiseGroup {
+    channel: usize,
+    /// The rows left on [Φ | F] once the offsets were eliminated (folded into a (p+1) × (p+1) factor when there
+    /// are more rows than that).
+    rest: DMatrix<f64>,
+    /// The offset rows kept per trial: (trial, k × (k + p + 1) on [N | Y | F]).
+    tops: Vec<(usize, DMatrix<f64>)>,
+    /// Decimated rows of data in the group.
+    rows: usize,
+    /// The trials whose raw rows make up the group (for the lag-1 correlation).
+    trials: Vec<usize>,
+}
+
+impl NoiseGroup {
+    /// ‖e‖² at Φ with every trial's offsets at their conditional MAP.
+    fn misfit(&self, k: usize, p: usize, phi: &[f64], inv_sigma2: f64, offset_sd: f64) -> f64 {
+        let mut x = DVector::zeros(p + 1);
+        x.rows_mut(0, p).copy_from_slice(phi);
+        x[p] = -1.0;
+        let mut e2 = (&self.rest * &x).norm_squared();
+        for (_, top) in &self.tops {
+            let o = offsets_at(top, k, p, phi, inv_sigma2, offset_sd);
+            let mut xo = DVector::zeros(k + p + 1);
+            xo.rows_mut(0, k).copy_from_slice(&o);
+            xo.rows_mut(k, p + 1).copy_from(&x);
+            e2 += (top * xo).norm_squared();
+        }
+        e2
+    }
+}
+
+/// The noise groups of a session: per channel (the folded factors) or per trial and channel (each trial's raw
+/// decimated rows, offsets eliminated).
+fn noise_groups(
+    acc: &[ChannelAcc],
+    nuisance: &[[Option<NuisanceRows>; 6]],
+    raw_rows: &[Vec<DMatrix<f64>>],
+    k: usize,
+    p: usize,
+    model: NoiseModel,
+) -> Vec<NoiseGroup> {
+    match model {
+        NoiseModel::PerChannel => (0..6)
+            .map(|c| NoiseGroup {
+                channel: c,
+                rest: acc[c].r.clone(),
+                tops: nuisance
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(t, n)| n[c].as_ref().map(|n| (t, n.top.clone())))
+                    .collect(),
+                rows: acc[c].rows,
+                trials: (0..raw_rows.len()).collect(),
+            })
+            .collect(),
+        NoiseModel::PerTrial => {
+            let mut out = Vec::with_capacity(6 * raw_rows.len());
+            for (t, rows) in raw_rows.iter().enumerate() {
+                for (c, b) in rows.iter().enumerate() {
+                    let mut b = b.clone();
+                    let n = b.nrows();
+                    let top = if k > 0 { Some(eliminate_leading(&mut b, k)) } else { None };
+                    let mut rest = b.view((k.min(n), k), (n - k.min(n), p + 1)).into_owned();
+                    if rest.nrows() > p + 1 {
+                        rest = triangular_factor(rest);
+                    }
+                    out.push(NoiseGroup {
+                        channel: c,
+                        rest,
+                        tops: top.map(|m| vec![(t, m)]).unwrap_or_default(),
+                        rows: n,
+                        trials: vec![t],
+                    });
+                }
+            }
+            out
+        }
+    }
+}
+
+/// Pseudo-observations (decimated rows) with which a trial's noise variance and correlation lean on their
+/// channel's pooled values ([`NoiseModel::PerTrial`]): a trial of a few dozen rows cannot claim a variance far
+/// below its channel's on its own, yet one whose kinematics do not explain its wrench gets its own, larger one.
+pub const NOISE_POOLING_ROWS: f64 = 10.0;
+
 #[allow(clippy::too_many_arguments)]
 fn solve_bayes(
     model: &Model,
@@ -966,62 +1103,62 @@ fn solve_bayes(
         row[(0, p)] = m / s;
         row
     });
-    let tops: Vec<Vec<Option<&DMatrix<f64>>>> =
-        (0..6).map(|c| nuisance.iter().map(|t| t[c].as_ref().map(|n| &n.top)).collect()).collect();
-    // Start from the misfit at the prior mean: an overestimate of the noise, so the iteration descends.
-    let mut sigma2: [f64; 6] = [0.0; 6];
-    for c in 0..6 {
-        let n = acc[c].rows.max(1) as f64;
-        let e2 = channel_misfit(&acc[c], &tops[c], k, p, &prior.mean, 0.0, f64::INFINITY);
-        let var_f = (acc[c].sum_sq / n - (acc[c].sum / n).powi(2)).max(0.0);
-        sigma2[c] = (e2 / n).max(1e-6 * var_f).max(1e-300);
-    }
-    let floor: Vec<f64> = (0..6)
+    let groups = noise_groups(acc, nuisance, raw_rows, k, p, options.noise);
+    let ng = groups.len();
+    let var_f: Vec<f64> = (0..6)
         .map(|c| {
             let n = acc[c].rows.max(1) as f64;
-            let var_f = (acc[c].sum_sq / n - (acc[c].sum / n).powi(2)).max(0.0);
-            // No channel is trusted beyond 1e-8 of its own spread: exact data would otherwise weigh the prior
-            // ~1e-30 against the rows, and the weighted system's conditioning would exceed what f64 holds (seen:
-            // a 1e-12 floor gave a total mass 170× off on noise-free lab data).
-            (1e-16 * var_f).max(1e-300)
+            (acc[c].sum_sq / n - (acc[c].sum / n).powi(2)).max(0.0)
         })
         .collect();
-    // Lag-1 correlation of the decimated residuals within trials, pooled per channel: what the kinematics and the
-    // plates leave that is not white (an AR(1) model: the information of n correlated rows is that of
-    // n (1 − ρ) / (1 + ρ) independent ones, so the weights use σ² (1 + ρ) / (1 − ρ)).
-    let lag1 = |phi: &[f64], var: &[f64; 6]| -> [f64; 6] {
-        std::array::from_fn(|c| {
-            let (mut num, mut den) = (0.0, 0.0);
-            for (t, rows) in raw_rows.iter().enumerate() {
-                let b = &rows[c];
-                let mut e: DVector<f64> = b.column(k + p) - b.columns(k, p) * DVector::from_column_slice(phi);
-                if let Some(top) = &nuisance[t][c] {
-                    let o = offsets_at(&top.top, k, p, phi, 1.0 / var[c], options.offset_sd[c]);
-                    e -= b.columns(0, k) * DVector::from_column_slice(&o);
-                }
-                for i in 0..e.len() {
-                    den += e[i] * e[i];
-                    if i + 1 < e.len() {
-                        num += e[i] * e[i + 1];
-                    }
+    // No channel is trusted beyond 1e-8 of its own spread: exact data would otherwise weigh the prior ~1e-30
+    // against the rows, and the weighted system's conditioning would exceed what f64 holds (seen: a 1e-12 floor
+    // gave a total mass 170× off on noise-free lab data).
+    let floor: Vec<f64> = (0..6).map(|c| (1e-16 * var_f[c]).max(1e-300)).collect();
+    // Start from the misfit at the prior mean: an overestimate of the noise, so the iteration descends.
+    let mut sigma2: Vec<f64> = groups
+        .iter()
+        .map(|g| {
+            let e2 = g.misfit(k, p, &prior.mean, 0.0, f64::INFINITY);
+            (e2 / g.rows.max(1) as f64).max(1e-6 * var_f[g.channel]).max(floor[g.channel])
+        })
+        .collect();
+    // Lag-1 correlation of the decimated residuals within trials: what the kinematics and the plates leave that is
+    // not white (an AR(1) model: the information of n correlated rows is that of n (1 − ρ) / (1 + ρ) independent
+    // ones, so the weights use σ² (1 + ρ) / (1 − ρ)). Per group: (Σ e_i e_{i+1}, Σ e_i², rows).
+    let lag1_sums = |g: &NoiseGroup, phi: &[f64], var: f64| -> (f64, f64, f64) {
+        let c = g.channel;
+        let (mut num, mut den, mut n) = (0.0, 0.0, 0.0);
+        for &t in &g.trials {
+            let b = &raw_rows[t][c];
+            let mut e: DVector<f64> = b.column(k + p) - b.columns(k, p) * DVector::from_column_slice(phi);
+            if let Some(top) = &nuisance[t][c] {
+                let o = offsets_at(&top.top, k, p, phi, 1.0 / var, options.offset_sd[c]);
+                e -= b.columns(0, k) * DVector::from_column_slice(&o);
+            }
+            for i in 0..e.len() {
+                den += e[i] * e[i];
+                if i + 1 < e.len() {
+                    num += e[i] * e[i + 1];
                 }
             }
-            if den > 0.0 { (num / den).clamp(0.0, 0.95) } else { 0.0 }
-        })
+            n += e.len() as f64;
+        }
+        (num, den, n)
     };
-    let mut kappa = [1.0f64; 6];
-    let mut rho = [0.0f64; 6];
-    let build = |sigma2: &[f64; 6]| -> (DMatrix<f64>, Vec<std::ops::Range<usize>>) {
+    let mut kappa = vec![1.0f64; ng];
+    let mut rho = vec![0.0f64; ng];
+    let build = |var: &[f64]| -> (DMatrix<f64>, Vec<std::ops::Range<usize>>) {
         let mut blocks: Vec<DMatrix<f64>> = Vec::new();
         let mut ranges = Vec::new();
         let mut at = 0;
-        for c in 0..6 {
-            let inv = 1.0 / sigma2[c].sqrt();
+        for (g, group) in groups.iter().enumerate() {
+            let inv = 1.0 / var[g].sqrt();
             let start = at;
-            blocks.push(&acc[c].r * inv);
-            at += p + 1;
-            for top in tops[c].iter().flatten() {
-                if let Some(rows) = offset_rows(top, k, p, inv, options.offset_sd[c]) {
+            blocks.push(&group.rest * inv);
+            at += group.rest.nrows();
+            for (_, top) in &group.tops {
+                if let Some(rows) = offset_rows(top, k, p, inv, options.offset_sd[group.channel]) {
                     at += rows.nrows();
                     blocks.push(rows);
                 }
@@ -1043,52 +1180,105 @@ fn solve_bayes(
     };
     let mut iterations = 0;
     let (mut phi, mut r_inv, mut r_post);
+    let mut temper = 1.0f64;
+    let n_trials = raw_rows.len();
+    let by_trial = options.dispersion && options.noise == NoiseModel::PerTrial && n_trials >= 2;
     loop {
         iterations += 1;
-        let var: [f64; 6] = std::array::from_fn(|c| sigma2[c] * kappa[c]);
+        let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * temper)).collect();
         let (m, ranges) = build(&var);
         r_post = triangular_factor(m.clone());
         let (x, inv) = solve_triangular(&r_post, p)?;
         phi = x;
         r_inv = inv;
-        // γ_c = tr(Ψ_c Σ Ψ_cᵀ) = ‖Ψ_c R⁻¹‖²_F, plus the offsets' own degrees of freedom.
-        let mut next = sigma2;
-        let mut change: f64 = 0.0;
-        for c in 0..6 {
-            let psi = m.rows(ranges[c].start, ranges[c].len()).columns(0, p).into_owned();
+        // γ_g = tr(Ψ_g Σ Ψ_gᵀ) = ‖Ψ_g R⁻¹‖²_F, plus the offsets' own degrees of freedom.
+        let mut e2 = vec![0.0; ng];
+        let mut dof = vec![0.0; ng];
+        for (g, group) in groups.iter().enumerate() {
+            let c = group.channel;
+            let psi = m.rows(ranges[g].start, ranges[g].len()).columns(0, p).into_owned();
             let mut gamma = (psi * &r_inv).norm_squared();
-            let inv2 = 1.0 / var[c];
-            for top in tops[c].iter().flatten() {
+            let inv2 = 1.0 / var[g];
+            for (_, top) in &group.tops {
                 let tn = top.view((0, 0), (k, k)).into_owned();
-                let g = tn.transpose() * &tn * inv2;
-                let mut a = g.clone();
+                let gm = tn.transpose() * &tn * inv2;
+                let mut a = gm.clone();
                 for i in 0..k {
                     a[(i, i)] += 1.0 / options.offset_sd[c].powi(2);
                 }
                 if let Some(ai) = a.try_inverse() {
-                    gamma += (g * ai).trace();
+                    gamma += (gm * ai).trace();
                 }
             }
-            let e2 = channel_misfit(&acc[c], &tops[c], k, p, &phi, inv2, options.offset_sd[c]);
-            let dof = (acc[c].rows as f64 - gamma).max(1.0);
-            next[c] = (e2 / dof).max(floor[c]);
-            change = change.max((next[c] / sigma2[c]).ln().abs());
+            e2[g] = group.misfit(k, p, &phi, inv2, options.offset_sd[c]);
+            dof[g] = (group.rows as f64 - gamma).max(1.0);
         }
-        sigma2 = next;
+        // The channel's pooled variance, and each group's leaning on it (a no-op for one group per channel).
+        let mut pooled = [(0.0f64, 0.0f64); 6];
+        for (g, group) in groups.iter().enumerate() {
+            pooled[group.channel].0 += e2[g];
+            pooled[group.channel].1 += dof[g];
+        }
+        let mut change: f64 = 0.0;
+        for (g, group) in groups.iter().enumerate() {
+            let c = group.channel;
+            let s2c = pooled[c].0 / pooled[c].1.max(1.0);
+            let nu = if options.noise == NoiseModel::PerTrial { NOISE_POOLING_ROWS } else { 0.0 };
+            let next = ((e2[g] + nu * s2c) / (dof[g] + nu)).max(floor[c]);
+            change = change.max((next / sigma2[g]).ln().abs());
+            sigma2[g] = next;
+        }
         if options.correlation {
-            rho = lag1(&phi, &var);
-            for c in 0..6 {
-                let next_kappa = (1.0 + rho[c]) / (1.0 - rho[c]);
-                change = change.max((next_kappa / kappa[c]).ln().abs());
-                kappa[c] = next_kappa;
+            let sums: Vec<(f64, f64, f64)> =
+                groups.iter().enumerate().map(|(g, gr)| lag1_sums(gr, &phi, var[g])).collect();
+            let mut pooled = [(0.0f64, 0.0f64); 6];
+            for (g, group) in groups.iter().enumerate() {
+                pooled[group.channel].0 += sums[g].0;
+                pooled[group.channel].1 += sums[g].1;
             }
+            for (g, group) in groups.iter().enumerate() {
+                let (num, den, n) = sums[g];
+                let (pn, pd) = pooled[group.channel];
+                let rho_c = if pd > 0.0 { pn / pd } else { 0.0 };
+                let own = if den > 0.0 { num / den } else { rho_c };
+                let nu = if options.noise == NoiseModel::PerTrial { NOISE_POOLING_ROWS } else { 0.0 };
+                let r = ((n * own + nu * rho_c) / (n + nu).max(1e-300)).clamp(0.0, 0.95);
+                let next_kappa = (1.0 + r) / (1.0 - r);
+                change = change.max((next_kappa / kappa[g]).ln().abs());
+                kappa[g] = next_kappa;
+                rho[g] = r;
+            }
+        }
+        if by_trial {
+            // Overdispersion between trials: each trial's score s_t = Σ_g Ψ_gᵀ r_g (whitened rows at the
+            // estimate) has, under the noise model, covariance H_t, so Σ_t s_tᵀ H_post⁻¹ s_t should be about γ
+            // (the parameters the data determine). Kinematics in error the same way along a trial (a borrowed
+            // repetition) make it many times larger: the data are then tempered by γ / D (a quasi-likelihood
+            // dispersion with the trials as independent clusters).
+            let x = DVector::from_column_slice(&phi);
+            let mut scores = vec![DVector::<f64>::zeros(p); n_trials];
+            let mut gamma_data = 0.0;
+            for (g, group) in groups.iter().enumerate() {
+                let rows = m.rows(ranges[g].start, ranges[g].len());
+                let a = rows.columns(0, p);
+                let r: DVector<f64> = rows.column(p) - &a * &x;
+                // Undo this pass's tempering (rows scale by √τ): the dispersion is that of the untempered rows.
+                scores[group.trials[0]] += a.transpose() * r / temper;
+                gamma_data += (a * &r_inv).norm_squared() / temper;
+            }
+            let d: f64 = scores.iter().map(|s| (r_inv.transpose() * s).norm_squared()).sum();
+            let dispersion = (d / gamma_data.max(1e-12)).max(1.0);
+            let next = (1.0 / dispersion).clamp(1e-6, 1.0);
+            change = change.max((next / temper).ln().abs());
+            temper = next;
         }
         if change < 1e-4 || iterations >= 60 {
             break;
         }
     }
+    log::debug!("session: data tempering {temper:?} after {iterations} iterations");
     // Final solve at the converged variances.
-    let var: [f64; 6] = std::array::from_fn(|c| sigma2[c] * kappa[c]);
+    let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * temper)).collect();
     let (m, _) = build(&var);
     r_post = triangular_factor(m);
     let (x, inv) = solve_triangular(&r_post, p)?;
@@ -1101,26 +1291,38 @@ fn solve_bayes(
         phi = consistent_map(&r_post, p, &phi, &prior.mean)?;
         constraint_active = true;
     }
-    // Offsets per trial at the estimate.
-    for (t, s) in summaries.iter_mut().enumerate() {
-        let mut drift = [0.0; 6];
-        for c in 0..6 {
-            if let Some(top) = &nuisance[t][c] {
-                let o = offsets_at(&top.top, k, p, &phi, 1.0 / var[c], options.offset_sd[c]);
-                s.offset[c] = o[0];
-                if k >= 2 {
-                    drift[c] = o[1];
-                }
+    // Offsets, noise and correlation per trial at the estimate.
+    for (g, group) in groups.iter().enumerate() {
+        let c = group.channel;
+        for &t in &group.trials {
+            summaries[t].noise_sd[c] = sigma2[g].sqrt();
+            summaries[t].residual_correlation[c] = rho[g];
+        }
+        for (t, top) in &group.tops {
+            let o = offsets_at(top, k, p, &phi, 1.0 / var[g], options.offset_sd[c]);
+            summaries[*t].offset[c] = o[0];
+            if k >= 2 {
+                summaries[*t].drift.get_or_insert([0.0; 6])[c] = o[1];
             }
         }
-        if k >= 2 {
-            s.drift = Some(drift);
-        }
     }
-    let noise_sd = sigma2.map(|s| s.sqrt());
-    let tops_ref = &tops;
-    let residual =
-        residual_stats(acc, |c| channel_misfit(&acc[c], &tops_ref[c], k, p, &phi, 1.0 / var[c], options.offset_sd[c]));
+    // Per channel: the rows-weighted mean variance and correlation of its groups.
+    let mut noise_sd = [0.0; 6];
+    let mut residual_correlation = [0.0; 6];
+    let mut channel_misfit = [0.0; 6];
+    for c in 0..6 {
+        let (mut s, mut r, mut n) = (0.0, 0.0, 0.0);
+        for (g, group) in groups.iter().enumerate().filter(|(_, gr)| gr.channel == c) {
+            let w = group.rows as f64;
+            s += w * sigma2[g];
+            r += w * rho[g];
+            n += w;
+            channel_misfit[c] += group.misfit(k, p, &phi, 1.0 / var[g], options.offset_sd[c]);
+        }
+        noise_sd[c] = (s / n.max(1.0)).sqrt();
+        residual_correlation[c] = r / n.max(1.0);
+    }
+    let residual = residual_stats(acc, |c| channel_misfit[c]);
     let kmat = base.regrouping_matrix(p);
     let base_values = base.from_standard(&phi);
     let base_cov = &kmat * &cov * kmat.transpose();
@@ -1143,7 +1345,7 @@ fn solve_bayes(
         residual,
         condition_number,
         total_rows,
-        sigma2.iter().sum::<f64>() / 6.0,
+        noise_sd.iter().map(|s| s * s).sum::<f64>() / 6.0,
         options.negligible,
         Method::Bayes,
         warnings,
@@ -1156,11 +1358,12 @@ fn solve_bayes(
         base_cov,
         segments,
         noise_sd,
-        residual_correlation: rho,
+        residual_correlation,
         trials: summaries,
         estimator: Estimator::Bayes,
         iterations,
         constraint_active,
+        data_tempering: temper,
     })
 }
 
@@ -1236,6 +1439,7 @@ fn solve_ols(
         estimator: Estimator::Ols,
         iterations: 1,
         constraint_active: false,
+        data_tempering: 1.0,
     })
 }
 
