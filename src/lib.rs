@@ -31,6 +31,7 @@ pub mod error;
 pub mod imu;
 pub mod io;
 pub mod linalg;
+pub mod method;
 pub mod model;
 pub mod recognition;
 pub mod report;

@@ -719,29 +719,6 @@ fn single_trial_command(
     Ok(())
 }
 
-/// The session estimator on the trials a method composes (recognition's aligned repetition, the IMU-corrected
-/// trajectory): Bayes under `prior_tables` with the weighed mass when there are tables, OLS otherwise; every
-/// other setting the defaults of `dynid identify`.
-pub fn identify_trials(
-    model: &Model,
-    trials: &[SessionTrial],
-    prior_tables: Option<&[f64]>,
-    measured_mass: Option<f64>,
-) -> Result<(SessionResult, SessionOptions)> {
-    let layout = ParameterLayout::new(model)?;
-    let options = match prior_tables {
-        Some(t) => SessionOptions {
-            estimator: Estimator::Bayes,
-            prior: Some(GaussianPrior::anthropometric(t, &layout, &Variability::published())?),
-            measured_mass: measured_mass.map(|m| (m, 0.1)),
-            ..Default::default()
-        },
-        None => SessionOptions { estimator: Estimator::Ols, offsets: Offsets::None, ..Default::default() },
-    };
-    let result = dynid::dynamics::session::identify_session(model, trials, &options)?;
-    Ok((result, options))
-}
-
 /// The standard parameters a session result predicts with (OLS: the base parameters on their representative
 /// columns, zeros elsewhere, which predicts the same wrench).
 pub fn prediction_parameters(result: &SessionResult) -> Vec<f64> {

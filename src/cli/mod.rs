@@ -6,6 +6,7 @@ pub mod demo;
 pub mod eval_truth;
 pub mod identify;
 pub mod imu;
+pub mod ladder;
 pub mod pipeline;
 pub mod recognition;
 

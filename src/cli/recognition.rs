@@ -197,6 +197,24 @@ pub struct EvalIdentifyArgs {
     /// Machine-readable output (identification.json's summary).
     #[arg(long)]
     json: bool,
+    /// The evaluation ladder of a whole session (`--queries` lists the subject's recordings, with their own
+    /// `trajectory` for the own-mocap rung): tables alone · recognition · recognition + the report's IMUs ·
+    /// recognition + the suit (every sensor of --imu-sensors) · own motion capture, each identified by the
+    /// session estimator on builtin:human scaled to --subject-mass/--subject-height/--subject-sex and scored
+    /// against --truth (segments, base parameters, ±2σ, and with --unseen the unseen motions' wrench and
+    /// whole-body CoM). Writes OUT/ladder.json.
+    #[arg(long, requires_all = ["subject_mass", "subject_height"])]
+    session: bool,
+    #[arg(long)]
+    subject_mass: Option<f64>,
+    #[arg(long)]
+    subject_height: Option<f64>,
+    #[arg(long, default_value = "male")]
+    subject_sex: String,
+    /// With --session: a trials list (`trajectory[, wrench]`) of motions not identified on, with their true
+    /// trajectories (e.g. the lab's rep-2 truth.csv files).
+    #[arg(long)]
+    unseen: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -666,6 +684,25 @@ pub fn eval_command(cmd: EvalCommand) -> Result<()> {
 }
 
 fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
+    if args.session {
+        let subject = dynid::method::Subject {
+            mass: args.subject_mass.context("--session needs --subject-mass")?,
+            height: args.subject_height.context("--session needs --subject-height")?,
+            sex: args.subject_sex.clone(),
+        };
+        return super::ladder::ladder(&super::ladder::LadderArgs {
+            db: &args.db,
+            queries: &args.queries,
+            model: &args.model,
+            truth: &args.truth,
+            subject,
+            unseen: args.unseen.as_deref(),
+            imu_sensors: args.imu_sensors.as_deref(),
+            recognize: options_from(&args.scoring)?,
+            out: args.out.as_deref(),
+            json: args.json,
+        });
+    }
     use dynid::dynamics::ParameterLayout;
     use dynid::dynamics::identify::{IdentifyOptions, Method};
     use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};

@@ -153,3 +153,116 @@ pub fn whole_body_com_error_mm(
     }
     Ok(total / n.max(1) as f64)
 }
+
+/// Share of base parameters within 10 % of their true value on a scale-normalised error: `|β − β_true| / s_i`,
+/// `s_i` the natural unit (m₀, m₀ℓ or m₀ℓ², [`crate::dynamics::prior::body_scales`] of the tables' body) of the
+/// standard parameter that base parameter `i` stands for. A relative error of a parameter whose true value is near
+/// zero says nothing; this one measures every parameter against what it is made of.
+pub fn base_within_10_percent(
+    base: &crate::dynamics::BaseParameters,
+    phi: &[f64],
+    truth: &[f64],
+    tables: &[f64],
+) -> Result<f64> {
+    if phi.len() != truth.len() || tables.len() != truth.len() {
+        return Err(Error::shape("standard parameters", truth.len(), phi.len().min(tables.len())));
+    }
+    let est = base.from_standard(phi);
+    let tru = base.from_standard(truth);
+    let within = base
+        .independent
+        .iter()
+        .enumerate()
+        .filter(|&(i, &col)| {
+            let b = col / 10;
+            let scale = crate::dynamics::prior::body_scales(&tables[10 * b..10 * b + 10])[col % 10];
+            (est[i] - tru[i]).abs() < 0.1 * scale
+        })
+        .count();
+    Ok(100.0 * within as f64 / base.independent.len().max(1) as f64)
+}
+
+/// Every score of one parameter set against the truth (the evaluation ladder's row).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TruthScore {
+    pub segments: SegmentErrors,
+    /// [`base_within_10_percent`], percent.
+    pub base_within_10_percent: f64,
+    /// [`whole_body_com_error_mm`] over the unseen motions (`NaN` without them).
+    pub whole_body_com_mm: f64,
+    /// [`unseen_wrench_nrms`] per channel (`NaN` without unseen motions).
+    pub unseen_wrench_nrms: [f64; 6],
+    /// [`coverage`] of the segment quantities (`None` without σ).
+    pub within_2_sigma: Option<f64>,
+}
+
+/// Scores `phi` (with its segment σ, when it has them) against `truth`, beside nothing: call it for the tables too.
+#[allow(clippy::too_many_arguments)]
+pub fn score_against_truth(
+    model: &Model,
+    layout: &ParameterLayout,
+    base: &crate::dynamics::BaseParameters,
+    phi: &[f64],
+    sds: Option<&[[f64; 10]]>,
+    truth: &[f64],
+    tables: &[f64],
+    unseen: &[Trajectory],
+    gravity: &Vector3<f64>,
+) -> Result<TruthScore> {
+    let segments = segment_errors(layout, phi, truth)?;
+    let within_2_sigma = match sds {
+        Some(s) => {
+            let est: Vec<[f64; 10]> =
+                (0..layout.bodies.len()).map(|b| segment_quantities(phi, b)).collect::<Result<_>>()?;
+            Some(coverage(&est, s, truth)?)
+        }
+        None => None,
+    };
+    let (whole_body_com_mm, unseen_wrench_nrms) = if unseen.is_empty() {
+        (f64::NAN, [f64::NAN; 6])
+    } else {
+        (
+            whole_body_com_error_mm(model, layout, phi, truth, unseen)?,
+            unseen_wrench_nrms(model, phi, truth, unseen, gravity)?,
+        )
+    };
+    Ok(TruthScore {
+        segments,
+        base_within_10_percent: base_within_10_percent(base, phi, truth, tables)?,
+        whole_body_com_mm,
+        unseen_wrench_nrms,
+        within_2_sigma,
+    })
+}
+
+/// The σ of the ten segment quantities of every segment of a session result, [`segment_quantities`] order.
+pub fn segment_sds(segments: &[crate::dynamics::session::Segment]) -> Vec<[f64; 10]> {
+    segments
+        .iter()
+        .map(|s| {
+            let mut out = [0.0; 10];
+            out[0] = s.mass_sd;
+            for k in 0..3 {
+                out[1 + k] = s.com_sd[k];
+            }
+            out[4..].copy_from_slice(&s.inertia_sd);
+            out
+        })
+        .collect()
+}
+
+/// The σ the tables carry (their prior's), for scoring the tables themselves.
+pub fn prior_sds(segments: &[crate::dynamics::session::Segment]) -> Vec<[f64; 10]> {
+    segments
+        .iter()
+        .map(|s| {
+            let mut out = [0.0; 10];
+            out[0] = s.prior_mass_sd;
+            for k in 0..3 {
+                out[1 + k] = s.prior_com_sd[k];
+            }
+            out[4..].copy_from_slice(&s.prior_inertia_sd);
+            out
+        })
+        .collect()
+}
