@@ -3,20 +3,16 @@
 //! recognition + the suit · own motion capture — every rung scored in the same metrics ([`TruthScore`]).
 
 use anyhow::{Context, Result, bail};
-use dynid::compute::Backend;
-use dynid::dynamics::session::{SessionTrial, identify_session};
-use dynid::dynamics::{ParameterLayout, base_parameters};
+use dynid::dynamics::ParameterLayout;
 use dynid::io::csv::{self, TrajectoryReadOptions};
-use dynid::method::{ImuSetup, MethodOptions, Recording, Subject, identify_without_mocap, session_options};
+use dynid::method::ladder::{LadderInput, Rung, run_ladder};
+use dynid::method::{Recording, Subject};
 use dynid::model::{Model, Trajectory, UrdfOptions};
 use dynid::recognition::build::read_manifest;
 use dynid::recognition::database::Database;
-use dynid::sim::score::{TruthScore, prior_sds, score_against_truth, segment_sds};
+use dynid::sim::score::TruthScore;
 use serde_json::{Value, json};
-use std::path::{Path, PathBuf};
-
-/// The report's four sensors (its section 3.1.3), by their names in `dynid sim lab`'s placement files.
-pub const REPORT_SENSORS: [&str; 4] = ["r_wrist", "r_palm", "l_foot", "waist"];
+use std::path::Path;
 
 pub struct LadderArgs<'a> {
     pub db: &'a Path,
@@ -32,7 +28,7 @@ pub struct LadderArgs<'a> {
 }
 
 /// The unseen motions of a trials list (`trajectory[, wrench]`: only the trajectories, the truth's).
-fn read_unseen(path: &Path, model: &Model) -> Result<Vec<Trajectory>> {
+pub fn read_unseen(path: &Path, model: &Model) -> Result<Vec<Trajectory>> {
     let text = std::fs::read_to_string(path).map_err(|e| dynid::Error::io(path, e))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut rdr = ::csv::ReaderBuilder::new().trim(::csv::Trim::All).from_reader(text.as_bytes());
@@ -68,15 +64,17 @@ fn score_json(label: &str, s: &TruthScore, tempering: Option<f64>) -> Value {
     })
 }
 
+/// The ladder's rows as JSON.
+pub fn rungs_json(rungs: &[Rung]) -> Vec<Value> {
+    rungs.iter().map(|r| score_json(r.label, &r.score, r.data_tempering)).collect()
+}
+
 pub fn ladder(args: &LadderArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let db = Database::open(args.db)?;
     let db_model = super::database_model(&db, args.model, false)?;
     let model = args.subject.model(&db_model)?;
     let layout = ParameterLayout::new(&model)?;
-    let gravity = dynid::dynamics::GRAVITY;
-    let base = base_parameters(&model, &layout, &gravity, &Default::default())?;
-    let tables = layout.model_parameters(&model);
     let truth_model = Model::load(args.truth, &UrdfOptions::default())?;
     let tl = ParameterLayout::new(&truth_model)?;
     if tl.body_names != layout.body_names {
@@ -105,88 +103,43 @@ pub fn ladder(args: &LadderArgs) -> Result<()> {
         }
         recordings.push(r);
     }
-    let score = |phi: &[f64], sds: Option<&[[f64; 10]]>| {
-        score_against_truth(&model, &layout, &base, phi, sds, &truth, &tables, &unseen, &gravity)
-    };
-    let mut rows: Vec<Value> = Vec::new();
-    let mut options = MethodOptions {
-        recognize: args.recognize.clone(),
-        series: None,
-        subject: Some(args.subject.clone()),
-        imu: None,
-        backend: Backend::cpu(),
-        place_on_plates: true,
-    };
-    let bar = super::progress_bar(5, "rungs");
-    // Recognition alone (its prior's σ also scores the tables).
-    let rec = identify_without_mocap(&db, &db_model, &recordings, &options, &mut |_, _| {})?;
-    let phi = rec.session.identification.standard.clone().context("the Bayesian estimator gives segments")?;
-    rows.push(score_json("tables alone", &score(&tables, Some(&prior_sds(&rec.session.segments)))?, None));
-    rows.push(score_json(
-        "recognition",
-        &score(&phi, Some(&segment_sds(&rec.session.segments)))?,
-        Some(rec.session.data_tempering),
-    ));
-    bar.inc(2);
-    if let Some(all) = &sensors {
-        // The report's sensors (those of the placements that are the report's), then every sensor (the suit).
-        let subset: Vec<usize> = (0..all.len()).filter(|&i| REPORT_SENSORS.contains(&all[i].name.as_str())).collect();
-        let mut rungs: Vec<(&str, Vec<usize>)> = Vec::new();
-        if !subset.is_empty() {
-            rungs.push(("recognition + report IMUs", subset.clone()));
-        }
-        if all.len() > subset.len() {
-            rungs.push(("recognition + suit", (0..all.len()).collect()));
-        }
-        for (label, pick) in rungs {
-            let setup = ImuSetup::new(pick.iter().map(|&i| all[i].clone()).collect());
-            options.imu = Some(setup);
-            let recs: Vec<Recording> = recordings
+    let own: Option<Vec<csv::TrajectoryFile>> = if entries.iter().all(|e| e.trajectory.is_some()) {
+        Some(
+            entries
                 .iter()
-                .map(|r| Recording {
-                    imu: r.imu.as_ref().map(|v| pick.iter().map(|&i| v[i].clone()).collect()),
-                    ..r.clone()
+                .map(|e| {
+                    csv::read_trajectory(
+                        e.trajectory.as_ref().expect("checked"),
+                        &model,
+                        &TrajectoryReadOptions::default(),
+                    )
                 })
-                .collect();
-            let r = identify_without_mocap(&db, &db_model, &recs, &options, &mut |_, _| {})?;
-            let phi = r.session.identification.standard.clone().context("segments")?;
-            rows.push(score_json(
-                label,
-                &score(&phi, Some(&segment_sds(&r.session.segments)))?,
-                Some(r.session.data_tempering),
-            ));
-            bar.inc(1);
-        }
-    }
-    // Own motion capture: the manifest's trajectories with the same wrenches, the same estimator and tables.
-    let own: Vec<(PathBuf, &Recording)> =
-        entries.iter().zip(&recordings).filter_map(|(e, r)| e.trajectory.clone().map(|t| (t, r))).collect();
-    if own.len() == recordings.len() {
-        let files: Vec<csv::TrajectoryFile> = own
-            .iter()
-            .map(|(t, _)| csv::read_trajectory(t, &model, &TrajectoryReadOptions::default()))
-            .collect::<dynid::Result<_>>()?;
-        let trials: Vec<SessionTrial> = own
-            .iter()
-            .zip(&files)
-            .map(|((_, r), f)| SessionTrial { name: &r.name, trajectory: f, wrench: &r.wrench, weight: 1.0 })
-            .collect();
-        let opts = session_options(&model, Some(&tables), Some(args.subject.mass))?;
-        let r = identify_session(&model, &trials, &opts)?;
-        let phi = r.identification.standard.clone().context("segments")?;
-        rows.push(score_json(
-            "own motion capture",
-            &score(&phi, Some(&segment_sds(&r.segments)))?,
-            Some(r.data_tempering),
-        ));
-    }
-    bar.finish_and_clear();
+                .collect::<dynid::Result<_>>()?,
+        )
+    } else {
+        None
+    };
+    let input = LadderInput {
+        db: &db,
+        database_model: &db_model,
+        recordings: &recordings,
+        subject: args.subject.clone(),
+        truth: &truth,
+        imu_sensors: sensors.as_deref(),
+        own_mocap: own.as_deref(),
+        unseen: &unseen,
+        recognize: args.recognize.clone(),
+    };
+    let spin = super::spinner("evaluation ladder");
+    let rungs = run_ladder(&input, &mut |label| spin.set_message(format!("evaluation ladder: {label}")));
+    spin.finish_and_clear();
+    let rungs = rungs?;
     let doc = json!({
         "format": "dynid-eval-ladder", "version": 1,
         "database": args.db.display().to_string(), "queries": args.queries.display().to_string(),
         "subject": args.subject.spec(), "truth": args.truth, "recordings": recordings.len(),
         "unseen_motions": unseen.len(), "imu_sensors": args.imu_sensors.map(|p| p.display().to_string()),
-        "rungs": rows, "seconds": started.elapsed().as_secs_f64(),
+        "rungs": rungs_json(&rungs), "seconds": started.elapsed().as_secs_f64(),
     });
     if let Some(dir) = args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -269,7 +269,8 @@ fn write_outputs(
     let best = first.recognition.best().expect("recognised");
     let closest = dynid::report::ClosestRepetition::from_prepared(db, &last.prepared, 0, best)?;
     // The report's figure shows at most 12 joints: the first twelve the IMUs determined.
-    let joint_plot: Option<(&[f64], Vec<String>, Vec<Vec<f64>>)> = first.imu.as_ref().map(|c| {
+    type JointPlot<'a> = (&'a [f64], Vec<String>, Vec<Vec<f64>>);
+    let joint_plot: Option<JointPlot> = first.imu.as_ref().map(|c| {
         let s = &c.body.series;
         let m = s.joints.len().min(12);
         (&s.time[..], s.joints[..m].to_vec(), (0..m).map(|j| s.q.iter().map(|row| row[j]).collect()).collect())

@@ -1261,7 +1261,7 @@ fn solve_bayes(
             for (g, group) in groups.iter().enumerate() {
                 let rows = m.rows(ranges[g].start, ranges[g].len());
                 let a = rows.columns(0, p);
-                let r: DVector<f64> = rows.column(p) - &a * &x;
+                let r: DVector<f64> = rows.column(p) - a * &x;
                 // Undo this pass's tempering (rows scale by √τ): the dispersion is that of the untempered rows.
                 scores[group.trials[0]] += a.transpose() * r / temper;
                 gamma_data += (a * &r_inv).norm_squared() / temper;
