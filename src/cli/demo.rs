@@ -8,13 +8,13 @@
 use anyhow::{Context, Result};
 use dynid::compute::Backend;
 use dynid::dynamics::ParameterLayout;
-use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
 use dynid::io::csv;
+use dynid::method::ladder::{LadderInput, run_ladder};
+use dynid::method::{MethodResult, Recording, Subject};
 use dynid::recognition::build::{BuildOptions, build_database, read_manifest};
 use dynid::recognition::database::Database;
 use dynid::recognition::evaluate::{evaluate, labelled_queries, matching_label};
-use dynid::recognition::identify::{align_for_identification, score_identification};
-use dynid::recognition::recognize::{Matching, RecognizeOptions, prepare_queries, score};
+use dynid::recognition::recognize::{Matching, RecognizeOptions};
 use dynid::sim::lab::{LabConfig, record_lab};
 use dynid::sim::subject::SubjectProfile;
 use serde_json::json;
@@ -68,9 +68,9 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
     ));
     let s1 = record(out, "S1", repetitions, 1, false)?;
     let s2 = record(out, "S2", 2, 2, true)?;
-    let s3 = record(out, "S3", 1, 3, true)?;
+    let s3 = record(out, "S3", 2, 3, true)?;
     say(format_args!(
-        "  recorded S1 ({repetitions} repetitions of 3 series, 26 motions), S2 (2) and S3 (1) with a 15-IMU suit: {:.1} s",
+        "  recorded S1 ({repetitions} repetitions of 3 series, 26 motions), S2 and S3 (2 each) with a 15-IMU suit: {:.1} s",
         started.elapsed().as_secs_f64()
     ));
 
@@ -92,158 +92,39 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
         db.file_bytes().len() as f64 / 1e6
     ));
 
-    let backend = Backend::cpu();
-    let matchings = [Matching::Plain, Matching::Elastic { band_fraction: 0.05 }];
     let mut summary = json!({
         "database": db_path.display().to_string(), "recognition": [], "identification": [], "reports": [],
     });
     let mut reports: Vec<(String, String, std::path::PathBuf)> = Vec::new();
     let mut report_seconds = 0.0;
     say(format_args!("  recognition (ε = 0.05, per series; plain / elastic 0.05):"));
-    for (subject, dir) in [("S2", &s2), ("S3", &s3)] {
-        let entries = read_manifest(&dir.join("manifest.csv"), true)?;
-        let queries = labelled_queries(&db, &entries, "wrench.csv", false)?;
-        let spin = super::spinner(&format!("recognising {subject}'s {} motions", queries.len()));
-        let evaluated = evaluate(&db, &backend, &queries, &[0.05], &matchings, None);
+    // The two subjects side by side (2 cores: most of a session's identification is one thread).
+    let parts: Vec<Result<SubjectPart>> = {
+        let spin = super::spinner("recognising and identifying S2 and S3");
+        let parts = std::thread::scope(|scope| {
+            let handles: Vec<_> = [("S2", &s2), ("S3", &s3)]
+                .into_iter()
+                .map(|(subject, dir)| {
+                    let (db, model) = (&db, &model);
+                    scope.spawn(move || subject_part(db, model, out, subject, dir))
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().expect("no panic")).collect()
+        });
         spin.finish_and_clear();
-        let (cells, answers) = evaluated?;
-        let line: Vec<String> = SERIES
-            .iter()
-            .map(|s| {
-                let pick = |m: Matching| {
-                    cells
-                        .iter()
-                        .find(|c| c.series == *s && c.matching == m)
-                        .map_or("-".into(), |c| format!("{}/{}", c.correct, c.total))
-                };
-                format!("{s} {} / {}", pick(matchings[0]), pick(matchings[1]))
-            })
-            .collect();
-        say(format_args!("    {subject}: {}", line.join(", ")));
-        summary["recognition"].as_array_mut().context("summary.recognition")?.extend(cells.iter().map(|c| {
-            json!({"subject": subject, "series": c.series, "matching": matching_label(c.matching), "eps": c.eps, "correct": c.correct, "total": c.total})
-        }));
-
-        // Identification of every correctly recognised motion (plain criterion) with its repetition's regressor.
-        let truth_urdf = dir.join(format!("{subject}.urdf"));
-        let truth_model = dynid::model::Model::load(truth_urdf.to_str().context("path")?, &Default::default())?;
-        let truth = ParameterLayout::new(&truth_model)?.model_parameters(&truth_model);
-        let true_mass = truth_model.total_mass();
-        let plain: Vec<_> = answers.iter().filter(|a| a.matching == Matching::Plain && a.correct).collect();
-        let b = bar(plain.len() as u64, &format!("identifying {subject}"));
-        let (mut identified, mut within, mut mass_err, mut n, mut n_base) = (0.0, 0.0, 0.0, 0usize, 0usize);
-        let sensors = dynid::imu::body::read_sensor_placements(&dir.join("imu_sensors.csv"))?;
-        let ik_options = dynid::imu::ik::IkOptions {
-            velocity_limit: None,
-            position_limit: None,
-            correction_gain: 1.0,
-            ..Default::default()
-        };
-        let feet = ["l_sole".to_string(), "r_sole".to_string()];
-        // (pose error of the recognised repetition, of the IMU-corrected one) per query, degrees; the
-        // identification with the IMU-corrected regressor for the reported queries (one per series).
-        let mut poses: Vec<(f64, f64)> = Vec::new();
-        let mut imu_ids: Vec<(f64, f64, f64, f64)> = Vec::new();
-        let mut reported_series: Vec<String> = Vec::new();
-        for a in plain {
-            b.inc(1);
-            let e = &entries[a.index];
-            let wrench = csv::read_wrench(&e.path.join("wrench.csv"), &csv::WrenchReadOptions::default())?;
-            let best = a.recognition.best().context("a correct answer has a recognised motion")?;
-            let aligned = align_for_identification(&db, best, &model, &Default::default(), &wrench, wrench.time[0])?;
-            let name = e.path_text.clone();
-            let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
-            let options = TrialOptions::default();
-            let result = identify_trial(&model, &trial, &[], &options)?;
-            let q = &queries[a.index];
-            // The IMU-corrected regressor: the suit's joints replace the repetition's, the feet stay on the plates.
-            let recordings = sensors
-                .iter()
-                .map(|s| dynid::imu::csv::read_imu_csv(&e.path.join(format!("imu_{}.csv", s.name))))
-                .collect::<dynid::Result<Vec<_>>>()?;
-            let corrected = dynid::recognition::identify::imu_corrected_trial(
-                &model,
-                &aligned,
-                &sensors,
-                &recordings,
-                &ik_options,
-                false,
-                &feet,
-            )?;
-            let true_motion = csv::read_trajectory(&e.path.join("truth.csv"), &truth_model, &Default::default())?;
-            let pose = |t: &dynid::model::Trajectory| {
-                dynid::recognition::identify::pose_error_deg(
-                    &truth_model,
-                    t,
-                    &true_motion.trajectory,
-                    aligned.repetition_window_s,
-                    aligned.query_window_s,
-                )
-            };
-            poses.push((pose(&aligned.trajectory.trajectory)?, pose(&corrected.trajectory.trajectory)?));
-            // One report per series and subject (the first correctly recognised query): each costs about as
-            // much as an identification (six plots in SVG and PNG), so one per query would double the demo.
-            if !reported_series.contains(&q.series) {
-                reported_series.push(q.series.clone());
-                let dir = out.join("reports").join(subject).join(format!("{}_{}", q.series, q.motion));
-                let t = std::time::Instant::now();
-                write_report(&db, &backend, q, &model, &trial, &options, &result.identification, &dir)?;
-                report_seconds += t.elapsed().as_secs_f64();
-                reports.push((subject.to_string(), format!("{} {} ({})", q.series, q.motion, e.path_text), dir));
-                // Identified again with the IMU-corrected regressor (for these queries only: an identification
-                // per query more would take the demo past a minute).
-                let name = format!("{} (IMU-corrected)", e.path_text);
-                let trial2 = Trial { name: &name, trajectory: &corrected.trajectory, wrench: &aligned.wrench };
-                let r2 = identify_trial(&model, &trial2, &[], &options)?;
-                let s1 = score_identification(&result, &truth, true_mass, 1e-4)?;
-                let s2 = score_identification(&r2, &truth, true_mass, 1e-4)?;
-                imu_ids.push((
-                    s1.identified_percent,
-                    s2.identified_percent,
-                    s1.median_relative_error,
-                    s2.median_relative_error,
-                ));
-            }
-            let score = score_identification(&result, &truth, true_mass, 1e-4)?;
-            n_base = result.identification.base_values.len();
-            identified += score.identified_percent;
-            within += score.within_10_percent;
-            mass_err += score.mass_error_percent.abs();
-            n += 1;
+        parts
+    };
+    for part in parts {
+        let part = part?;
+        for line in &part.lines {
+            say(format_args!("{line}"));
         }
-        b.finish_and_clear();
-        let nf = n.max(1) as f64;
-        say(format_args!(
-            "    {subject}: identified {n} recognised motions with the database's regressors (OLS): {:.1} % of {} base parameters with σ ≤ 10 %, {:.1} % within 10 % of the truth, total mass within {:.2} %",
-            identified / nf,
-            n_base,
-            within / nf,
-            mass_err / nf
-        ));
-        let np = poses.len().max(1) as f64;
-        let (pose_rep, pose_imu) =
-            (poses.iter().map(|p| p.0).sum::<f64>() / np, poses.iter().map(|p| p.1).sum::<f64>() / np);
-        let ni = imu_ids.len().max(1) as f64;
-        let mean = |f: fn(&(f64, f64, f64, f64)) -> f64| imu_ids.iter().map(f).sum::<f64>() / ni;
-        say(format_args!(
-            "    {subject}: IMU-corrected regressors: pose error vs the true motion {pose_rep:.1}° → {pose_imu:.1}° ({} motions); on the {} reported motions {:.1} % → {:.1} % identified, median relative error {:.2} → {:.2}",
-            poses.len(),
-            imu_ids.len(),
-            mean(|x| x.0),
-            mean(|x| x.1),
-            mean(|x| x.2),
-            mean(|x| x.3)
-        ));
-        summary["identification"].as_array_mut().context("summary.identification")?.push(json!({
-            "subject": subject, "motions": n, "identified_percent": identified / nf,
-            "within_10_percent": within / nf, "abs_mass_error_percent": mass_err / nf,
-            "imu": {
-                "pose_error_deg": {"recognition": pose_rep, "recognition_imu": pose_imu, "motions": poses.len()},
-                "reported_motions": imu_ids.len(),
-                "identified_percent": {"recognition": mean(|x| x.0), "recognition_imu": mean(|x| x.1)},
-                "median_relative_error": {"recognition": mean(|x| x.2), "recognition_imu": mean(|x| x.3)},
-            },
-        }));
+        summary["recognition"].as_array_mut().context("summary.recognition")?.extend(part.recognition);
+        summary["identification"].as_array_mut().context("summary.identification")?.push(part.identification);
+        if let Some(r) = part.report {
+            reports.push(r);
+        }
+        report_seconds += part.report_seconds;
     }
     let index = out.join("reports").join("index.html");
     dynid::io::write_atomic(&index, reports_index(out, &reports).as_bytes())?;
@@ -264,31 +145,146 @@ pub fn demo(out: &Path, repetitions: usize, json_output: bool) -> Result<()> {
     Ok(())
 }
 
-/// One query's report directory: its recognition (re-scored with the candidates of its series, the same
-/// criterion as the evaluation's plain cell), the closest repetition, the identification and its wrench.
-#[allow(clippy::too_many_arguments)]
-fn write_report(
+/// What the demo found for one subject: its lines of text, its summary entries and its report.
+struct SubjectPart {
+    lines: Vec<String>,
+    recognition: Vec<serde_json::Value>,
+    identification: serde_json::Value,
+    report: Option<(String, String, std::path::PathBuf)>,
+    report_seconds: f64,
+}
+
+/// Recognition per series and the evaluation ladder of one subject (runs beside the other subject's).
+fn subject_part(
     db: &Database,
-    backend: &Backend,
-    q: &dynid::recognition::evaluate::LabelledQuery,
     model: &dynid::model::Model,
-    trial: &Trial,
-    options: &TrialOptions,
-    id: &dynid::dynamics::identify::Identification,
+    out: &Path,
+    subject: &str,
     dir: &Path,
-) -> Result<()> {
-    let prepared = prepare_queries(db, std::slice::from_ref(&q.query), Some(&q.series))?;
-    let r = score(db, backend, &prepared, &RecognizeOptions { eps: 0.05, ..Default::default() })?.remove(0);
-    let best = r.best().context("no candidate motion")?;
-    let closest = dynid::report::ClosestRepetition::from_prepared(db, &prepared, 0, best)?;
-    let (measured, reconstructed) = super::wrench_comparison(model, trial, options, id)?;
+) -> Result<SubjectPart> {
+    let backend = &Backend::cpu();
+    let matchings = [Matching::Plain, Matching::Elastic { band_fraction: 0.05 }];
+    let mut lines = Vec::new();
+    let entries = read_manifest(&dir.join("manifest.csv"), true)?;
+    let queries = labelled_queries(db, &entries, "wrench.csv", false)?;
+    let evaluated = evaluate(db, backend, &queries, &[0.05], &matchings, None);
+    let (cells, _) = evaluated?;
+    let line: Vec<String> = SERIES
+        .iter()
+        .map(|s| {
+            let pick = |m: Matching| {
+                cells
+                    .iter()
+                    .find(|c| c.series == *s && c.matching == m)
+                    .map_or("-".into(), |c| format!("{}/{}", c.correct, c.total))
+            };
+            format!("{s} {} / {}", pick(matchings[0]), pick(matchings[1]))
+        })
+        .collect();
+    lines.push(format!("    {subject}: {}", line.join(", ")));
+    let recognition: Vec<serde_json::Value> = cells.iter().map(|c| {
+            json!({"subject": subject, "series": c.series, "matching": matching_label(c.matching), "eps": c.eps, "correct": c.correct, "total": c.total})
+        }).collect();
+
+    // The ladder: rep 1 of every motion identified as a session (tables · recognition · + report IMUs ·
+    // + suit · own mocap), rep 2 unseen; every rung scored against the truth in the same metrics.
+    let truth_urdf = dir.join(format!("{subject}.urdf"));
+    let truth_model = dynid::model::Model::load(truth_urdf.to_str().context("path")?, &Default::default())?;
+    let truth = ParameterLayout::new(&truth_model)?.model_parameters(&truth_model);
+    let profile = SubjectProfile::builtin(subject).with_context(|| format!("subject {subject}"))?;
+    let b = &profile.body;
+    let sex = match b.sex {
+        dynid::model::Sex::Male => "male",
+        dynid::model::Sex::Female => "female",
+    };
+    let person = Subject { mass: b.mass, height: b.height, sex: sex.into() };
+    let subject_model = person.model(model)?;
+    let sensors = dynid::imu::body::read_sensor_placements(&dir.join("imu_sensors.csv"))?;
+    let (mut recordings, mut own, mut unseen) = (Vec::new(), Vec::new(), Vec::new());
+    for e in &entries {
+        match e.repetition {
+            Some(1) => {
+                recordings.push(Recording::read(&e.path)?.with_imus(&e.path, &sensors)?);
+                let t = e.trajectory.as_ref().context("the lab's manifest names each motion's mocap")?;
+                own.push(csv::read_trajectory(t, &subject_model, &Default::default())?);
+            }
+            Some(2) => unseen
+                .push(csv::read_trajectory(&e.path.join("truth.csv"), &subject_model, &Default::default())?.trajectory),
+            _ => {}
+        }
+    }
+    let input = LadderInput {
+        db: db,
+        database_model: model,
+        recordings: &recordings,
+        subject: person,
+        truth: &truth,
+        imu_sensors: Some(&sensors),
+        own_mocap: Some(&own),
+        unseen: &unseen,
+        recognize: RecognizeOptions { eps: 0.05, ..Default::default() },
+    };
+    let t = std::time::Instant::now();
+    let rungs = run_ladder(&input, &mut |_| {})?;
+    let seconds = t.elapsed().as_secs_f64();
+    lines.push(format!(
+        "  {subject}: identification of a whole session ({} motions of rep 1; rep 2 unseen), {seconds:.1} s:",
+        recordings.len()
+    ));
+    let tables = &rungs[0].score;
+    for r in &rungs {
+        let e = &r.score.segments;
+        let nrms = &r.score.unseen_wrench_nrms;
+        let worse = (0..6).filter(|&c| nrms[c] > 1.1 * tables.unseen_wrench_nrms[c]).count();
+        lines.push(format!(
+                "    {:<27} segment masses {:.3} % BM ({:.2}× the tables), CoM {:.1} mm ({:.2}×), within ±2σ {}, unseen wrench worse than the tables' on {worse} of 6 channels",
+                r.label,
+                e.mass_mean_percent_body,
+                e.mass_mean_percent_body / tables.segments.mass_mean_percent_body,
+                e.com_mean_mm,
+                e.com_mean_mm / tables.segments.com_mean_mm,
+                r.score.within_2_sigma.map_or("-".into(), |c| format!("{:.0} %", 100.0 * c)),
+            ));
+    }
+    // The report of the best rung without motion capture (the suit's), first recording, segments first.
+    let mut report = None;
+    let mut report_seconds = 0.0;
+    if let Some(best) = rungs.iter().rev().find_map(|r| r.method.as_ref()) {
+        let t = std::time::Instant::now();
+        let dir = out.join("reports").join(subject);
+        write_session_report(db, best, &truth, &dir)?;
+        report_seconds = t.elapsed().as_secs_f64();
+        report = Some((subject.to_string(), format!("session of {} motions, the suit's rung", recordings.len()), dir));
+    }
+    let identification = json!({
+        "subject": subject, "motions": recordings.len(), "unseen_motions": unseen.len(), "seconds": seconds,
+        "rungs": super::ladder::rungs_json(&rungs),
+    });
+    Ok(SubjectPart { lines, recognition, identification, report, report_seconds })
+}
+
+/// A session's report directory: the first recording's recognition, closest repetition and wrench, and the
+/// session's segments beside the tables and the truth (the segment figure first).
+fn write_session_report(db: &Database, r: &MethodResult, truth: &[f64], dir: &Path) -> Result<()> {
+    let first = &r.recordings[0];
+    let (measured, reconstructed) = super::identify::session_wrench_comparison(
+        &r.model,
+        &r.session,
+        &r.session_options,
+        0,
+        first.trajectory(),
+        &first.aligned.wrench,
+    )?;
+    let best = first.recognition.best().context("recognised")?;
+    let closest = dynid::report::ClosestRepetition::from_prepared(db, &r.prepared, 0, best)?;
     let input = dynid::report::RecognitionReport {
         closest: Some(&closest),
-        identification: Some(id),
+        identification: Some(&r.session.identification),
         wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
-        ..dynid::report::RecognitionReport::new(&r)
+        ..dynid::report::RecognitionReport::new(&first.recognition)
     };
-    dynid::report::write_recognition_report(dir, &input)
+    let segments = super::identify::report_segments(&r.session, Some(truth));
+    dynid::report::write_recognition_report_with_segments(dir, &input, &segments)
         .with_context(|| format!("writing the report {}", dir.display()))?;
     Ok(())
 }

@@ -1272,7 +1272,7 @@ fn solve_bayes(
             change = change.max((next / temper).ln().abs());
             temper = next;
         }
-        if change < 1e-4 || iterations >= 60 {
+        if change < 1e-3 || iterations >= 60 {
             break;
         }
     }

@@ -62,7 +62,10 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
     let base = base_parameters(&model, &layout, &gravity, &Default::default())?;
     let tables = layout.model_parameters(&model);
     let score = |phi: &[f64], sds: Option<&[[f64; 10]]>| {
-        score_against_truth(&model, &layout, &base, phi, sds, input.truth, &tables, input.unseen, &gravity)
+        let t = std::time::Instant::now();
+        let s = score_against_truth(&model, &layout, &base, phi, sds, input.truth, &tables, input.unseen, &gravity);
+        log::debug!("ladder: scoring {:.2} s", t.elapsed().as_secs_f64());
+        s
     };
     let standard = |r: &SessionResult| -> Result<Vec<f64>> {
         r.identification
@@ -79,6 +82,11 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
         place_on_plates: true,
     };
     let mut rungs = Vec::new();
+    let clock = std::time::Instant::now();
+    let mut progress = |label: &str| {
+        log::debug!("ladder: {label} from {:.2} s", clock.elapsed().as_secs_f64());
+        progress(label)
+    };
     progress("recognition");
     let without_imu: Vec<Recording> = input.recordings.iter().map(|r| Recording { imu: None, ..r.clone() }).collect();
     let rec = identify_without_mocap(input.db, input.database_model, &without_imu, &options, &mut |_, _| {})?;
@@ -152,5 +160,6 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
             session: Some(r),
         });
     }
+    log::debug!("ladder: done at {:.2} s", clock.elapsed().as_secs_f64());
     Ok(rungs)
 }
