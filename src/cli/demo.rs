@@ -214,7 +214,7 @@ fn subject_part(
         }
     }
     let input = LadderInput {
-        db: db,
+        db,
         database_model: model,
         recordings: &recordings,
         subject: person,
