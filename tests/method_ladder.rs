@@ -317,3 +317,49 @@ fn the_cli_runs_the_ladder_and_a_session_with_imus() {
     assert!(err.contains("nowhere") && err.contains("imu_"), "{err}");
     let _ = Path::new("");
 }
+
+/// `batch` rows may be whole sessions with the subject's anthropometry: the row's recordings are identified
+/// together on the subject's tables; a malformed anthropometry names its line.
+#[test]
+fn batch_rows_can_be_sessions_identified_on_the_subjects_tables() {
+    let lab = lab();
+    let subjects = lab.s2.join("subjects.csv");
+    std::fs::write(&subjects, "subject,session,mass,height,sex\nS2,session.csv,58,1.63,female\n").unwrap();
+    let out = lab.s2.join("batch_out");
+    let (db, model) = (lab.db.display().to_string(), lab.s1.join("S1.urdf").display().to_string());
+    let o = dynid(&[
+        "batch",
+        "--db",
+        &db,
+        "--model",
+        &model,
+        "--manifest",
+        subjects.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-report",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("S2").join("000000.json")).unwrap()).unwrap();
+    assert_eq!(r["recordings"].as_array().unwrap().len(), 6);
+    assert_eq!(r["identification"]["prior"], "builtin:human:mass=58,height=1.63,sex=female");
+    assert!((r["total_mass"].as_f64().unwrap() - 58.0).abs() < 0.5, "{}", r["total_mass"]);
+    assert_eq!(r["identification"]["session"]["segments"].as_array().unwrap().len(), 15);
+    std::fs::write(&subjects, "subject,session,mass,height\nS2,session.csv,heavy,1.63\n").unwrap();
+    let o = dynid(&[
+        "batch",
+        "--db",
+        &db,
+        "--model",
+        &model,
+        "--manifest",
+        subjects.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("subjects.csv:2") && err.contains("mass"), "{err}");
+}

@@ -299,8 +299,8 @@ fn kinematics_that_do_not_explain_the_wrench_are_tempered_toward_the_tables() {
         let traj = smooth_trajectory(&truth, 5.0, 100.0, 300 + k, 0.5);
         let mut w = wrench_of(&truth, &traj);
         for x in &mut w.values {
-            for c in 0..6 {
-                x[c] += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
+            for (c, v) in x.iter_mut().enumerate() {
+                *v += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
             }
         }
         wrenches.push(w);
@@ -372,8 +372,8 @@ fn coloured_plate_noise_does_not_open_the_kinematics_filter() {
     for i in 0..n {
         let x = 0.59 * i as f64;
         let (j, u) = (x.floor() as usize, x - x.floor());
-        for c in 0..6 {
-            w.values[i][c] += white[j][c] * (1.0 - u) + white[(j + 1).min(n - 1)][c] * u;
+        for (c, v) in w.values[i].iter_mut().enumerate() {
+            *v += white[j][c] * (1.0 - u) + white[(j + 1).min(n - 1)][c] * u;
         }
     }
     let file = TrajectoryFile {

@@ -1,10 +1,13 @@
 //! `dynid batch`: bulk reanalysis of many subjects' recordings against one motion database — recognition, then
 //! identification with the recognised repetition's regressor — parallel, resumable and shardable.
 //!
-//! The subjects manifest is a CSV with `subject` and `path` (a recording CSV with the database's channels, a C3D
-//! file — its plates' ground-on-body wrench — or a synthetic-lab motion directory), optional `series` (compare
-//! within that series only) and `wrench` (the ground-on-body wrench CSV; default: the recording itself, or the
-//! directory's `wrench.csv`).
+//! The subjects manifest is a CSV with `subject` and `path` (a wrench CSV, a C3D file — its plates'
+//! ground-on-body wrench — or a synthetic-lab motion directory) or `session` (a session manifest, as
+//! `pipeline --session` reads it: its recordings are identified together), optional `series` (compare within that
+//! series only), `wrench` (the ground-on-body wrench CSV; default: the recording itself, or the directory's
+//! `wrench.csv`) and `mass`, `height`, `sex` (the subject's anthropometry: identification by the session
+//! estimator on `builtin:human` scaled to it, under its tables; without, least squares on the database's model).
+//! Each row runs [`dynid::method::identify_without_mocap`].
 //!
 //! Per row (0-based index `<row>`, six digits): `<out>/<subject>/<row>.json` (recognition and identification)
 //! and the report directory `<out>/<subject>/<row>/` (`index.html`, the plots of Figures 16–22, results.json,
@@ -17,12 +20,11 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use dynid::compute::Backend;
-use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
 use dynid::io::csv;
-use dynid::recognition::build::{is_c3d, read_recording_file};
+use dynid::method::{MethodOptions, Recording, Subject, identify_without_mocap};
+use dynid::recognition::build::is_c3d;
 use dynid::recognition::database::Database;
-use dynid::recognition::identify::align_for_identification;
-use dynid::recognition::recognize::{Query, RecognizeOptions, prepare_queries, score};
+use dynid::recognition::recognize::RecognizeOptions;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -32,7 +34,7 @@ pub struct BatchArgs {
     /// The motion database.
     #[arg(long)]
     db: PathBuf,
-    /// The subjects manifest (`subject, path[, series, wrench]`).
+    /// The subjects manifest (`subject, path` or `session`, optional `series, wrench, mass, height, sex`).
     #[arg(long)]
     manifest: PathBuf,
     /// The model of the database's trajectories (as given to `db build --model`).
@@ -72,6 +74,12 @@ struct Row {
     path: PathBuf,
     series: Option<String>,
     wrench: PathBuf,
+    /// Whether the `wrench` column named the wrench (else it is the recording's own).
+    wrench_given: bool,
+    /// A session manifest (`session` column): its recordings are identified together.
+    session: Option<PathBuf>,
+    /// `mass`, `height` (and `sex`, default male): identification on the subject's scaled tables.
+    anthropometry: Option<Subject>,
 }
 
 /// `I/N` → (I − 1, N).
@@ -94,14 +102,22 @@ fn read_rows(path: &Path) -> Result<Vec<Row>> {
     let header: Vec<String> =
         reader.headers().with_context(|| format!("{}: header", path.display()))?.iter().map(str::to_string).collect();
     let col = |n: &str| header.iter().position(|h| h == n);
-    let (Some(sc), Some(pc)) = (col("subject"), col("path")) else {
+    let (Some(sc), pc, session_c) = (col("subject"), col("path"), col("session")) else {
         bail!(
-            "{}:1: the subjects manifest needs `subject` and `path` columns; the header is {}",
+            "{}:1: the subjects manifest needs a `subject` column; the header is {}",
             path.display(),
             header.join(", ")
         );
     };
+    if pc.is_none() && session_c.is_none() {
+        bail!(
+            "{}:1: the subjects manifest needs a `path` or a `session` column; the header is {}",
+            path.display(),
+            header.join(", ")
+        );
+    }
     let (series_c, wrench_c) = (col("series"), col("wrench"));
+    let (mass_c, height_c, sex_c) = (col("mass"), col("height"), col("sex"));
     let mut rows = Vec::new();
     for (i, record) in reader.records().enumerate() {
         let line = i as u64 + 2;
@@ -114,7 +130,27 @@ fn read_rows(path: &Path) -> Result<Vec<Row>> {
                 path.display()
             );
         }
-        let p = base.join(get(Some(pc)).with_context(|| format!("{}:{line}: path is empty", path.display()))?);
+        let session = get(session_c).map(|s| base.join(s));
+        let p = match (get(pc), &session) {
+            (Some(p), _) => base.join(p),
+            (None, Some(s)) => s.clone(),
+            (None, None) => bail!("{}:{line}: path (or session) is empty", path.display()),
+        };
+        let number = |c: Option<usize>, what: &str| -> Result<Option<f64>> {
+            get(c)
+                .map(|v| {
+                    v.parse::<f64>()
+                        .ok()
+                        .filter(|x| x.is_finite() && *x > 0.0)
+                        .with_context(|| format!("{}:{line}: {what} {v:?} is not a positive number", path.display()))
+                })
+                .transpose()
+        };
+        let anthropometry = match (number(mass_c, "mass")?, number(height_c, "height")?) {
+            (Some(mass), Some(height)) => Some(Subject { mass, height, sex: get(sex_c).unwrap_or("male").to_string() }),
+            (None, None) => None,
+            _ => bail!("{}:{line}: give both mass and height (or neither)", path.display()),
+        };
         let wrench = match get(wrench_c) {
             Some(w) => base.join(w),
             None if p.is_dir() => p.join("wrench.csv"),
@@ -126,7 +162,10 @@ fn read_rows(path: &Path) -> Result<Vec<Row>> {
             subject: subject.to_string(),
             path: p,
             series: get(series_c).map(str::to_string),
+            wrench_given: get(wrench_c).is_some(),
             wrench,
+            session,
+            anthropometry,
         });
     }
     if rows.is_empty() {
@@ -144,7 +183,10 @@ fn read_row_wrench(path: &Path) -> Result<csv::WrenchSeries> {
     })
 }
 
-/// Recognises and identifies one row; with `report`, writes its report directory there.
+/// Recognises and identifies one row with the method ([`identify_without_mocap`]): its recording, or every
+/// recording of its `session` manifest, identified together — Bayesian on the subject's scaled tables when the row
+/// gives `mass` and `height`, least squares on the database's model otherwise. With `report`, writes its report
+/// directory there.
 fn analyse(
     db: &Database,
     backend: &Backend,
@@ -153,42 +195,70 @@ fn analyse(
     eps: f32,
     report: Option<&Path>,
 ) -> Result<Value> {
-    let file = if row.path.is_dir() { row.path.join("wrench.csv") } else { row.path.clone() };
-    let rec = read_recording_file(&file, Some(db.channels()))?;
-    let t0 = rec.time[0];
-    let query =
-        Query { source: file.display().to_string(), sample_rate_hz: rec.sample_rate()?, data: rec.data, exclude: None };
-    let options = RecognizeOptions { eps, ..Default::default() };
-    let prepared = prepare_queries(db, std::slice::from_ref(&query), row.series.as_deref())?;
-    let r = score(db, backend, &prepared, &options)?.remove(0);
-    let best = r.best().context("no candidate motion")?;
-    let wrench = read_row_wrench(&row.wrench)?;
-    let aligned = align_for_identification(db, best, model, &Default::default(), &wrench, t0)?;
-    let name = format!("{} ({})", row.subject, file.display());
-    let options = TrialOptions { threads: 1, ..Default::default() };
-    let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
-    let result = identify_trial(model, &trial, &[], &options)?;
+    let recordings: Vec<Recording> = match &row.session {
+        Some(m) => dynid::method::read_session_manifest(m)?
+            .into_iter()
+            .map(|(p, _)| Recording::read(&p))
+            .collect::<dynid::Result<_>>()?,
+        None => {
+            let mut r = Recording::read(&row.path)?;
+            if row.wrench_given {
+                r.wrench = read_row_wrench(&row.wrench)?;
+            }
+            vec![r]
+        }
+    };
+    let options = MethodOptions {
+        recognize: RecognizeOptions { eps, ..Default::default() },
+        series: row.series.clone(),
+        subject: row.anthropometry.clone(),
+        imu: None,
+        backend: backend.clone(),
+        place_on_plates: true,
+    };
+    let r = identify_without_mocap(db, model, &recordings, &options, &mut |_, _| {})?;
+    let first = &r.recordings[0];
+    let best = first.recognition.best().context("no candidate motion")?;
     let rep = &db.motion(best.motion).repetitions[best.best_repetition];
-    let id = &result.identification;
+    let id = &r.session.identification;
     if let Some(dir) = report {
-        let (measured, reconstructed) = super::wrench_comparison(model, &trial, &options, id)?;
-        let closest = dynid::report::ClosestRepetition::from_prepared(db, &prepared, 0, best)?;
+        let (measured, reconstructed) = super::identify::session_wrench_comparison(
+            &r.model,
+            &r.session,
+            &r.session_options,
+            0,
+            first.trajectory(),
+            &first.aligned.wrench,
+        )?;
+        let closest = dynid::report::ClosestRepetition::from_prepared(db, &r.prepared, 0, best)?;
         let input = dynid::report::RecognitionReport {
             closest: Some(&closest),
             identification: Some(id),
             wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
-            ..dynid::report::RecognitionReport::new(&r)
+            ..dynid::report::RecognitionReport::new(&first.recognition)
         };
-        dynid::report::write_recognition_report(dir, &input)
-            .with_context(|| format!("writing the report {}", dir.display()))?;
+        let segments = super::identify::report_segments(&r.session, None);
+        if segments.is_empty() {
+            dynid::report::write_recognition_report(dir, &input)
+        } else {
+            dynid::report::write_recognition_report_with_segments(dir, &input, &segments)
+        }
+        .with_context(|| format!("writing the report {}", dir.display()))?;
     }
+    let mut identification = id.to_json(&r.model, &r.session.layout);
+    identification["prior"] = json!(r.subject_spec);
+    identification["session"] = super::identify::session_json(&r.session, &r.session_options);
     Ok(json!({
         "subject": row.subject,
         "row": row.index,
-        "recording": file.display().to_string(),
+        "recording": first.recognition.query,
+        "recordings": r.recordings.iter().map(|x| {
+            let b = x.recognition.best().expect("recognised");
+            json!({"query": x.recognition.query, "series": b.series, "motion": b.name, "criterion_percent": b.criterion})
+        }).collect::<Vec<_>>(),
         "recognised": {"series": best.series, "motion": best.name, "criterion_percent": best.criterion,
                        "closest_repetition": {"subject": rep.subject, "repetition": rep.repetition, "source": rep.source}},
-        "identification": id.to_json(model, &result.layout),
+        "identification": identification,
         "identified_percent": id.identified_percent,
         "total_mass": id.total_mass,
     }))
