@@ -363,3 +363,36 @@ fn batch_rows_can_be_sessions_identified_on_the_subjects_tables() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("subjects.csv:2") && err.contains("mass"), "{err}");
 }
+
+/// The waist sensor gives the pelvis's orientation: on a lab motion (consumer-grade sensor errors), read on the
+/// true motion's clock, its orientation carried to the pelvis is within a few degrees of the true pelvis's at every
+/// sample (heading aligned once over the trial).
+#[test]
+fn the_root_sensor_gives_the_base_orientation() {
+    use dynid::recognition::identify::root_orientations_from_sensor;
+    let lab = lab();
+    let model =
+        subject().model(&Model::load(lab.s1.join("S1.urdf").to_str().unwrap(), &Default::default()).unwrap()).unwrap();
+    let sensors = dynid::imu::body::read_sensor_placements(&lab.s2.join("imu_sensors.csv")).unwrap();
+    let waist = sensors.iter().find(|s| s.name == "waist").unwrap();
+    let dir = read_manifest(&lab.s2.join("rep1.csv"), true).unwrap()[2].path.clone();
+    let rec = dynid::imu::csv::read_imu_csv(&dir.join("imu_waist.csv")).unwrap();
+    let truth = csv::read_trajectory(&dir.join("truth.csv"), &model, &Default::default()).unwrap().trajectory;
+    let span = (truth.time[0], truth.time[truth.len() - 1]);
+    let r = root_orientations_from_sensor(&model, &truth, waist, &rec, span, span).unwrap();
+    let mut ws = dynid::model::Workspace::new(&model);
+    let (mut sq, mut worst) = (0.0, 0.0f64);
+    for (i, ri) in r.iter().enumerate() {
+        dynid::model::forward_kinematics(&model, &mut ws, &truth.q[i * truth.nq..(i + 1) * truth.nq]).unwrap();
+        let e = ws.body_poses[0].rotation.angle_to(ri).to_degrees();
+        sq += e * e;
+        worst = worst.max(e);
+    }
+    let rms = (sq / truth.len() as f64).sqrt();
+    eprintln!("pelvis orientation from the waist sensor: RMS {rms:.2}°, worst {worst:.2}°");
+    assert!(rms < 3.0 && worst < 6.0, "RMS {rms}°, worst {worst}°");
+    // A sensor that is not on the root body cannot give it.
+    let thigh = sensors.iter().find(|s| s.name == "l_thigh").unwrap();
+    let e = root_orientations_from_sensor(&model, &truth, thigh, &rec, span, span).unwrap_err().to_string();
+    assert!(e.contains("not on the root body"), "{e}");
+}

@@ -190,6 +190,7 @@ fn imu_json(args: &PipelineArgs, r: &MethodResult) -> Value {
                 "replaced_joints": c.splice.replaced,
                 "mirrored_joints": c.splice.mirrored,
                 "rest_window_s": c.rest_window_s.map(|w| [w.0, w.1]),
+                "base_orientation_from_sensor": c.base_sensor,
                 "chains": c.body.chains.iter().map(|ch| json!({
                     "sensor": ch.sensor, "parent": ch.parent, "joints": ch.joints,
                     "status": match ch.status {

@@ -310,6 +310,8 @@ pub struct ImuCorrection {
     pub body: crate::imu::body::BodyIk,
     /// The rest window the gyroscope biases were taken over (query clock), if one was found.
     pub rest_window_s: Option<(f64, f64)>,
+    /// The sensor on the root body whose orientation the base took ([`root_orientations_from_sensor`]), if any.
+    pub base_sensor: Option<String>,
 }
 
 /// Runs the body IK of the query's sensors (`recordings`, one per placement, on the query's clock) and splices
@@ -352,12 +354,106 @@ pub fn imu_corrected_trial(
     let body = body_ik(model, placements, recordings, &initial_q, &options)?;
     let mut trajectory = aligned.trajectory.clone();
     let splice = splice_joints(model, &mut trajectory.trajectory, &body.series, (ts, te), (qa, qb), mirror)?;
+    let mut base_sensor = None;
     if !stance_feet.is_empty() {
         let feet: Vec<&str> = stance_feet.iter().map(String::as_str).collect();
         let reference = frame_poses_at(model, &aligned.trajectory.trajectory, 0, &feet)?;
         reroot_on_feet(model, &mut trajectory.trajectory, &feet, &reference)?;
+        // A sensor on the root body (the waist) gives the base's orientation itself; the feet then only its position.
+        // Only when the IMUs also give every joint between the base and the feet: a measured pelvis on the
+        // repetition's legs would put the feet where neither had them (measured with the report's four sensors,
+        // whose legs stay the repetition's: segment masses 0.495 → 0.549 % BM on S2, against 0.495 → 0.418 with
+        // the suit's measured legs).
+        let root = placements.iter().position(|p| model.frame_id(&p.frame).is_ok_and(|f| model.frames()[f].body == 0));
+        let legs_measured = feet.iter().all(|f| {
+            model.frame_id(f).is_ok_and(|id| {
+                let mut b = model.frames()[id].body;
+                let mut ok = true;
+                while b != 0 {
+                    let j = &model.joints()[b];
+                    if !matches!(j.kind, crate::model::JointKind::Fixed) && !splice.replaced.contains(&j.name) {
+                        ok = false;
+                    }
+                    b = j.parent.unwrap_or(0);
+                }
+                ok
+            })
+        });
+        if let Some(i) = root.filter(|_| legs_measured) {
+            let r = root_orientations_from_sensor(
+                model,
+                &trajectory.trajectory,
+                &placements[i],
+                &recordings[i],
+                (ts, te),
+                (qa, qb),
+            )?;
+            reroot(model, &mut trajectory.trajectory, &feet, &reference, Some(&r))?;
+            base_sensor = Some(placements[i].name.clone());
+        }
     }
-    Ok(ImuCorrection { trajectory, splice, body, rest_window_s })
+    Ok(ImuCorrection { trajectory, splice, body, rest_window_s, base_sensor })
+}
+
+/// The world orientation of the root body at each sample of `trajectory` (on the repetition's clock) from a sensor
+/// strapped to it (`placement`, its recording on the query's clock): the sensor's orientation by offline VQF (6D:
+/// inclination from gravity, heading drifting), read at the warped times, carried to the body through the
+/// placement, its heading turned once so that its mean heading over the trial is the trajectory's base's (the
+/// lab's heading is unknown to a sensor without magnetometer).
+///
+/// # Errors
+/// A placement on a frame that is not on the root body; those of [`crate::imu::vqf::offline_vqf`].
+pub fn root_orientations_from_sensor(
+    model: &Model,
+    trajectory: &Trajectory,
+    placement: &crate::imu::body::SensorPlacement,
+    recording: &crate::imu::ImuRecording,
+    repetition_window_s: (f64, f64),
+    query_window_s: (f64, f64),
+) -> Result<Vec<nalgebra::UnitQuaternion<f64>>> {
+    use crate::model::{Workspace, forward_kinematics};
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+    let frame = &model.frames()[model.frame_id(&placement.frame)?];
+    if frame.body != 0 {
+        return Err(Error::invalid(
+            format!("sensor {}", placement.name),
+            format!("its frame {} is not on the root body: it cannot give the base's orientation", placement.frame),
+        ));
+    }
+    let n = recording.time.len();
+    if n < 2 {
+        return Err(Error::invalid(format!("sensor {}", placement.name), "fewer than two samples"));
+    }
+    let ts = (recording.time[n - 1] - recording.time[0]) / (n - 1) as f64;
+    let out = crate::imu::vqf::offline_vqf(&recording.gyro, &recording.acc, None, ts, &Default::default())?;
+    let q_es: Vec<UnitQuaternion<f64>> =
+        out.quat_6d.iter().map(|q| UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]))).collect();
+    // body ← sensor: the frame's placement on the body and the sensor's on the frame.
+    let body_from_sensor = frame.placement.rotation * placement.frame_from_sensor.rotation;
+    let (ts_rep, te_rep) = repetition_window_s;
+    let (qa, qb) = query_window_s;
+    let k = (qb - qa) / (te_rep - ts_rep);
+    let mut ws = Workspace::new(model);
+    let (mut c, mut s_) = (0.0, 0.0);
+    let mut raw = Vec::with_capacity(trajectory.len());
+    let mut current = Vec::with_capacity(trajectory.len());
+    for i in 0..trajectory.len() {
+        let tq = (qa + (trajectory.time[i] - ts_rep) * k).clamp(recording.time[0], recording.time[n - 1]);
+        let j = (((tq - recording.time[0]) / ts).round() as usize).min(n - 1);
+        let r = q_es[j] * body_from_sensor.inverse();
+        forward_kinematics(model, &mut ws, &trajectory.q[i * trajectory.nq..(i + 1) * trajectory.nq])?;
+        let cur = ws.body_poses[0].rotation;
+        // The heading difference about the vertical (z) between the trajectory's base and the sensor's.
+        let d = cur * r.inverse();
+        let x = d * Vector3::x();
+        let yaw = x.y.atan2(x.x);
+        c += yaw.cos();
+        s_ += yaw.sin();
+        raw.push(r);
+        current.push(cur);
+    }
+    let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), s_.atan2(c));
+    Ok(raw.into_iter().map(|r| yaw * r).collect())
 }
 
 /// How far a trajectory on the repetition's clock (`trajectory`, e.g. an [`AlignedTrial`]'s) is from the
@@ -433,6 +529,18 @@ pub fn reroot_on_feet(
     feet: &[&str],
     reference: &[nalgebra::Isometry3<f64>],
 ) -> Result<()> {
+    reroot(model, trajectory, feet, reference, None)
+}
+
+/// [`reroot_on_feet`] with the root body's world orientation given per sample (`rotations`): only the base's
+/// position is solved from the feet (their mean position kept at the reference's).
+fn reroot(
+    model: &Model,
+    trajectory: &mut Trajectory,
+    feet: &[&str],
+    reference: &[nalgebra::Isometry3<f64>],
+    given: Option<&[nalgebra::UnitQuaternion<f64>]>,
+) -> Result<()> {
     use crate::model::{JointKind, Workspace, forward_kinematics, frame_pose};
     use nalgebra::{Quaternion, UnitQuaternion, Vector3};
     let root = &model.joints()[0];
@@ -444,6 +552,11 @@ pub fn reroot_on_feet(
     }
     if feet.is_empty() || reference.len() != feet.len() {
         return Err(Error::shape("reference foot poses", feet.len(), reference.len()));
+    }
+    if let Some(r) = given
+        && r.len() != trajectory.len()
+    {
+        return Err(Error::shape("base orientations (one per sample)", trajectory.len(), r.len()));
     }
     let n = trajectory.len();
     if n < 2 {
@@ -474,10 +587,21 @@ pub fn reroot_on_feet(
             first.get_or_insert(t.rotation);
             q += aligned;
         }
-        let body_new = nalgebra::Isometry3::from_parts(
-            nalgebra::Translation3::from(p / feet.len() as f64),
-            UnitQuaternion::from_quaternion(q),
-        );
+        let body_new = match given {
+            Some(r) => {
+                // The body's orientation is given: its position puts the feet's mean where the reference has it.
+                let mut p = Vector3::zeros();
+                for (f, rf) in frames.iter().zip(reference) {
+                    let offset = (body.inverse() * frame_pose(model, &ws, *f)?).translation.vector;
+                    p += rf.translation.vector - r[k] * offset;
+                }
+                nalgebra::Isometry3::from_parts(nalgebra::Translation3::from(p / feet.len() as f64), r[k])
+            }
+            None => nalgebra::Isometry3::from_parts(
+                nalgebra::Translation3::from(p / feet.len() as f64),
+                UnitQuaternion::from_quaternion(q),
+            ),
+        };
         // The root body's pose is placement · motion(q).
         let motion = root.placement.inverse() * body_new;
         let m = motion.rotation;
