@@ -180,6 +180,19 @@ fn recognition_json(db: &Database, r: &RecordingResult, with_ranking: bool) -> V
 }
 
 fn imu_json(args: &PipelineArgs, r: &MethodResult) -> Value {
+    let mut j = imu_json_all(args, r);
+    // One recording (`--plates`): its fields also at the top, as before sessions existed.
+    if r.recordings.len() == 1
+        && let Some(first) = j["recordings"][0].as_object().cloned()
+    {
+        for (k, v) in first {
+            j[k] = v;
+        }
+    }
+    j
+}
+
+fn imu_json_all(args: &PipelineArgs, r: &MethodResult) -> Value {
     json!({
         "sensors": args.imu_sensors.as_ref().map(|p| p.display().to_string()),
         "stance_feet": args.stance_feet,
@@ -299,12 +312,18 @@ fn write_outputs(
     }
     let summary = |r: &MethodResult| {
         let id = &r.session.identification;
-        json!({
+        let mut j = json!({
             "method": id.method.name(),
             "identified_percent": id.identified_percent,
             "total_mass_kg": id.total_mass,
             "data_tempering": r.session.data_tempering,
-        })
+        });
+        if let Some(c) = &r.recordings[0].imu {
+            // The first recording's splice (the only one with --plates).
+            j["replaced_joints"] = json!(c.splice.replaced.len());
+            j["mirrored_joints"] = json!(c.splice.mirrored.len());
+        }
+        j
     };
     if args.json {
         let mut j = json!({
