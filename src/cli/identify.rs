@@ -386,7 +386,7 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
         "estimator": {
             "name": match result.estimator { Estimator::Bayes => "bayes", Estimator::Ols => "ols" },
             "assumptions": match result.estimator {
-                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: Gaussian per trial and channel after decimation (AR(1) correlation), variance by evidence maximisation leaning on the channel's pooled value; the data tempered by the trials' overdispersion (trials as independent clusters); plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
+                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: Gaussian per trial and channel after decimation (AR(1) correlation), variance by evidence maximisation leaning on the channel's pooled value; the data tempered by the trials' overdispersion (trials as independent clusters) and, beyond one σ of the statistic, by the prior–data conflict (the estimate kept within the tables' published spread); plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
                 Estimator::Ols => "least squares on the base parameters, equal channel weights, flat plate offsets per trial and channel; σ from the residual variance",
             },
             "offsets": options.offsets.name(),
@@ -395,6 +395,7 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
             "noise_iterations": result.iterations,
             "noise_model": match options.noise { dynid::dynamics::session::NoiseModel::PerTrial => "per trial and channel", dynid::dynamics::session::NoiseModel::PerChannel => "per channel" },
             "data_tempering": result.data_tempering,
+            "prior_conflict_tempering": result.conflict_tempering,
             "consistency_constraint_active": result.constraint_active,
         },
         "noise_sd": result.noise_sd,

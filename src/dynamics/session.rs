@@ -19,6 +19,12 @@
 //!   scores scatter tens of times more than white noise would, and the estimate moves back toward the prior;
 //!   measured own motion capture gives a dispersion of 1. An error common to **all** trials (every repetition
 //!   borrowed from one database subject who moves differently) is not seen by it;
+//! - prior–data conflict: the tables' published spreads are trusted over the kinematics. Under the model the
+//!   estimate's distance from the prior mean in the prior's metric, `m² = ‖L₀⁻¹(Φ̂ − Φ₀)‖²`, has expectation
+//!   `γ = p − tr(Σ₀⁻¹ Σ_post)` and a standard deviation of at most `√(2γ)`; when it exceeds
+//!   `γ (1 + z √(2/γ))` ([`PRIOR_CONFLICT_Z`] = 1) the data are tempered further until it does not
+//!   ([`SessionResult::conflict_tempering`]). A subject truly further from the tables than the published spreads
+//!   (an athlete, an amputee) is therefore pulled toward them: widen the prior (`--prior-spread`) for such subjects;
 //! - prior: Φ ~ N(Φ₀, Σ₀) from the anthropometric tables and their published spreads ([`super::prior`]); the
 //!   weighed body mass, when given, is one more measurement `Σ m_b = M ± σ_M`.
 //!
@@ -155,6 +161,9 @@ pub struct SessionOptions {
     pub data_scale: f64,
     /// Estimate the trials' overdispersion and temper the data by it (Bayes with [`NoiseModel::PerTrial`]).
     pub dispersion: bool,
+    /// Temper the data further when the estimate lies further from the prior than the prior's spread allows
+    /// (Bayes; module docs).
+    pub prior_conflict: bool,
 }
 
 /// Which rows share one noise variance (and one lag-1 correlation) in the Bayesian estimator.
@@ -189,6 +198,7 @@ impl Default for SessionOptions {
             noise: NoiseModel::PerTrial,
             data_scale: 1.0,
             dispersion: true,
+            prior_conflict: true,
         }
     }
 }
@@ -271,6 +281,8 @@ pub struct SessionResult {
     /// The factor the data's precision was tempered by: 1 / the overdispersion of the trials' scores (1 when not
     /// estimated, or when the trials scatter no more than their noise model says).
     pub data_tempering: f64,
+    /// The part of [`Self::data_tempering`] that the prior–data conflict added (1: none).
+    pub conflict_tempering: f64,
 }
 
 /// Channel data folded so far.
@@ -1058,6 +1070,9 @@ fn noise_groups(
     }
 }
 
+/// How many standard deviations of the prior–data conflict statistic (`m² / γ`, module docs) count as a conflict.
+pub const PRIOR_CONFLICT_Z: f64 = 1.0;
+
 /// Pseudo-observations (decimated rows) with which a trial's noise variance and correlation lean on their
 /// channel's pooled values ([`NoiseModel::PerTrial`]): a trial of a few dozen rows cannot claim a variance far
 /// below its channel's on its own, yet one whose kinematics do not explain its wrench gets its own, larger one.
@@ -1181,11 +1196,14 @@ fn solve_bayes(
     let mut iterations = 0;
     let (mut phi, mut r_inv, mut r_post);
     let mut temper = 1.0f64;
+    // The further tempering that keeps the estimate within the tables' published spread (prior–data conflict).
+    let mut conflict = 1.0f64;
     let n_trials = raw_rows.len();
     let by_trial = options.dispersion && options.noise == NoiseModel::PerTrial && n_trials >= 2;
     loop {
         iterations += 1;
-        let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * temper)).collect();
+        let scale = temper * conflict;
+        let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * scale)).collect();
         let (m, ranges) = build(&var);
         r_post = triangular_factor(m.clone());
         let (x, inv) = solve_triangular(&r_post, p)?;
@@ -1263,8 +1281,8 @@ fn solve_bayes(
                 let a = rows.columns(0, p);
                 let r: DVector<f64> = rows.column(p) - a * &x;
                 // Undo this pass's tempering (rows scale by √τ): the dispersion is that of the untempered rows.
-                scores[group.trials[0]] += a.transpose() * r / temper;
-                gamma_data += (a * &r_inv).norm_squared() / temper;
+                scores[group.trials[0]] += a.transpose() * r / scale;
+                gamma_data += (a * &r_inv).norm_squared() / scale;
             }
             let d: f64 = scores.iter().map(|s| (r_inv.transpose() * s).norm_squared()).sum();
             let dispersion = (d / gamma_data.max(1e-12)).max(1.0);
@@ -1272,11 +1290,30 @@ fn solve_bayes(
             change = change.max((next / temper).ln().abs());
             temper = next;
         }
-        if change < 1e-3 || iterations >= 60 {
+        if options.prior_conflict {
+            // Prior–data conflict: under the model, the posterior mean's distance from the prior mean in the
+            // prior's metric, m² = ‖L₀⁻¹(Φ̂ − Φ₀)‖², has expectation γ = p − tr(Σ₀⁻¹ Σ_post) (its prior-predictive
+            // covariance is Σ₀ − Σ_post). An estimate further from the tables than their published spread allows
+            // is taken as the kinematics' error, not the subject's exceptionality: the data are tempered until
+            // m² ≤ γ (m² falls about as τ², γ as τ, so the ratio about as τ).
+            let x = DVector::from_column_slice(&phi);
+            let lp = prior_rows.columns(0, p);
+            let m2 = (lp * &x - prior_rows.column(p)).norm_squared();
+            let gamma_prior = (p as f64 - (lp * &r_inv).norm_squared()).max(1e-9);
+            let ratio = m2 / gamma_prior;
+            // m² fluctuates by at most √(2γ) about γ: only a distance beyond PRIOR_CONFLICT_Z of those is a conflict.
+            let threshold = 1.0 + PRIOR_CONFLICT_Z * (2.0 / gamma_prior).sqrt();
+            let next = (conflict * threshold / ratio.max(1e-12)).clamp(1e-6, 1.0);
+            change = change.max((next / conflict).ln().abs());
+            conflict = next;
+        }
+        if change < 1e-3 || iterations >= 80 {
             break;
         }
     }
-    log::debug!("session: data tempering {temper:?} after {iterations} iterations");
+    log::debug!("session: data tempering {temper:?} × prior conflict {conflict:?} after {iterations} iterations");
+    let conflict_tempering = conflict;
+    let temper = temper * conflict;
     // Final solve at the converged variances.
     let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * temper)).collect();
     let (m, _) = build(&var);
@@ -1364,6 +1401,7 @@ fn solve_bayes(
         iterations,
         constraint_active,
         data_tempering: temper,
+        conflict_tempering,
     })
 }
 
@@ -1440,6 +1478,7 @@ fn solve_ols(
         iterations: 1,
         constraint_active: false,
         data_tempering: 1.0,
+        conflict_tempering: 1.0,
     })
 }
 
