@@ -85,27 +85,3 @@ pub fn database_model(
     }
     Ok(model)
 }
-
-/// The measured and the reconstructed wrench of an identification (report Figure 22), on the samples the
-/// identification saw: `trial` through the same zero-phase filter as `options`, the filter's spoilt ends dropped,
-/// and `YB1 ΦB` with the identified values on that trajectory.
-pub fn wrench_comparison(
-    model: &dynid::model::Model,
-    trial: &dynid::dynamics::trial::Trial,
-    options: &dynid::dynamics::trial::TrialOptions,
-    id: &dynid::dynamics::identify::Identification,
-) -> anyhow::Result<(dynid::io::csv::WrenchSeries, dynid::io::csv::WrenchSeries)> {
-    let filtered = dynid::dynamics::trial::prepare(model, trial, options.filter)?;
-    let measured = dynid::io::csv::WrenchSeries {
-        time: filtered.trajectory.time.clone(),
-        values: filtered.wrench.as_slice().chunks_exact(6).map(|c| [c[0], c[1], c[2], c[3], c[4], c[5]]).collect(),
-    };
-    let predicted = dynid::dynamics::trial::predict_wrench(
-        model,
-        &filtered.trajectory,
-        &id.base_columns,
-        &id.base_values,
-        &options.gravity,
-    )?;
-    Ok((measured, predicted))
-}

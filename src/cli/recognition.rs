@@ -99,7 +99,8 @@ pub struct RecognizeArgs {
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
-    /// Then identify the subject's base parameters with the closest repetition's regressor (needs --wrench and
+    /// Then identify the subject's base parameters with the closest repetition's regressor by the session
+    /// estimator's least squares (parallel filter, as `pipeline` without the subject's anthropometry; needs --wrench and
     /// --model, and a database with trajectories).
     #[arg(long, requires_all = ["wrench", "model", "out"])]
     identify: bool,
@@ -538,7 +539,6 @@ fn identify_after(
     args: &RecognizeArgs,
     query_start_s: f64,
 ) -> Result<(Value, dynid::io::csv::WrenchSeries, dynid::io::csv::WrenchSeries)> {
-    use dynid::dynamics::trial::{Trial, TrialOptions, identify_trial};
     use dynid::io::csv;
     let best = r.best().context("no motion was recognised")?;
     let spec = args.model.as_ref().expect("clap requires --model");
@@ -571,11 +571,20 @@ fn identify_after(
         wrench_path.display(),
         db.motion(best.motion).repetitions[best.best_repetition].source
     );
-    let trial = Trial { name: &name, trajectory: &aligned.trajectory, wrench: &aligned.wrench };
-    let options = TrialOptions::default();
-    let result = identify_trial(&model, &trial, &[], &options)?;
-    let (measured, predicted) = super::wrench_comparison(&model, &trial, &options, &result.identification)?;
+    // The session estimator on this one trial (least squares on the base parameters: no tables here), as
+    // `pipeline` without the subject's anthropometry: the same parallel filter, the same reconstruction.
+    let trial = dynid::dynamics::session::SessionTrial {
+        name: &name,
+        trajectory: &aligned.trajectory,
+        wrench: &aligned.wrench,
+        weight: 1.0,
+    };
+    let options = dynid::method::session_options(&model, None, None)?;
+    let result = dynid::dynamics::session::identify_session(&model, &[trial], &options)?;
+    let (measured, predicted) =
+        super::identify::session_wrench_comparison(&model, &result, &options, 0, &aligned.trajectory, &aligned.wrench)?;
     let mut json = result.identification.to_json(&model, &result.layout);
+    json["session"] = super::identify::session_json(&result, &options);
     json["recognition"] = recognition_json(r, db, 1);
     json["repetition_window_s"] = json!([aligned.repetition_window_s.0, aligned.repetition_window_s.1]);
     json["query_window_s"] = json!([aligned.query_window_s.0, aligned.query_window_s.1]);
