@@ -222,28 +222,7 @@ fn analyse(
     let rep = &db.motion(best.motion).repetitions[best.best_repetition];
     let id = &r.session.identification;
     if let Some(dir) = report {
-        let (measured, reconstructed) = super::identify::session_wrench_comparison(
-            &r.model,
-            &r.session,
-            &r.session_options,
-            0,
-            first.trajectory(),
-            &first.aligned.wrench,
-        )?;
-        let closest = dynid::report::ClosestRepetition::from_prepared(db, &r.prepared, 0, best)?;
-        let input = dynid::report::RecognitionReport {
-            closest: Some(&closest),
-            identification: Some(id),
-            wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
-            ..dynid::report::RecognitionReport::new(&first.recognition)
-        };
-        let segments = super::identify::report_segments(&r.session, None);
-        if segments.is_empty() {
-            dynid::report::write_recognition_report(dir, &input)
-        } else {
-            dynid::report::write_recognition_report_with_segments(dir, &input, &segments)
-        }
-        .with_context(|| format!("writing the report {}", dir.display()))?;
+        super::pipeline::write_session_report(db, &r, None, dir)?;
     }
     let mut identification = id.to_json(&r.model, &r.session.layout);
     identification["prior"] = json!(r.subject_spec);

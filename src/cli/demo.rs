@@ -10,7 +10,7 @@ use dynid::compute::Backend;
 use dynid::dynamics::ParameterLayout;
 use dynid::io::csv;
 use dynid::method::ladder::{LadderInput, run_ladder};
-use dynid::method::{MethodResult, Recording, Subject};
+use dynid::method::{Recording, Subject};
 use dynid::recognition::build::{BuildOptions, build_database, read_manifest};
 use dynid::recognition::database::Database;
 use dynid::recognition::evaluate::{evaluate, labelled_queries, matching_label};
@@ -252,7 +252,7 @@ fn subject_part(
     if let Some(best) = rungs.iter().rev().find_map(|r| r.method.as_ref()) {
         let t = std::time::Instant::now();
         let dir = out.join("reports").join(subject);
-        write_session_report(db, best, &truth, &dir)?;
+        super::pipeline::write_session_report(db, best, Some(&truth), &dir)?;
         report_seconds = t.elapsed().as_secs_f64();
         report = Some((subject.to_string(), format!("session of {} motions, the suit's rung", recordings.len()), dir));
     }
@@ -261,32 +261,6 @@ fn subject_part(
         "rungs": super::ladder::rungs_json(&rungs),
     });
     Ok(SubjectPart { lines, recognition, identification, report, report_seconds })
-}
-
-/// A session's report directory: the first recording's recognition, closest repetition and wrench, and the
-/// session's segments beside the tables and the truth (the segment figure first).
-fn write_session_report(db: &Database, r: &MethodResult, truth: &[f64], dir: &Path) -> Result<()> {
-    let first = &r.recordings[0];
-    let (measured, reconstructed) = super::identify::session_wrench_comparison(
-        &r.model,
-        &r.session,
-        &r.session_options,
-        0,
-        first.trajectory(),
-        &first.aligned.wrench,
-    )?;
-    let best = first.recognition.best().context("recognised")?;
-    let closest = dynid::report::ClosestRepetition::from_prepared(db, &r.prepared, 0, best)?;
-    let input = dynid::report::RecognitionReport {
-        closest: Some(&closest),
-        identification: Some(&r.session.identification),
-        wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
-        ..dynid::report::RecognitionReport::new(&first.recognition)
-    };
-    let segments = super::identify::report_segments(&r.session, Some(truth));
-    dynid::report::write_recognition_report_with_segments(dir, &input, &segments)
-        .with_context(|| format!("writing the report {}", dir.display()))?;
-    Ok(())
 }
 
 /// `OUT/reports/index.html`: one link per query report (no JavaScript).

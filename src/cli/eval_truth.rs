@@ -4,8 +4,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use dynid::dynamics::ParameterLayout;
-use dynid::io::csv::{self, TrajectoryReadOptions};
-use dynid::model::{Model, Trajectory, UrdfOptions};
+use dynid::model::{Model, UrdfOptions};
 use dynid::sim::score::{coverage, segment_errors, segment_quantities, unseen_wrench_nrms, whole_body_com_error_mm};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -104,23 +103,6 @@ fn read_params(path: &Path, layout: &ParameterLayout) -> Result<(Vec<f64>, Optio
     Ok((phi, sds))
 }
 
-fn read_unseen(path: &Path, model: &Model) -> Result<Vec<Trajectory>> {
-    let text = std::fs::read_to_string(path).map_err(|e| dynid::Error::io(path, e))?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut rdr = ::csv::ReaderBuilder::new().trim(::csv::Trim::All).from_reader(text.as_bytes());
-    let header: Vec<String> = rdr.headers()?.iter().map(|h| h.to_string()).collect();
-    let Some(ti) = header.iter().position(|h| h == "trajectory") else {
-        bail!("{}: line 1: expected a trajectory column, found {header:?}", path.display());
-    };
-    let mut out = Vec::new();
-    for rec in rdr.records() {
-        let rec = rec.with_context(|| format!("{}: not a CSV record", path.display()))?;
-        let p = dir.join(rec.get(ti).unwrap_or(""));
-        out.push(csv::read_trajectory(&p, model, &TrajectoryReadOptions::default())?.trajectory);
-    }
-    Ok(out)
-}
-
 pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
     let model = Model::load(&args.model, &UrdfOptions::default())?;
     let layout = ParameterLayout::new(&model)?;
@@ -130,7 +112,7 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
         None => layout.model_parameters(&model),
     };
     let unseen = match &args.unseen {
-        Some(u) => read_unseen(u, &model)?,
+        Some(u) => super::ladder::read_unseen(u, &model)?,
         None => Vec::new(),
     };
     let gravity = dynid::dynamics::GRAVITY;

@@ -366,3 +366,34 @@ fn write_outputs(
     super::status(format_args!("results in {}", args.out.display()));
     Ok(())
 }
+
+/// A method result's report directory: the first recording's recognition, closest repetition and wrench (both
+/// through its parallel filter), and the session's segments first (beside the tables, and the truth when given).
+/// Used by `batch` and `demo`.
+pub fn write_session_report(db: &Database, r: &MethodResult, truth: Option<&[f64]>, dir: &Path) -> Result<()> {
+    let first = &r.recordings[0];
+    let (measured, reconstructed) = super::identify::session_wrench_comparison(
+        &r.model,
+        &r.session,
+        &r.session_options,
+        0,
+        first.trajectory(),
+        &first.aligned.wrench,
+    )?;
+    let best = first.recognition.best().context("no candidate motion")?;
+    let closest = dynid::report::ClosestRepetition::from_prepared(db, &r.prepared, 0, best)?;
+    let input = dynid::report::RecognitionReport {
+        closest: Some(&closest),
+        identification: Some(&r.session.identification),
+        wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
+        ..dynid::report::RecognitionReport::new(&first.recognition)
+    };
+    let segments = super::identify::report_segments(&r.session, truth);
+    if segments.is_empty() {
+        dynid::report::write_recognition_report(dir, &input)
+    } else {
+        dynid::report::write_recognition_report_with_segments(dir, &input, &segments)
+    }
+    .with_context(|| format!("writing the report {}", dir.display()))?;
+    Ok(())
+}
