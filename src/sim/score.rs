@@ -235,34 +235,21 @@ pub fn score_against_truth(
     })
 }
 
+/// Ten σ in [`segment_quantities`] order from a mass σ, a CoM σ and six inertia σ.
+fn pack_sds(mass: f64, com: &Vector3<f64>, inertia: &[f64; 6]) -> [f64; 10] {
+    let mut out = [0.0; 10];
+    out[0] = mass;
+    out[1..4].copy_from_slice(com.as_slice());
+    out[4..].copy_from_slice(inertia);
+    out
+}
+
 /// The σ of the ten segment quantities of every segment of a session result, [`segment_quantities`] order.
 pub fn segment_sds(segments: &[crate::dynamics::session::Segment]) -> Vec<[f64; 10]> {
-    segments
-        .iter()
-        .map(|s| {
-            let mut out = [0.0; 10];
-            out[0] = s.mass_sd;
-            for k in 0..3 {
-                out[1 + k] = s.com_sd[k];
-            }
-            out[4..].copy_from_slice(&s.inertia_sd);
-            out
-        })
-        .collect()
+    segments.iter().map(|s| pack_sds(s.mass_sd, &s.com_sd, &s.inertia_sd)).collect()
 }
 
 /// The σ the tables carry (their prior's), for scoring the tables themselves.
 pub fn prior_sds(segments: &[crate::dynamics::session::Segment]) -> Vec<[f64; 10]> {
-    segments
-        .iter()
-        .map(|s| {
-            let mut out = [0.0; 10];
-            out[0] = s.prior_mass_sd;
-            for k in 0..3 {
-                out[1 + k] = s.prior_com_sd[k];
-            }
-            out[4..].copy_from_slice(&s.prior_inertia_sd);
-            out
-        })
-        .collect()
+    segments.iter().map(|s| pack_sds(s.prior_mass_sd, &s.prior_com_sd, &s.prior_inertia_sd)).collect()
 }
