@@ -142,6 +142,30 @@ fn the_ladder_scores_every_rung_against_the_truth() {
     assert!(own.data_tempering.unwrap() > 0.5);
     assert!(rec.data_tempering.unwrap() < 0.2 * own.data_tempering.unwrap());
     assert!(suit.data_tempering.unwrap() > rec.data_tempering.unwrap());
+    // No rung without motion capture does harm on segment masses and CoMs (within 1.05× the tables' errors),
+    // nor recognition without the suit on the unseen wrench (within 1.1× on every channel). On these six short
+    // warmup motions the suit's unseen fz is 3× the tables' (0.040 against 0.013, its data tempered 0.14): the
+    // whole-session criteria are checked on the lab in tests/ladder_acceptance.rs.
+    for (k, r) in rungs[1..4].iter().enumerate() {
+        let (s, t) = (&r.score, tables);
+        assert!(
+            s.segments.mass_mean_percent_body <= 1.05 * t.segments.mass_mean_percent_body,
+            "{}: segment masses {} against the tables' {}",
+            r.label,
+            s.segments.mass_mean_percent_body,
+            t.segments.mass_mean_percent_body
+        );
+        assert!(s.segments.com_mean_mm <= 1.05 * t.segments.com_mean_mm, "{}: CoMs", r.label);
+        for c in (0..6).filter(|_| k < 2) {
+            assert!(
+                s.unseen_wrench_nrms[c] <= 1.1 * t.unseen_wrench_nrms[c],
+                "{}: unseen wrench channel {c}: {} against the tables' {}",
+                r.label,
+                s.unseen_wrench_nrms[c],
+                t.unseen_wrench_nrms[c]
+            );
+        }
+    }
 }
 
 /// A horizontal displacement of the whole movement is found from the moments and undone.

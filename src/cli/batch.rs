@@ -209,12 +209,10 @@ fn analyse(
         }
     };
     let options = MethodOptions {
-        recognize: RecognizeOptions { eps, ..Default::default() },
         series: row.series.clone(),
         subject: row.anthropometry.clone(),
-        imu: None,
         backend: backend.clone(),
-        place_on_plates: true,
+        ..MethodOptions::new(RecognizeOptions { eps, ..Default::default() })
     };
     let r = identify_without_mocap(db, model, &recordings, &options, &mut |_, _| {})?;
     let first = &r.recordings[0];

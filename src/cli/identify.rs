@@ -396,6 +396,8 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
             "noise_model": match options.noise { dynid::dynamics::session::NoiseModel::PerTrial => "per trial and channel", dynid::dynamics::session::NoiseModel::PerChannel => "per channel" },
             "data_tempering": result.data_tempering,
             "prior_conflict_tempering": result.conflict_tempering,
+            "overdispersion": result.overdispersion,
+            "shared_kinematic_error": options.shared_kinematic_error,
             "consistency_constraint_active": result.constraint_active,
         },
         "noise_sd": result.noise_sd,

@@ -129,6 +129,12 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         imu: None,
         backend: Backend::cpu(),
         place_on_plates: std::env::var("DYNID_NO_PLACE").is_err(),
+        stance_feet: args
+            .stance_feet
+            .iter()
+            .filter(|f| !f.trim().is_empty() && f.as_str() != "none")
+            .cloned()
+            .collect(),
     };
     let bar = super::progress_bar(recordings.len(), "identifying");
     // Recognition alone, then (with IMUs) again with the IMU joints spliced in: both are reported.
@@ -139,7 +145,6 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         Some(s) => {
             let mut setup = ImuSetup::new(s.clone());
             setup.mirror = args.imu_mirror;
-            setup.stance_feet = args.stance_feet.clone();
             options.imu = Some(setup);
             let bar = super::progress_bar(recordings.len(), "identifying with the IMUs");
             let r = identify_without_mocap(&db, &model, &recordings, &options, &mut |d, _| bar.set_position(d as u64))?;
@@ -172,6 +177,8 @@ fn recognition_json(db: &Database, r: &RecordingResult, with_ranking: bool) -> V
         "closest_repetition": {"subject": rep.subject, "repetition": rep.repetition, "source": rep.source},
         "query_window_s": [r.aligned.query_window_s.0, r.aligned.query_window_s.1],
         "repetition_window_s": [r.aligned.repetition_window_s.0, r.aligned.repetition_window_s.1],
+        "base_rerooted_on_feet": r.rerooted,
+        "placement_shift_m": r.placement_shift_m,
     });
     if with_ranking {
         j["ranking"] = json!(r.recognition.ranking.iter().map(|s| json!({"series": s.series, "motion": s.name, "criterion_percent": s.criterion, "best_repetition": s.best_repetition})).collect::<Vec<_>>());

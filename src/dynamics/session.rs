@@ -17,8 +17,15 @@
 //!   ([`SessionResult::data_tempering`]; a quasi-likelihood dispersion, as a cluster-robust sandwich would give
 //!   it in one number). Kinematics in error the same way along a trial — a borrowed repetition — make the
 //!   scores scatter tens of times more than white noise would, and the estimate moves back toward the prior;
-//!   measured own motion capture gives a dispersion of 1. An error common to **all** trials (every repetition
-//!   borrowed from one database subject who moves differently) is not seen by it;
+//!   measured own motion capture gives a dispersion of 1;
+//! - an error of the kinematics common to **all** trials (every repetition borrowed from one database subject
+//!   who moves differently, one set of IMUs on one model) is not seen in their scatter and does not average out
+//!   over them. Its variance is assumed [`SHARED_KINEMATIC_ERROR`] (= 1) times the part that varies between
+//!   trials: with D the overdispersion and n the trials, the data are tempered by `1 / (D + c n (D − 1)⁺)`
+//!   instead of `1 / D` (the design effect of one cluster holding all n trials; `(D − 1)⁺` counts D only beyond
+//!   [`DISPERSION_NOISE_Z`] = 2 of its sampling spread `√(2/γ)`). Kinematics that explain the wrench as the
+//!   noise model says (own motion capture: D = 1) are not tempered; borrowed ones (D ≈ 30–70 on the synthetic
+//!   lab) are tempered about n times more than by their dispersion alone, leaving the tables nearly as they are;
 //! - prior–data conflict: the tables' published spreads are trusted over the kinematics. Under the model the
 //!   estimate's distance from the prior mean in the prior's metric, `m² = ‖L₀⁻¹(Φ̂ − Φ₀)‖²`, has expectation
 //!   `γ = p − tr(Σ₀⁻¹ Σ_post)` and a standard deviation of at most `√(2γ)`; when it exceeds
@@ -164,6 +171,10 @@ pub struct SessionOptions {
     /// Temper the data further when the estimate lies further from the prior than the prior's spread allows
     /// (Bayes; module docs).
     pub prior_conflict: bool,
+    /// The variance of the kinematic error common to all trials, as a multiple of the part that varies between
+    /// them (which the overdispersion measures); 0 treats the trials' kinematic errors as independent (module
+    /// docs; default [`SHARED_KINEMATIC_ERROR`]). Applies with [`Self::dispersion`].
+    pub shared_kinematic_error: f64,
 }
 
 /// Which rows share one noise variance (and one lag-1 correlation) in the Bayesian estimator.
@@ -199,6 +210,7 @@ impl Default for SessionOptions {
             data_scale: 1.0,
             dispersion: true,
             prior_conflict: true,
+            shared_kinematic_error: SHARED_KINEMATIC_ERROR,
         }
     }
 }
@@ -283,6 +295,8 @@ pub struct SessionResult {
     pub data_tempering: f64,
     /// The part of [`Self::data_tempering`] that the prior–data conflict added (1: none).
     pub conflict_tempering: f64,
+    /// The trials' overdispersion D (module docs; 1 when not estimated or not above the noise model's).
+    pub overdispersion: f64,
 }
 
 /// Channel data folded so far.
@@ -1070,6 +1084,20 @@ fn noise_groups(
     }
 }
 
+/// The variance of the kinematics' error common to all trials of a session, as a multiple of the part that
+/// varies between trials ([`SessionOptions::shared_kinematic_error`]): as large. Kinematics borrowed from one
+/// database subject (or measured by one set of IMUs on one model) are wrong partly in the same way in every
+/// trial (that subject's style and proportions, the sensors' mounting), and that part cannot be seen in the
+/// trials' scatter; 1 states that it is as large as the part that can. Measured on the synthetic lab (S2, S3
+/// against S1's database, README): 0.3 lets the suit's data move S3's segment masses to 1.07× the tables'
+/// error, 1 keeps every rung within 1.03×, 3 leaves the suit little of its gain.
+pub const SHARED_KINEMATIC_ERROR: f64 = 1.0;
+
+/// Standard deviations of the dispersion statistic's own sampling spread (`√(2/γ)` relative) within which an
+/// overdispersion is not counted as the kinematics' error shared by all trials: own motion capture, whose trials
+/// scatter as the noise model says, is not tempered by chance.
+pub const DISPERSION_NOISE_Z: f64 = 2.0;
+
 /// How many standard deviations of the prior–data conflict statistic (`m² / γ`, module docs) count as a conflict.
 pub const PRIOR_CONFLICT_Z: f64 = 1.0;
 
@@ -1198,6 +1226,7 @@ fn solve_bayes(
     let mut temper = 1.0f64;
     // The further tempering that keeps the estimate within the tables' published spread (prior–data conflict).
     let mut conflict = 1.0f64;
+    let mut overdispersion = 1.0f64;
     let n_trials = raw_rows.len();
     let by_trial = options.dispersion && options.noise == NoiseModel::PerTrial && n_trials >= 2;
     loop {
@@ -1286,7 +1315,15 @@ fn solve_bayes(
             }
             let d: f64 = scores.iter().map(|s| (r_inv.transpose() * s).norm_squared()).sum();
             let dispersion = (d / gamma_data.max(1e-12)).max(1.0);
-            let next = (1.0 / dispersion).clamp(1e-6, 1.0);
+            overdispersion = dispersion;
+            // The kinematic error's part shared by all trials does not average out over them: with a shared
+            // variance `shared_kinematic_error` times the part that varies between trials (the excess the
+            // dispersion measures, counted only beyond its own sampling spread), the session estimate's error
+            // variance is that of one trial's worth of it, n_trials times the dispersion's share (the design
+            // effect of one cluster holding every trial).
+            let excess = (dispersion - 1.0 - DISPERSION_NOISE_Z * (2.0 / gamma_data.max(1e-12)).sqrt()).max(0.0);
+            let shared = options.shared_kinematic_error * n_trials as f64 * excess;
+            let next = (1.0 / (dispersion + shared)).clamp(1e-6, 1.0);
             change = change.max((next / temper).ln().abs());
             temper = next;
         }
@@ -1402,6 +1439,7 @@ fn solve_bayes(
         constraint_active,
         data_tempering: temper,
         conflict_tempering,
+        overdispersion,
     })
 }
 
@@ -1479,6 +1517,7 @@ fn solve_ols(
         constraint_active: false,
         data_tempering: 1.0,
         conflict_tempering: 1.0,
+        overdispersion: 1.0,
     })
 }
 

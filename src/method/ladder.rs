@@ -73,14 +73,8 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
             .clone()
             .ok_or_else(|| Error::invalid("evaluation ladder", "the estimator gave no standard parameters"))
     };
-    let mut options = MethodOptions {
-        recognize: input.recognize.clone(),
-        series: None,
-        subject: Some(input.subject.clone()),
-        imu: None,
-        backend: crate::compute::Backend::cpu(),
-        place_on_plates: true,
-    };
+    let mut options =
+        MethodOptions { subject: Some(input.subject.clone()), ..MethodOptions::new(input.recognize.clone()) };
     let mut rungs = Vec::new();
     let clock = std::time::Instant::now();
     let mut progress = |label: &str| {

@@ -25,7 +25,9 @@ use crate::imu::ik::IkOptions;
 use crate::io::csv::{self, WrenchSeries};
 use crate::model::{JointKind, Model};
 use crate::recognition::database::Database;
-use crate::recognition::identify::{AlignedTrial, ImuCorrection, align_for_identification, imu_corrected_trial};
+use crate::recognition::identify::{
+    AlignedTrial, ImuCorrection, align_for_identification, frame_poses_at, imu_corrected_trial, reroot_on_feet,
+};
 use crate::recognition::recognize::{PreparedQueries, Query, Recognition, RecognizeOptions, prepare_queries, score};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -140,19 +142,16 @@ pub struct ImuSetup {
     pub sensors: Vec<SensorPlacement>,
     /// Give each replaced left/right joint's counterpart the mirrored values (symmetric motions).
     pub mirror: bool,
-    /// Frames of the feet on the plates: the base is moved so that they stay where the repetition had them.
-    pub stance_feet: Vec<String>,
     pub ik: IkOptions,
 }
 
 impl ImuSetup {
-    /// The setup the report's section 3.1.3 describes: no joint limits, the drift correction at gain 1, the feet
-    /// `l_sole`, `r_sole` kept on the plates, no mirroring.
+    /// The setup the report's section 3.1.3 describes: no joint limits, the drift correction at gain 1, no
+    /// mirroring.
     pub fn new(sensors: Vec<SensorPlacement>) -> Self {
         ImuSetup {
             sensors,
             mirror: false,
-            stance_feet: vec!["l_sole".into(), "r_sole".into()],
             ik: IkOptions { velocity_limit: None, position_limit: None, correction_gain: 1.0, ..Default::default() },
         }
     }
@@ -170,6 +169,37 @@ pub struct MethodOptions {
     /// Move each borrowed movement to where the measured moments put the subject ([`place_on_plates`]; with the
     /// subject's tables only).
     pub place_on_plates: bool,
+    /// Frames of the feet on the plates ([`DEFAULT_STANCE_FEET`]; empty: keep the repetition's base): the base of
+    /// each borrowed (or IMU-corrected) movement is moved so that they stay where they were at its first sample,
+    /// so that the pelvis's height and sway follow from the subject's own legs, not the database subject's.
+    /// Not done for a recording whose vertical force falls below 10 % of its mean (the subject left the plates).
+    pub stance_feet: Vec<String>,
+}
+
+/// `builtin:human`'s sole frames.
+pub const DEFAULT_STANCE_FEET: [&str; 2] = ["l_sole", "r_sole"];
+
+impl MethodOptions {
+    /// Recognition with `recognize`, the whole database, no subject tables, no IMUs, the CPU backend, placement on
+    /// the plates and the feet [`DEFAULT_STANCE_FEET`].
+    pub fn new(recognize: RecognizeOptions) -> Self {
+        MethodOptions {
+            recognize,
+            series: None,
+            subject: None,
+            imu: None,
+            backend: Backend::cpu(),
+            place_on_plates: true,
+            stance_feet: DEFAULT_STANCE_FEET.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+}
+
+/// Whether the vertical force (Fz) falls below 10 % of its mean anywhere: the subject was not on the plates.
+fn left_the_plates(wrench: &WrenchSeries) -> bool {
+    let n = wrench.values.len().max(1) as f64;
+    let mean = wrench.values.iter().map(|v| v[2]).sum::<f64>() / n;
+    wrench.values.iter().any(|v| v[2] < 0.1 * mean)
 }
 
 /// What the method did with one recording.
@@ -180,6 +210,8 @@ pub struct RecordingResult {
     pub aligned: AlignedTrial,
     /// The IMU-corrected trajectory, when the recording has IMUs.
     pub imu: Option<ImuCorrection>,
+    /// Whether the base was re-rooted on [`MethodOptions::stance_feet`].
+    pub rerooted: bool,
     /// The horizontal shift (x, y, m, lab axes) that put the borrowed movement where the plates say the
     /// subject stood ([`place_on_plates`]; zero without the subject's tables).
     pub placement_shift_m: [f64; 2],
@@ -266,8 +298,30 @@ pub fn identify_without_mocap(
         let w = &rec.wrench;
         let aligned = align_for_identification(db, best, &model, &Default::default(), w, w.time[0])
             .map_err(within(format!("aligning the closest repetition with {}", rec.name)))?;
+        let mut aligned = aligned;
+        // Off the plates (a jump, a step off) the feet do not stay put: keep the repetition's base then.
+        let feet: Vec<String> = if left_the_plates(&aligned.wrench) {
+            if !options.stance_feet.is_empty() {
+                log::warn!(
+                    "{}: the vertical force falls below 10 % of its mean: the base is not re-rooted on the feet",
+                    rec.name
+                );
+            }
+            Vec::new()
+        } else {
+            options.stance_feet.clone()
+        };
         let imu = match &options.imu {
-            None => None,
+            None => {
+                if !feet.is_empty() {
+                    let names: Vec<&str> = feet.iter().map(String::as_str).collect();
+                    let t = &mut aligned.trajectory.trajectory;
+                    frame_poses_at(&model, t, 0, &names)
+                        .and_then(|r| reroot_on_feet(&model, t, &names, &r))
+                        .map_err(within(format!("{}: re-rooting the repetition on the feet", rec.name)))?;
+                }
+                None
+            }
             Some(setup) => {
                 let recs = rec.imu.as_ref().ok_or_else(|| {
                     Error::invalid(rec.name.clone(), "no IMU recordings, while the session has IMU placements")
@@ -275,19 +329,14 @@ pub fn identify_without_mocap(
                 if recs.len() != setup.sensors.len() {
                     return Err(Error::shape(format!("{}: IMU recordings", rec.name), setup.sensors.len(), recs.len()));
                 }
-                let feet: Vec<String> = setup
-                    .stance_feet
-                    .iter()
-                    .filter(|f| !f.trim().is_empty() && f.as_str() != "none")
-                    .cloned()
-                    .collect();
                 Some(
                     imu_corrected_trial(&model, &aligned, &setup.sensors, recs, &setup.ik, setup.mirror, &feet)
                         .map_err(within(format!("{}: IMU-corrected regressor", rec.name)))?,
                 )
             }
         };
-        results.push(RecordingResult { recognition, aligned, imu, placement_shift_m: [0.0; 2] });
+        let rerooted = !feet.is_empty();
+        results.push(RecordingResult { recognition, aligned, imu, rerooted, placement_shift_m: [0.0; 2] });
     }
     let layout = ParameterLayout::new(&model)?;
     let tables = options.subject.as_ref().map(|_| layout.model_parameters(&model));
