@@ -290,5 +290,43 @@ fn bench_criteria_gpu(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_criteria, bench_criteria_gpu);
+/// The elastic criterion (LCSS within a window δ) on one pair of 512-sample channels: the banded dynamic
+/// programme (`lcss_dp`, the kernel before) against the bit-parallel one (`lcss_bits`, the kernel now), for the
+/// windows of `--elastic 0.05` and `0.1`; throughput in window cells (512 × (2δ + 1)). Then the whole elastic
+/// kernel (`elastic_counts`) for 52 queries against one motion's 27 repetitions on all threads.
+fn bench_elastic(c: &mut Criterion) {
+    use dynid::recognition::elastic::{LcssScratch, elastic_counts, lcss_bits, lcss_bits_portable, lcss_dp};
+    let a: Vec<f32> = (0..LEN).map(|i| (i as f32 * 0.05).sin()).collect();
+    let b: Vec<f32> = (0..LEN).map(|i| ((i as f32 - 5.0) * 0.051).sin()).collect();
+    let mut group = c.benchmark_group(format!("elastic_pair_{LEN}"));
+    for band in [26usize, 51] {
+        group.throughput(Throughput::Elements((LEN * (2 * band + 1)) as u64));
+        let mut rows = (vec![0u32; LEN + 1], vec![0u32; LEN + 1]);
+        group.bench_function(format!("dp_band_{band}"), |x| {
+            x.iter(|| lcss_dp(black_box(&a), black_box(&b), EPS, band, &mut rows))
+        });
+        let mut words = LcssScratch::default();
+        group.bench_function(format!("bits_band_{band}"), |x| {
+            x.iter(|| lcss_bits(black_box(&a), black_box(&b), EPS, band, &mut words))
+        });
+        group.bench_function(format!("bits_portable_band_{band}"), |x| {
+            x.iter(|| lcss_bits_portable(black_box(&a), black_box(&b), EPS, band, &mut words))
+        });
+    }
+    group.finish();
+    let (nq, nr) = (52usize, REPS_PER_MOTION);
+    let block = random(nr * REP_LEN, 7);
+    let queries = random(nq * REP_LEN, 11);
+    let mut group = c.benchmark_group(format!("elastic_counts_{nq}x{nr}x{CHANNELS}x{LEN}"));
+    group.sample_size(10);
+    for band in [26usize, 51] {
+        group.throughput(Throughput::Elements((nq * nr * CHANNELS * LEN * (2 * band + 1)) as u64));
+        group.bench_function(format!("band_{band}"), |x| {
+            x.iter(|| elastic_counts(&block, nr, &queries, nq, CHANNELS, LEN, EPS, band).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_criteria, bench_criteria_gpu, bench_elastic);
 criterion_main!(benches);

@@ -237,7 +237,7 @@ fn subject_part(
         let nrms = &r.score.unseen_wrench_nrms;
         let worse = (0..6).filter(|&c| nrms[c] > 1.1 * tables.unseen_wrench_nrms[c]).count();
         lines.push(format!(
-                "    {:<27} segment masses {:.3} % BM ({:.2}× the tables), CoM {:.1} mm ({:.2}×), within ±2σ {}, unseen wrench worse than the tables' on {worse} of 6 channels",
+                "    {:<27} segment masses {:.3} % BM ({:.2}× the tables), CoM {:.1} mm ({:.2}×), within ±2σ {}, unseen wrench over 1.1× the tables' on {worse} of 6 channels",
                 r.label,
                 e.mass_mean_percent_body,
                 e.mass_mean_percent_body / tables.segments.mass_mean_percent_body,

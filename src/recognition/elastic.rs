@@ -9,8 +9,9 @@
 //! differ by small, non-uniform time warps that resampling to a common length does not remove; the window
 //! absorbs them without letting a motion match an unrelated one by large shifts.
 //!
-//! The dynamic programme runs on the band `|i − j| ≤ δ` only: `O(len · (2δ + 1))` per channel pair, two rows of
-//! `len + 1` counters per thread.
+//! The count is computed bit-parallel ([`lcss_bits`]: one column of the match matrix per repetition sample, 64
+//! rows a word, only the words around the band `|i − j| ≤ δ`); the banded dynamic programme ([`lcss_dp`],
+//! `O(len · (2δ + 1))` cells) is kept as its reference. Measured in `benches/criteria.rs` (`elastic/*`).
 
 use crate::Result;
 
@@ -47,14 +48,15 @@ pub fn elastic_counts(
             .map(|r0| {
                 let r1 = (r0 + reps_per_thread).min(n_reps);
                 scope.spawn(move || {
-                    let mut rows = (vec![0u32; len + 1], vec![0u32; len + 1]);
+                    let mut words = LcssScratch::default();
                     let mut out = vec![0u32; n_queries * (r1 - r0) * n_channels];
                     for q in 0..n_queries {
                         for r in r0..r1 {
                             for c in 0..n_channels {
                                 let a = &queries[q * per + c * len..q * per + (c + 1) * len];
                                 let b = &block[r * per + c * len..r * per + (c + 1) * len];
-                                out[(q * (r1 - r0) + (r - r0)) * n_channels + c] = lcss(a, b, eps, band, &mut rows);
+                                out[(q * (r1 - r0) + (r - r0)) * n_channels + c] =
+                                    lcss_bits(a, b, eps, band, &mut words);
                             }
                         }
                     }
@@ -77,13 +79,145 @@ pub fn elastic_counts(
     Ok(counts)
 }
 
-/// LCSS length of two equal-length series within the window `band`. `rows` are scratch rows of `len + 1`.
+/// LCSS length of two equal-length series within the window `band`, bit-parallel (Allison & Dix 1986, in
+/// Hyyrö's form, "Bit-parallel LCS-length computation revisited", 2004): the LCS recurrence over any 0/1 match
+/// matrix keeps neighbouring cells of a column within 1 of each other, so a column is a bit vector `V` (bit `i`
+/// clear where row `i` raises the count) and one column of repetition sample `j` is
+/// `V ← (V + (V & M_j)) | (V & !M_j)`, `M_j` the rows that match `b_j`; the length is the number of clear bits
+/// at the end. Only rows within the window can match: rows past it (`i > j + δ`) have never matched and are
+/// all set, so the addition's carry out of the window's words leaves them as they are, and rows before it are
+/// untouched; each column therefore costs the `⌈(2δ + 1) / 64⌉ + 1` words around the window and its `2δ + 1`
+/// comparisons (the same f32 expression as the plain kernel; a word's 64 at once).
+///
+/// The same counts as [`lcss_dp`] (the banded dynamic programme), tested against the definition.
+pub fn lcss_bits(a: &[f32], b: &[f32], eps: f32, band: usize, scratch: &mut LcssScratch) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked just above).
+            return unsafe { simd::lcss_bits_avx512(a, b, eps, band, scratch) };
+        }
+        simd::lcss_bits_sse2(a, b, eps, band, scratch)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    lcss_bits_with::<8>(a, b, eps, band, scratch, match_group_scalar::<8>)
+}
+
+/// [`lcss_bits`] without SIMD (every architecture): the reference of the SIMD paths, tested equal to them.
+pub fn lcss_bits_portable(a: &[f32], b: &[f32], eps: f32, band: usize, scratch: &mut LcssScratch) -> u32 {
+    lcss_bits_with::<8>(a, b, eps, band, scratch, match_group_scalar::<8>)
+}
+
+/// Scratch of [`lcss_bits`]: the column's words and the padded query (allocated once per thread).
+#[derive(Default)]
+pub struct LcssScratch {
+    words: Vec<u64>,
+    padded: Vec<f32>,
+}
+
+/// Bit `k` (k < G) set where `|rows[k] − x| < eps`: the plain kernel's f32 expression; NaN matches nothing.
+#[inline(always)]
+fn match_group_scalar<const G: usize>(rows: &[f32], x: f32, eps: f32) -> u64 {
+    let mut m = 0u64;
+    for (k, &r) in rows[..G].iter().enumerate() {
+        m |= u64::from((r - x).abs() < eps) << k;
+    }
+    m
+}
+
+/// The bit-parallel recurrence, the match bits of the window's rows computed `G` at a time by `group`.
+#[inline(always)]
+fn lcss_bits_with<const G: usize>(
+    a: &[f32],
+    b: &[f32],
+    eps: f32,
+    band: usize,
+    scratch: &mut LcssScratch,
+    group: impl Fn(&[f32], f32, f32) -> u64,
+) -> u32 {
+    let n = a.len();
+    debug_assert_eq!(n, b.len());
+    if n == 0 {
+        return 0;
+    }
+    let nw = n.div_ceil(64);
+    let LcssScratch { words, padded } = scratch;
+    words.clear();
+    words.resize(nw, u64::MAX);
+    // The query padded to whole words with NaN, which matches nothing, so that groups never run past it.
+    padded.clear();
+    padded.extend_from_slice(a);
+    padded.resize(nw * 64, f32::NAN);
+    for (j, &bj) in b.iter().enumerate() {
+        let lo = j.saturating_sub(band);
+        let hi = (j + band).min(n - 1);
+        let (w0, w1) = (lo / 64, hi / 64);
+        let mut carry = 0u64;
+        for w in w0..=w1 {
+            let base = w * 64;
+            let (r0, r1) = (lo.max(base) - base, hi.min(base + 63) - base);
+            let mut m = 0u64;
+            let mut g = r0 / G * G;
+            while g <= r1 {
+                m |= group(&padded[base + g..base + g + G], bj, eps) << g;
+                g += G;
+            }
+            // Only the rows inside the window may match.
+            m &= (u64::MAX << r0) & (u64::MAX >> (63 - r1));
+            let v = words[w];
+            let u = v & m;
+            let (s1, c1) = v.overflowing_add(u);
+            let (s2, c2) = s1.overflowing_add(carry);
+            carry = u64::from(c1 | c2);
+            words[w] = s2 | (v & !m);
+        }
+    }
+    let tail = nw * 64 - n;
+    let set: u32 = words.iter().map(|w| w.count_ones()).sum::<u32>() - tail as u32;
+    n as u32 - set
+}
+
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::{LcssScratch, lcss_bits_with};
+    use std::arch::x86_64::*;
+
+    /// Four rows at once (SSE2, every x86-64 CPU).
+    pub(super) fn lcss_bits_sse2(a: &[f32], b: &[f32], eps: f32, band: usize, scratch: &mut LcssScratch) -> u32 {
+        lcss_bits_with::<4>(a, b, eps, band, scratch, |rows, x, eps| {
+            assert!(rows.len() >= 4);
+            // SAFETY: SSE2 is part of x86-64; the load reads 4 f32 of `rows` (checked).
+            unsafe {
+                let v = _mm_loadu_ps(rows.as_ptr());
+                let d = _mm_andnot_ps(_mm_set1_ps(-0.0), _mm_sub_ps(v, _mm_set1_ps(x)));
+                _mm_movemask_ps(_mm_cmplt_ps(d, _mm_set1_ps(eps))) as u64
+            }
+        })
+    }
+
+    /// Sixteen rows at once (AVX-512F).
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn lcss_bits_avx512(a: &[f32], b: &[f32], eps: f32, band: usize, scratch: &mut LcssScratch) -> u32 {
+        lcss_bits_with::<16>(a, b, eps, band, scratch, |rows, x, eps| {
+            assert!(rows.len() >= 16);
+            // SAFETY: called only inside this AVX-512F function; the load reads 16 f32 of `rows` (checked).
+            unsafe {
+                let v = _mm512_loadu_ps(rows.as_ptr());
+                let d = _mm512_abs_ps(_mm512_sub_ps(v, _mm512_set1_ps(x)));
+                _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d, _mm512_set1_ps(eps)) as u64
+            }
+        })
+    }
+}
+
+/// LCSS length of two equal-length series within the window `band`, by the banded dynamic programme (the
+/// reference for [`lcss_bits`], and the kernel before it). `rows` are scratch rows of `len + 1`.
 ///
 /// `L[i][j]` (1-based in the rows: index `j + 1` holds column `j`) is computed for `|i − j| ≤ band` only. A cell
 /// left of the band in row `i` equals the cell above it (no match is possible there, and `L` is monotone), which
 /// is what `cur[lo]` is seeded with; the cell right of the band in row `i − 1` equals that row's last band cell,
 /// which is written one past the band after each row.
-pub(crate) fn lcss(a: &[f32], b: &[f32], eps: f32, band: usize, rows: &mut (Vec<u32>, Vec<u32>)) -> u32 {
+pub fn lcss_dp(a: &[f32], b: &[f32], eps: f32, band: usize, rows: &mut (Vec<u32>, Vec<u32>)) -> u32 {
     let n = a.len();
     debug_assert_eq!(n, b.len());
     let (prev, cur) = (&mut rows.0, &mut rows.1);
@@ -142,19 +276,49 @@ mod tests {
             state ^= state << 17;
             (state >> 40) as f32 / (1u64 << 24) as f32
         };
-        for n in [1usize, 2, 3, 7, 31, 64] {
-            for band in [0usize, 1, 2, 5, 40] {
+        for n in [1usize, 2, 3, 7, 31, 63, 64, 65, 130, 200] {
+            for band in [0usize, 1, 2, 5, 40, 63, 64, 70, 250] {
                 for _ in 0..20 {
                     let a: Vec<f32> = (0..n).map(|_| next()).collect();
                     let b: Vec<f32> = (0..n).map(|_| next()).collect();
                     let mut rows = (vec![0; n + 1], vec![0; n + 1]);
+                    let mut words = LcssScratch::default();
                     for eps in [0.05f32, 0.2, 0.5] {
-                        assert_eq!(
-                            lcss(&a, &b, eps, band, &mut rows),
-                            lcss_reference(&a, &b, eps, band),
-                            "n {n} δ {band}"
-                        );
+                        let want = lcss_reference(&a, &b, eps, band);
+                        assert_eq!(lcss_dp(&a, &b, eps, band, &mut rows), want, "n {n} δ {band}");
+                        assert_eq!(lcss_bits(&a, &b, eps, band, &mut words), want, "bits: n {n} δ {band}");
+                        assert_eq!(lcss_bits_portable(&a, &b, eps, band, &mut words), want, "portable: n {n} δ {band}");
+                        #[cfg(target_arch = "x86_64")]
+                        assert_eq!(simd::lcss_bits_sse2(&a, &b, eps, band, &mut words), want, "sse2: n {n} δ {band}");
                     }
+                }
+            }
+        }
+    }
+
+    /// Long series (several words per window, carries across words) against the banded programme, with the
+    /// near-ties of real recordings (many samples within ε of each other).
+    #[test]
+    fn bit_parallel_equals_the_banded_programme_on_long_series() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for n in [256usize, 511, 512, 1000] {
+            for band in [0usize, 12, 25, 51, 100, 200] {
+                let a: Vec<f32> = (0..n).map(|i| (i as f32 * 0.05).sin() + 0.1 * next()).collect();
+                let b: Vec<f32> = (0..n).map(|i| ((i as f32 - 7.0) * 0.052).sin() + 0.1 * next()).collect();
+                let mut rows = (vec![0; n + 1], vec![0; n + 1]);
+                let mut words = LcssScratch::default();
+                for eps in [0.01f32, 0.05, 0.2, 2.5] {
+                    let want = lcss_dp(&a, &b, eps, band, &mut rows);
+                    assert_eq!(lcss_bits(&a, &b, eps, band, &mut words), want, "n {n} δ {band} ε {eps}");
+                    assert_eq!(lcss_bits_portable(&a, &b, eps, band, &mut words), want, "portable");
+                    #[cfg(target_arch = "x86_64")]
+                    assert_eq!(simd::lcss_bits_sse2(&a, &b, eps, band, &mut words), want, "sse2");
                 }
             }
         }
@@ -165,7 +329,7 @@ mod tests {
         let a: Vec<f32> = (0..100).map(|i| (i as f32 * 0.3).sin()).collect();
         let b: Vec<f32> = (0..100).map(|i| ((i as f32 - 3.0) * 0.3).sin()).collect();
         let mut rows = (vec![0; 101], vec![0; 101]);
-        assert_eq!(lcss(&a, &b, 1e-4, 3, &mut rows), 97);
-        assert!(lcss(&a, &b, 1e-4, 2, &mut rows) < 20);
+        assert_eq!(lcss_dp(&a, &b, 1e-4, 3, &mut rows), 97);
+        assert!(lcss_dp(&a, &b, 1e-4, 2, &mut rows) < 20);
     }
 }
