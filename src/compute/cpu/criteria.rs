@@ -26,8 +26,8 @@
 //! # Vectorisation
 //! The inner loop is a plain zip over two f32 slices summing `u32::from((q - r).abs() < eps)`; LLVM vectorises it
 //! (sub, and-mask, compare, subtract-the-mask). On x86-64 the same code is also compiled with AVX2 enabled
-//! ([`Kernel::Avx2`], chosen at run time when the CPU has it); [`Kernel::Portable`] is the reference, and a test
-//! checks that both give identical counts. No intrinsics are used, so the results are those of IEEE-754 f32
+//! ([`Kernel::Avx2`]) and with AVX-512F/BW ([`Kernel::Avx512`]), the best the CPU has chosen at run time;
+//! [`Kernel::Portable`] is the reference, and a test checks that every kernel the CPU runs gives its counts. No intrinsics are used, so the results are those of IEEE-754 f32
 //! arithmetic on every target.
 
 use super::rows_per_block;
@@ -44,16 +44,41 @@ pub(crate) enum Kernel {
     /// The same code compiled with AVX2 (x86-64 only; the caller must have checked the CPU supports it).
     #[cfg(target_arch = "x86_64")]
     Avx2,
+    /// The same code compiled with AVX-512F and BW (x86-64 only; the caller must have checked the CPU supports
+    /// them): 16 comparisons an instruction, the compare writing a mask register.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Kernel {
     /// The fastest kernel this CPU runs.
     pub(crate) fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+            return Kernel::Avx512;
+        }
+        #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             return Kernel::Avx2;
         }
         Kernel::Portable
+    }
+
+    /// Every kernel this CPU runs, the portable reference first.
+    #[cfg(test)]
+    pub(crate) fn available() -> Vec<Self> {
+        #[allow(unused_mut)]
+        let mut v = vec![Kernel::Portable];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                v.push(Kernel::Avx2);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+                v.push(Kernel::Avx512);
+            }
+        }
+        v
     }
 }
 
@@ -106,6 +131,9 @@ pub(crate) fn criteria_counts(
         // `Kernel::detect` and the tests), so the CPU supports every instruction the function may use.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2 => unsafe { count_block_avx2(reps, queries, out, n_channels, len, eps, tile) },
+        // SAFETY: `Kernel::Avx512` is only constructed after detecting AVX-512F and BW (as above).
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => unsafe { count_block_avx512(reps, queries, out, n_channels, len, eps, tile) },
     };
 
     if n_blocks == 1 {
@@ -134,6 +162,24 @@ fn query_tile(n_queries: usize, rep_len: usize) -> usize {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn count_block_avx2(
+    reps: &[f32],
+    queries: &[f32],
+    out: &mut [&mut [u32]],
+    n_channels: usize,
+    len: usize,
+    eps: f32,
+    tile: usize,
+) {
+    count_block(reps, queries, out, n_channels, len, eps, tile);
+}
+
+/// [`count_block`] compiled with AVX-512F and BW.
+///
+/// # Safety
+/// The CPU must support AVX-512F and AVX-512BW.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw")]
+unsafe fn count_block_avx512(
     reps: &[f32],
     queries: &[f32],
     out: &mut [&mut [u32]],
@@ -294,25 +340,27 @@ mod tests {
     }
 
     #[test]
-    fn avx2_kernel_matches_the_portable_reference() {
-        let detected = Kernel::detect();
-        if detected == Kernel::Portable {
-            println!("SKIP avx2_kernel_matches_the_portable_reference: the CPU has no AVX2");
+    fn simd_kernels_match_the_portable_reference() {
+        let kernels = Kernel::available();
+        if kernels.len() == 1 {
+            println!("SKIP simd_kernels_match_the_portable_reference: the CPU has neither AVX2 nor AVX-512");
             return;
         }
-        for len in [1, 3, 7, 8, 9, 17, 31, 1000, 1031] {
-            let shape = Shape { n_reps: 4, n_queries: 3, n_channels: 2, len };
-            let block = pseudo_random(shape.n_reps * 2 * len, len as u32);
-            let mut queries = pseudo_random(shape.n_queries * 2 * len, len as u32 + 99);
-            // Differences exactly at ±eps: must not count on either kernel.
-            let mut block = block;
-            block[0] = 0.5;
-            queries[0] = 0.75;
-            block[1] = -0.5;
-            queries[1] = -0.75;
-            let portable = run(&block, &queries, shape, 0.25, 1, Kernel::Portable);
-            assert_eq!(run(&block, &queries, shape, 0.25, 1, detected), portable, "len {len}");
-            assert_eq!(portable, naive(&block, &queries, shape, 0.25), "len {len}");
+        for detected in kernels.into_iter().skip(1) {
+            for len in [1, 3, 7, 8, 9, 15, 16, 17, 31, 33, 63, 64, 65, 1000, 1031] {
+                let shape = Shape { n_reps: 4, n_queries: 3, n_channels: 2, len };
+                let block = pseudo_random(shape.n_reps * 2 * len, len as u32);
+                let mut queries = pseudo_random(shape.n_queries * 2 * len, len as u32 + 99);
+                // Differences exactly at ±eps: must not count on either kernel.
+                let mut block = block;
+                block[0] = 0.5;
+                queries[0] = 0.75;
+                block[1] = -0.5;
+                queries[1] = -0.75;
+                let portable = run(&block, &queries, shape, 0.25, 1, Kernel::Portable);
+                assert_eq!(run(&block, &queries, shape, 0.25, 1, detected), portable, "{detected:?}, len {len}");
+                assert_eq!(portable, naive(&block, &queries, shape, 0.25), "len {len}");
+            }
         }
     }
 }
