@@ -5,7 +5,7 @@
 //!
 //! With `DYNID_BENCH_GPU=1` (and the `gpu` feature) the group `ik_arm6_gpu` times `ik_batch` on the GPU
 //! backend end to end for `DYNID_IK_BENCH_GPU_BATCH` trajectories (default 1000) and prints, from
-//! `compute::gpu::ik::profile_ik_batch`, the kernel alone (submission until the queue is idle, upload and
+//! `imu::ik_gpu::profile_ik_batch`, the kernel alone (submission until the queue is idle, upload and
 //! readback apart) in IK steps per second, beside the CPU batch on the same inputs.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -54,7 +54,7 @@ fn bench_ik(c: &mut Criterion) {
 /// per phase, printed with the CPU batch's steps/s on the same inputs.
 #[cfg(feature = "gpu")]
 fn bench_ik_gpu(c: &mut Criterion) {
-    use dynid::compute::gpu::ik::profile_ik_batch;
+    use dynid::imu::ik_gpu::profile_ik_batch;
     use std::time::Instant;
     if std::env::var("DYNID_BENCH_GPU").as_deref() != Ok("1") {
         return;

@@ -1,13 +1,13 @@
 //! Batch IK of the 6-DOF arm (default mode, 1,000 steps per trajectory) on the CPU and on the GPU backend,
-//! with the GPU's phases (`compute::gpu::ik::profile_ik_batch`): `cargo run --release --example ik_gpu -- [BATCH]`
+//! with the GPU's phases (`imu::ik_gpu::profile_ik_batch`): `cargo run --release --example ik_gpu -- [BATCH]`
 //! (default 64). On llvmpipe the GPU figures measure the CPU running Vulkan, not a GPU.
 
 #[cfg(feature = "gpu")]
 mod run {
     use dynid::compute::Backend;
-    use dynid::compute::gpu::ik::profile_ik_batch;
     use dynid::imu::eval::ArmCase;
     use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik_batch};
+    use dynid::imu::ik_gpu::profile_ik_batch;
     use std::time::Instant;
 
     const STEPS: usize = 1000;

@@ -1061,7 +1061,7 @@ pub fn ik_batch(
 ) -> Result<Vec<IkOutput>> {
     if let Backend::Gpu(ctx) = backend {
         #[cfg(feature = "gpu")]
-        return crate::compute::gpu::ik::ik_batch(ctx, model, chain, inputs, options);
+        return super::ik_gpu::ik_batch(ctx, model, chain, inputs, options);
         #[cfg(not(feature = "gpu"))]
         ctx.unreachable();
     }
@@ -1109,7 +1109,7 @@ pub fn world_from_sensor(model: &Model, chain: &Chain, sensor: &Isometry3<f64>, 
 }
 
 /// One input's per-sample targets as [`ik`] prepares them on the CPU (bias removal, report mode's Algorithms
-/// 4–7), for the GPU kernel (`compute::gpu::ik`), which runs the time loop only.
+/// 4–7), for the GPU kernel (`imu::ik_gpu`, `compute::gpu::ik`), which runs the time loop only.
 #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
 pub(crate) struct GpuTargets {
     /// The target angular velocity: sensor axes, bias removed (default) or world axes (report), rad/s.

@@ -21,6 +21,8 @@ pub mod body;
 pub mod csv;
 pub mod eval;
 pub mod ik;
+#[cfg(feature = "gpu")]
+pub mod ik_gpu;
 pub mod madgwick;
 pub mod mahony;
 pub mod orientation;

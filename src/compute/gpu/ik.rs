@@ -1,17 +1,20 @@
-//! Host side of `shaders/ik.wgsl`: batch IMU inverse kinematics (report Algorithm 2) on the GPU, the twin of
-//! `ik_with` in `src/imu/ik.rs` (reached through [`crate::imu::ik::ik_batch`] with [`crate::compute::Backend::Gpu`]).
+//! Host side of `shaders/ik.wgsl`: the time loop of batch IMU inverse kinematics (report Algorithm 2) on the GPU.
+//! This layer owns the kernel's input and output types ([`IkKernelJoint`], [`IkKernelSettings`],
+//! [`IkKernelTrajectory`], [`IkKernelOutput`]); the IMU layer (`imu::ik_gpu`, reached through
+//! `imu::ik::ik_batch` with [`crate::compute::Backend::Gpu`]) fills them and turns the output into its results,
+//! so that `imu` depends on `compute` and never the reverse.
 //!
 //! ## Split
-//! The CPU prepares each input exactly as [`crate::imu::ik::ik`] does (bias removal, report mode's Algorithms
-//! 4–7) and the chain's constant geometry: per trajectory the `base` (world from the first chain joint's frame,
-//! the held joints above the chain at the input's `initial_q`) and `post` (the last chain body to the sensor:
-//! fixed joints, the `to` frame's placement, `to_frame_from_sensor`); once per batch, between consecutive chain
-//! joints, the constant placement `pre_c`. The device runs the time loop: forward kinematics, the Jacobian, the
+//! The caller prepares each input exactly as the CPU kernel (`imu::ik::ik`) does (bias removal, report mode's
+//! Algorithms 4–7) and the chain's constant geometry: per trajectory the `base` (world from the first chain
+//! joint's frame, the held joints above the chain at the input's initial configuration) and `post` (the last
+//! chain body to the sensor: fixed joints, the sensor frame's placement, the sensor's mounting); once per batch,
+//! between consecutive chain joints, the constant placement `pre_c`. The device runs the time loop: forward kinematics, the Jacobian, the
 //! drift correction, the damped least-squares solve (one-sided Jacobi SVD, adaptive or constant λ as
 //! [`crate::linalg::damped_pseudo_inverse`] defines it), Heun's predictor–corrector (default mode) or the
-//! one-sample lag (report mode), the continuity and joint limits and the trapezoid. The host then writes the
+//! one-sample lag (report mode), the continuity and joint limits and the trapezoid. The caller then writes the
 //! whole-model trajectory, q̈ by central differences (as the CPU), and the rank drops from the per-sample
-//! σ_min and rank.
+//! σ_min and rank ([`IkKernelOutput`]).
 //!
 //! ## Precision and tolerance
 //! The kernel computes in f32 (no f64 variant yet: `SHADER_F64` is optional in wgpu and the device is opened
@@ -34,9 +37,9 @@
 //! on hardware one dispatch runs every step.
 //!
 //! ## Not supported (an [`Error::Gpu`] naming it, never other numbers)
-//! A parent sensor ([`crate::imu::ik::IkInput::parent`], two-sensor relative chains), the default mode's
-//! [`crate::imu::ik::DriftCorrection::Estimate`] (the estimates' quaternion logarithm is not in the kernel), and
-//! chains of more than `MAX_DOF` (8) joints.
+//! A parent sensor (two-sensor relative chains), the drift correction from orientation estimates (the estimates'
+//! quaternion logarithm is not in the kernel) or from the magnetometer, and chains of more than [`MAX_DOF`] (8)
+//! joints; the IMU layer refuses them before calling, and [`run_ik_kernel`] refuses a chain it cannot lay out.
 //!
 //! ## Chunking
 //! Trajectories are processed in chunks so that every binding (targets `[sample][2][trajectory]` vec4,
@@ -45,21 +48,15 @@
 
 use super::chunks::RowChunks;
 use super::{GpuContext, KernelSource, gpu_error};
-use crate::imu::ik::{
-    ACC_MODEL_TIME_CONSTANT_S, Chain, DriftCorrection, GpuTargets, IkInput, IkMode, IkOptions, IkOutput, RankDrop,
-    check_options, gpu_targets, use_linear,
-};
 use crate::linalg::Damping;
-use crate::model::{JointKind, Model, Trajectory, Workspace, forward_kinematics, frame_pose};
-use crate::signal::{self, EdgeOrder};
 use crate::{Error, Result};
 use bytemuck::{Pod, Zeroable};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Vector3};
 use std::time::Instant;
 use wgpu::BufferUsages;
 
 /// Most joints in a chain (`MAX_DOF` in the shader).
-pub(crate) const MAX_DOF: usize = 8;
+pub const MAX_DOF: usize = 8;
 /// vec4 per trajectory header (`HEADER` in the shader).
 const HEADER: usize = 11;
 /// vec4 per chain joint in the chain buffer.
@@ -112,6 +109,103 @@ struct Params {
     gravity: [f32; 4],
 }
 
+/// One joint of the chain, in order from the base: `pre` is its frame before its motion in the previous chain
+/// body (identity for the first, whose frame is the trajectory's `base`), `axis` its unit axis in that frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkKernelJoint {
+    pub pre: Isometry3<f64>,
+    pub axis: Vector3<f64>,
+    /// Prismatic (m) instead of revolute (rad).
+    pub prismatic: bool,
+}
+
+/// What the time loop does, the same for every trajectory of a batch (the CPU kernel's options, resolved).
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkKernelSettings {
+    /// The report's mode (Algorithm 2 as printed: world-axes targets, a one-sample lag) instead of the default
+    /// (Heun's predictor–corrector on sensor-axes targets).
+    pub report: bool,
+    /// Six rows (angular and linear) instead of the three angular ones.
+    pub linear: bool,
+    /// The default mode's drift correction toward the accelerometer's gravity.
+    pub gravity_correction: bool,
+    pub damping: Damping,
+    /// |q̇| limit, rad/s (m/s for prismatic joints).
+    pub velocity_limit: Option<f64>,
+    /// |q| limit, rad (m).
+    pub position_limit: Option<f64>,
+    /// σ below which a solve counts as rank-deficient.
+    pub singular_threshold: f64,
+    /// The drift correction's gain, 1/s.
+    pub gain: f64,
+    /// Velocity leak of the default mode's linear rows, 1/s.
+    pub leak: f64,
+    /// Time constant of the accelerometer's motion model, s.
+    pub acc_time_constant_s: f64,
+    /// World gravity, m/s².
+    pub gravity: Vector3<f64>,
+}
+
+/// One trajectory's inputs to the time loop (module docs, "Split").
+#[derive(Clone, Debug)]
+pub struct IkKernelTrajectory<'a> {
+    /// World from the first chain joint's frame (before its motion).
+    pub base: Isometry3<f64>,
+    /// The last chain body to the sensor.
+    pub post: Isometry3<f64>,
+    /// The chain's initial coordinates (one per joint).
+    pub q0: Vec<f64>,
+    /// Per sample: the target angular velocity (sensor axes, or world axes in report mode), rad/s.
+    pub angular: &'a [Vector3<f64>],
+    /// Per sample: the second target (specific force, sensor axes, m/s²; or the sensor's velocity, world axes,
+    /// m/s, in report mode with linear rows; zeros otherwise). Same length as `angular`.
+    pub second: &'a [Vector3<f64>],
+    /// Sample times, s (same length).
+    pub time: &'a [f64],
+}
+
+/// One trajectory's result: per sample `k`, the chain's q and q̇, the smallest singular value of the solve and
+/// its rank; and the velocity and position holds counted by the limits.
+#[derive(Clone, Debug)]
+pub struct IkKernelOutput {
+    m: usize,
+    /// `[sample][2m + 2]`: q (m), q̇ (m), σ_min, rank.
+    values: Vec<f32>,
+    pub velocity_holds: usize,
+    pub position_holds: usize,
+}
+
+impl IkKernelOutput {
+    /// Samples.
+    pub fn len(&self) -> usize {
+        self.values.len() / (2 * self.m + 2)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// Joint `c`'s coordinate at sample `k`.
+    pub fn q(&self, k: usize, c: usize) -> f32 {
+        self.values[k * (2 * self.m + 2) + c]
+    }
+
+    /// Joint `c`'s velocity at sample `k`.
+    pub fn qd(&self, k: usize, c: usize) -> f32 {
+        self.values[k * (2 * self.m + 2) + self.m + c]
+    }
+
+    /// The smallest singular value of the solve at sample `k`.
+    pub fn smallest_singular_value(&self, k: usize) -> f32 {
+        self.values[k * (2 * self.m + 2) + 2 * self.m]
+    }
+
+    /// The rank of the solve at sample `k`.
+    pub fn rank(&self, k: usize) -> usize {
+        self.values[k * (2 * self.m + 2) + 2 * self.m + 1] as usize
+    }
+}
+
 fn unsupported(what: String) -> Error {
     gpu_error("ik (GPU kernel)", format!("{what} is not supported by the GPU IK kernel; use the CPU backend"))
 }
@@ -127,161 +221,84 @@ fn push_isometry(out: &mut Vec<[f32; 4]>, iso: &Isometry3<f64>) {
     out.push([t[0] as f32, t[1] as f32, t[2] as f32, 0.0]);
 }
 
-/// The chain buffer, `base` and `post` (see [`geometry`]).
-type Geometry = (Vec<[f32; 4]>, Isometry3<f64>, Isometry3<f64>);
-
-/// The chain's geometry at the workspace's configuration: `pre_c` (c ≥ 1: the frame of joint c before its
-/// motion, in body c−1) with each joint's axis and kind, as the chain buffer lays them out; and the pair
-/// (base, post) of this configuration.
-fn geometry(model: &Model, chain: &Chain, ws: &Workspace, sensor: &Isometry3<f64>) -> Result<Geometry> {
-    let joints = model.joints();
-    let pose = |b: usize| ws.body_poses[b];
-    let joint_frame = |b: usize| match joints[b].parent {
-        Some(p) => pose(p) * joints[b].placement,
-        None => joints[b].placement,
-    };
-    let mut buf = Vec::with_capacity(chain.dof() * JOINT);
-    for (c, &b) in chain.joints.iter().enumerate() {
-        let pre = if c == 0 { Isometry3::identity() } else { pose(chain.joints[c - 1]).inverse() * joint_frame(b) };
-        push_isometry(&mut buf, &pre);
-        let (axis, kind) = match &joints[b].kind {
-            JointKind::Revolute { axis } => (axis.into_inner(), 0.0),
-            JointKind::Prismatic { axis } => (axis.into_inner(), 1.0),
-            other => {
-                return Err(unsupported(format!("joint {:?} of kind {other:?} in the chain", joints[b].name)));
-            }
-        };
-        buf.push([axis[0] as f32, axis[1] as f32, axis[2] as f32, kind]);
-    }
-    let base = joint_frame(chain.joints[0]);
-    let last = *chain.joints.last().expect("a chain has at least one joint");
-    let post = pose(last).inverse() * frame_pose(model, ws, chain.to)? * sensor;
-    Ok((buf, base, post))
-}
-
-/// One input ready for upload.
-struct Prepared {
-    targets: GpuTargets,
-    /// HEADER vec4.
-    header: Vec<[f32; 4]>,
-    /// The chain buffer at this input's configuration (only the first input's is uploaded; pre_c is constant).
-    chain: Vec<[f32; 4]>,
-}
-
-fn prepare_one(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions, i: usize) -> Result<Prepared> {
-    let mut ws = Workspace::new(model);
-    let targets = gpu_targets(model, chain, input, options, &mut ws, &format!(" #{i}"))?;
-    forward_kinematics(model, &mut ws, &input.initial_q)?;
-    let (chain_buf, base, post) = geometry(model, chain, &ws, &input.sensor)?;
-    let mut header = Vec::with_capacity(HEADER);
-    push_isometry(&mut header, &base);
-    push_isometry(&mut header, &post);
-    let mut q0 = [0f32; MAX_DOF];
-    for (c, &qi) in chain.q_index.iter().enumerate() {
-        q0[c] = input.initial_q[qi] as f32;
-    }
-    header.push([q0[0], q0[1], q0[2], q0[3]]);
-    header.push([q0[4], q0[5], q0[6], q0[7]]);
-    // The sample count travels as an f32, exact below 2^24.
-    let n = input.imu.len();
-    if n >= 1 << 24 {
-        return Err(unsupported(format!("IK input #{i}: {n} samples (at most 2^24 − 1 per trajectory)")));
-    }
-    header.push([n as f32, 0.0, 0.0, 0.0]);
-    Ok(Prepared { targets, header, chain: chain_buf })
-}
-
-/// What the kernel does not do, and the damping check `damped_pseudo_inverse` would make at the first step.
-fn check_supported(chain: &Chain, inputs: &[IkInput], options: &IkOptions) -> Result<()> {
-    if chain.dof() > MAX_DOF {
-        return Err(unsupported(format!("chain {} with {} joints (at most {MAX_DOF})", chain.name, chain.dof())));
-    }
-    if options.mode == IkMode::Default
-        && let DriftCorrection::Estimate { method, .. } = options.correction
-    {
-        return Err(unsupported(format!("drift correction Estimate ({method:?} orientation estimates)")));
-    }
-    if options.mode == IkMode::Default
-        && let DriftCorrection::GravityMagnetometer { .. } = options.correction
-    {
-        return Err(unsupported("drift correction GravityMagnetometer (the magnetometer heading loop)".to_string()));
-    }
-    if let Some(i) = inputs.iter().position(|input| input.parent.is_some()) {
-        return Err(unsupported(format!("IK input #{i}: a parent sensor (two-sensor relative chain {})", chain.name)));
-    }
-    match options.damping {
-        Damping::Constant(l) if !(l >= 0.0) || !l.is_finite() => {
-            Err(Error::invalid("damping λ", format!("must be a finite number >= 0, found {l}")))
-        }
-        Damping::Adaptive { threshold, lambda_max }
-            if !(threshold > 0.0) || !(lambda_max >= 0.0) || !threshold.is_finite() || !lambda_max.is_finite() =>
-        {
-            Err(Error::invalid(
-                "adaptive damping",
-                format!("threshold must be > 0 and lambda_max >= 0, found {threshold} and {lambda_max}"),
-            ))
-        }
-        _ => Ok(()),
-    }
-}
-
-/// [`crate::imu::ik::ik_batch`] on the GPU (module docs): one [`IkOutput`] per input, in order.
-///
-/// Errors: [`Error::Gpu`] for an unsupported configuration (module docs), a device failure (with the chunk and
-/// sizes) or a trajectory whose f32 integration left the finite range; the CPU kernel's errors for invalid
-/// inputs and options, the input's index named.
-pub(crate) fn ik_batch(
-    ctx: &GpuContext,
-    model: &Model,
-    chain: &Chain,
-    inputs: &[IkInput],
-    options: &IkOptions,
-) -> Result<Vec<IkOutput>> {
-    profile_ik_batch(ctx, model, chain, inputs, options).map(|(out, _)| out)
-}
-
-/// Where the time of one [`profile_ik_batch`] went, s (wall clock on the host; the device phases wait for the
-/// queue, so each includes its own submission).
+/// Where the time of one [`run_ik_kernel`] (and of the caller's preparation) went, s (wall clock on the host;
+/// the device phases wait for the queue, so each includes its own submission).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct IkGpuTimings {
-    /// Target preparation on the CPU (bias removal, report processing, geometry), all cores.
+    /// Target preparation on the CPU (bias removal, report processing, geometry), all cores: the caller's.
     pub prepare_s: f64,
     /// Layout of the chunks' buffers on the host and their upload, until the queue has them.
     pub upload_s: f64,
     /// The kernel, from submission until the queue is idle.
     pub kernel_s: f64,
-    /// Copy to the staging buffers, mapping, and assembly of the outputs (q̈ by central differences).
+    /// Copy to the staging buffers, mapping, and the split into outputs.
     pub readback_s: f64,
     /// Chunks dispatched.
     pub chunks: usize,
 }
 
-/// [`crate::imu::ik::ik_batch`] on the GPU with the time of each phase, for benchmarks (`benches/ik.rs`):
-/// same results and errors as `ik_batch` with [`crate::compute::Backend::Gpu`].
-pub fn profile_ik_batch(
+/// The time loop of every trajectory on the device (module docs): one [`IkKernelOutput`] per trajectory, in
+/// order.
+///
+/// # Errors
+/// [`Error::Gpu`] for a chain of no or more than [`MAX_DOF`] joints, a trajectory of 2²⁴ samples or more or whose
+/// targets differ in length, a device failure (with the chunk and sizes), or a time loop the adapter cut short.
+pub fn run_ik_kernel(
     ctx: &GpuContext,
-    model: &Model,
-    chain: &Chain,
-    inputs: &[IkInput],
-    options: &IkOptions,
-) -> Result<(Vec<IkOutput>, IkGpuTimings)> {
+    joints: &[IkKernelJoint],
+    settings: &IkKernelSettings,
+    trajectories: &[IkKernelTrajectory],
+) -> Result<(Vec<IkKernelOutput>, IkGpuTimings)> {
     let mut timings = IkGpuTimings::default();
-    check_options(options)?;
-    check_supported(chain, inputs, options)?;
-    if inputs.is_empty() {
+    let m = joints.len();
+    if m == 0 || m > MAX_DOF {
+        return Err(unsupported(format!("a chain of {m} joints (1 to {MAX_DOF})")));
+    }
+    if trajectories.is_empty() {
         return Ok((Vec::new(), timings));
     }
-    let clock = Instant::now();
-    let prepared = prepare_all(model, chain, inputs, options)?;
-    timings.prepare_s = clock.elapsed().as_secs_f64();
-    let m = chain.dof();
-    let n_max = inputs.iter().map(|i| i.imu.len()).max().unwrap_or(0);
+    let mut chain_data = Vec::with_capacity(m * JOINT);
+    for j in joints {
+        push_isometry(&mut chain_data, &j.pre);
+        chain_data.push([j.axis[0] as f32, j.axis[1] as f32, j.axis[2] as f32, if j.prismatic { 1.0 } else { 0.0 }]);
+    }
+    let mut headers = Vec::with_capacity(trajectories.len());
+    for (i, t) in trajectories.iter().enumerate() {
+        let n = t.angular.len();
+        if t.second.len() != n || t.time.len() != n || t.q0.len() != m {
+            return Err(gpu_error(
+                &format!("ik: trajectory #{i}"),
+                format!(
+                    "{n} angular targets, {} second targets, {} times and {} initial coordinates for {m} joints",
+                    t.second.len(),
+                    t.time.len(),
+                    t.q0.len()
+                ),
+            ));
+        }
+        // The sample count travels as an f32, exact below 2^24.
+        if n >= 1 << 24 {
+            return Err(unsupported(format!("IK input #{i}: {n} samples (at most 2^24 − 1 per trajectory)")));
+        }
+        let mut header = Vec::with_capacity(HEADER);
+        push_isometry(&mut header, &t.base);
+        push_isometry(&mut header, &t.post);
+        let mut q0 = [0f32; MAX_DOF];
+        for (c, &q) in t.q0.iter().enumerate() {
+            q0[c] = q as f32;
+        }
+        header.push([q0[0], q0[1], q0[2], q0[3]]);
+        header.push([q0[4], q0[5], q0[6], q0[7]]);
+        header.push([n as f32, 0.0, 0.0, 0.0]);
+        headers.push(header);
+    }
+    let n_max = trajectories.iter().map(|t| t.angular.len()).max().unwrap_or(0);
     let width = 2 * m + 2;
     let target_bytes = (n_max * 2 * 16) as u64;
     let out_bytes = (n_max * width * 4) as u64;
     let plan = RowChunks::plan(
         "ik",
-        inputs.len(),
+        trajectories.len(),
         &[
             ("targets", target_bytes),
             ("out", out_bytes),
@@ -292,39 +309,38 @@ pub fn profile_ik_batch(
         ctx.max_chunk_bytes(),
     )?;
     let per = plan.rows_per_chunk();
-    let linear = use_linear(options, chain);
-    let (damping_kind, lambda, damp_threshold) = match options.damping {
+    let (damping_kind, lambda, damp_threshold) = match settings.damping {
         Damping::Constant(l) => (0, l, 1.0),
         Damping::Adaptive { threshold, lambda_max } => (1, lambda_max, threshold),
     };
-    let g = options.gravity;
+    let g = settings.gravity;
     let params_template = Params {
         n_traj: 0,
         n_max: n_max as u32,
         m: m as u32,
-        rows: if linear { 6 } else { 3 },
-        report: u32::from(options.mode == IkMode::Report),
-        linear: u32::from(linear),
-        correction: u32::from(options.correction == DriftCorrection::Gravity),
+        rows: if settings.linear { 6 } else { 3 },
+        report: u32::from(settings.report),
+        linear: u32::from(settings.linear),
+        correction: u32::from(settings.gravity_correction),
         damping_kind,
-        has_vlim: u32::from(options.velocity_limit.is_some()),
-        has_plim: u32::from(options.position_limit.is_some()),
+        has_vlim: u32::from(settings.velocity_limit.is_some()),
+        has_plim: u32::from(settings.position_limit.is_some()),
         k_start: 0,
         k_end: 0,
-        vlim: options.velocity_limit.unwrap_or(0.0) as f32,
-        plim: options.position_limit.unwrap_or(0.0) as f32,
+        vlim: settings.velocity_limit.unwrap_or(0.0) as f32,
+        plim: settings.position_limit.unwrap_or(0.0) as f32,
         lambda: lambda as f32,
         damp_threshold: damp_threshold as f32,
-        singular_threshold: options.singular_threshold as f32,
-        gain: options.correction_gain as f32,
-        leak: options.velocity_leak as f32,
-        tau: ACC_MODEL_TIME_CONSTANT_S as f32,
+        singular_threshold: settings.singular_threshold as f32,
+        gain: settings.gain as f32,
+        leak: settings.leak as f32,
+        tau: settings.acc_time_constant_s as f32,
         gravity: [g[0] as f32, g[1] as f32, g[2] as f32, 0.0],
     };
     let setup = format!(
         "ik: buffers for {} trajectories × {n_max} samples × {m} joints in chunks of {per} ({} chunk(s), {} + {} \
          bytes per trajectory)",
-        inputs.len(),
+        trajectories.len(),
         plan.len(),
         target_bytes,
         out_bytes
@@ -338,7 +354,7 @@ pub fn profile_ik_batch(
             let params =
                 ctx.buffer("ik.params", size_of::<Params>() as u64, BufferUsages::UNIFORM | BufferUsages::COPY_DST)?;
             let chain_buf = ctx.buffer("ik.chain", (m * JOINT * 16) as u64, storage_in)?;
-            ctx.queue().write_buffer(&chain_buf, 0, bytemuck::cast_slice(&prepared[0].chain));
+            ctx.queue().write_buffer(&chain_buf, 0, bytemuck::cast_slice(&chain_data));
             let header = ctx.buffer("ik.header", (per * HEADER * 16) as u64, storage_in)?;
             let targets = ctx.buffer("ik.targets", per as u64 * target_bytes, storage_in)?;
             let out = ctx.buffer("ik.out", per as u64 * out_bytes, storage_out)?;
@@ -351,7 +367,7 @@ pub fn profile_ik_batch(
     let bind_group = ctx.bind_group(&kernel, &[&params, &chain_buf, &header, &targets, &out, &holds, &state]);
     let steps_per_dispatch = if ctx.is_software() { SOFTWARE_STEPS_PER_DISPATCH } else { n_max.max(1) };
 
-    let mut outputs = Vec::with_capacity(inputs.len());
+    let mut outputs = Vec::with_capacity(trajectories.len());
     for (index, range) in plan.iter().enumerate() {
         let nt = range.len();
         let operation = format!(
@@ -360,20 +376,20 @@ pub fn profile_ik_batch(
             plan.len(),
             range.start,
             range.end,
-            inputs.len()
+            trajectories.len()
         );
-        let chunk = &prepared[range.clone()];
+        let chunk = &trajectories[range.clone()];
         let clock = Instant::now();
         let mut after_kernel = None;
         let (got, got_holds): (Vec<f32>, Vec<u32>) = ctx.scoped(&operation, || {
-            let header_data: Vec<[f32; 4]> = chunk.iter().flat_map(|p| p.header.iter().copied()).collect();
+            let header_data: Vec<[f32; 4]> = headers[range.clone()].iter().flatten().copied().collect();
             // [sample][2][trajectory], zero past each trajectory's end.
             let mut target_data = vec![[0f32; 4]; n_max * 2 * nt];
-            for (t, p) in chunk.iter().enumerate() {
-                let time = &inputs[range.start + t].imu.time;
-                for k in 0..p.targets.angular.len() {
-                    let w = p.targets.angular[k];
-                    let s = p.targets.second[k];
+            for (t, traj) in chunk.iter().enumerate() {
+                let time = traj.time;
+                for k in 0..traj.angular.len() {
+                    let w = traj.angular[k];
+                    let s = traj.second[k];
                     let h = if k + 1 < time.len() { time[k + 1] - time[k] } else { 0.0 };
                     target_data[(k * 2) * nt + t] = [w[0] as f32, w[1] as f32, w[2] as f32, h as f32];
                     target_data[(k * 2 + 1) * nt + t] = [s[0] as f32, s[1] as f32, s[2] as f32, 0.0];
@@ -410,120 +426,34 @@ pub fn profile_ik_batch(
             ctx.queue().submit([encoder.finish()]);
             Ok((ctx.read_back(&out_staging, n_out)?, ctx.read_back(&holds_staging, nt * 2)?))
         })?;
-        for (t, p) in chunk.iter().enumerate() {
+        for (t, traj) in chunk.iter().enumerate() {
             let i = range.start + t;
-            let value = |k: usize, comp: usize| got[(k * width + comp) * nt + t];
-            outputs.push(assemble(
-                model,
-                chain,
-                &inputs[i],
-                options,
-                p,
-                i,
-                value,
-                [got_holds[2 * t], got_holds[2 * t + 1]],
-            )?);
+            let holds = [got_holds[2 * t], got_holds[2 * t + 1]];
+            if holds[0] & TRUNCATED != 0 {
+                return Err(gpu_error(
+                    &format!("ik: IK input #{i}"),
+                    "the adapter ended the kernel's time loop early (llvmpipe stops a shader's loops after 65,535 \
+                     iterations); its samples are incomplete"
+                        .to_string(),
+                ));
+            }
+            let n = traj.angular.len();
+            let mut values = Vec::with_capacity(n * width);
+            for k in 0..n {
+                values.extend((0..width).map(|comp| got[(k * width + comp) * nt + t]));
+            }
+            outputs.push(IkKernelOutput {
+                m,
+                values,
+                velocity_holds: holds[0] as usize,
+                position_holds: holds[1] as usize,
+            });
         }
-        // Readback: from the end of the kernel (the copy and mapping) through the assembly.
+        // Readback: from the end of the kernel (the copy and mapping) through the split.
         timings.readback_s += after_kernel.map_or(0.0, |t| t.elapsed().as_secs_f64());
     }
     timings.chunks = plan.len();
     Ok((outputs, timings))
-}
-
-/// Prepares every input on all cores (contiguous blocks, as the CPU batch does); the first error wins.
-fn prepare_all(model: &Model, chain: &Chain, inputs: &[IkInput], options: &IkOptions) -> Result<Vec<Prepared>> {
-    let threads = crate::compute::available_threads().clamp(1, inputs.len().max(1));
-    let block = inputs.len().div_ceil(threads).max(1);
-    let mut results: Vec<Option<Result<Prepared>>> = (0..inputs.len()).map(|_| None).collect();
-    std::thread::scope(|s| {
-        for (b, (ins, outs)) in inputs.chunks(block).zip(results.chunks_mut(block)).enumerate() {
-            s.spawn(move || {
-                for (j, (input, out)) in ins.iter().zip(outs.iter_mut()).enumerate() {
-                    *out = Some(prepare_one(model, chain, input, options, b * block + j));
-                }
-            });
-        }
-    });
-    crate::imu::ik::collect_batch(results)
-}
-
-/// The [`IkOutput`] of input `i` from the kernel's values (`value(k, component)` of the output layout).
-#[allow(clippy::too_many_arguments)] // the pieces of one result
-fn assemble(
-    model: &Model,
-    chain: &Chain,
-    input: &IkInput,
-    options: &IkOptions,
-    prepared: &Prepared,
-    i: usize,
-    value: impl Fn(usize, usize) -> f32,
-    holds: [u32; 2],
-) -> Result<IkOutput> {
-    let imu = &input.imu;
-    let n = imu.len();
-    let m = chain.dof();
-    let (nq, nv) = (model.nq(), model.nv());
-    if holds[0] & TRUNCATED != 0 {
-        return Err(gpu_error(
-            &format!("ik: IK input #{i}"),
-            "the adapter ended the kernel's time loop early (llvmpipe stops a shader's loops after 65,535 \
-             iterations); its samples are incomplete"
-                .to_string(),
-        ));
-    }
-    if let Some((k, c)) = (0..n).flat_map(|k| (0..2 * m).map(move |c| (k, c))).find(|&(k, c)| !value(k, c).is_finite())
-    {
-        return Err(gpu_error(
-            &format!("ik: IK input #{i}"),
-            format!(
-                "the f32 integration left the finite range at sample {k} ({} of joint {:?}); the CPU backend \
-                 would stop there too",
-                if c < m { "q" } else { "q̇" },
-                model.joints()[chain.joints[c % m]].name
-            ),
-        ));
-    }
-    let mut qs = Vec::with_capacity(n * nq);
-    for k in 0..n {
-        let start = qs.len();
-        qs.extend_from_slice(&input.initial_q);
-        for (c, &qi) in chain.q_index.iter().enumerate() {
-            qs[start + qi] = f64::from(value(k, c));
-        }
-    }
-    let dt = imu.sample_period()?;
-    let mut v = vec![0.0; n * nv];
-    let mut a = vec![0.0; n * nv];
-    for (c, &vi) in chain.v_index.iter().enumerate() {
-        let col: Vec<f64> = (0..n).map(|k| f64::from(value(k, m + c))).collect();
-        let acc = signal::gradient_uniform(&col, dt, EdgeOrder::First)?;
-        for k in 0..n {
-            v[k * nv + vi] = col[k];
-            a[k * nv + vi] = acc[k];
-        }
-    }
-    // Default mode notes every sample (q̇(0) and each corrector); report mode samples 0..n−1 (the lag).
-    let noted = if options.mode == IkMode::Report { n - 1 } else { n };
-    let threshold = options.singular_threshold;
-    let rank_drops = (0..noted)
-        .filter_map(|k| {
-            let smallest = f64::from(value(k, 2 * m));
-            (!(smallest >= threshold)).then(|| RankDrop {
-                sample: k,
-                time: imu.time[k],
-                rank: value(k, 2 * m + 1) as usize,
-                smallest_singular_value: smallest,
-            })
-        })
-        .collect();
-    Ok(IkOutput {
-        trajectory: Trajectory { time: imu.time.clone(), nq, nv, q: qs, v, a },
-        rank_drops,
-        velocity_holds: holds[0] as usize,
-        position_holds: holds[1] as usize,
-        cutoff_hz: prepared.targets.cutoff_hz,
-    })
 }
 
 /// Waits until the queue is idle.
