@@ -10,15 +10,15 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dynid::compute::Backend;
-use dynid::imu::eval::ArmCase;
 use dynid::imu::ik::{DriftCorrection, IkInput, IkMode, IkOptions, ik, ik_batch};
+use dynid::sim::imu_eval::ArmCase;
 use std::hint::black_box;
 
 /// Samples per trajectory: 1,000 steps at 60 Hz (16.7 s, 2 s of rest first).
 const STEPS: usize = 1000;
 
 fn input(case: &ArmCase, seed: u64) -> IkInput {
-    dynid::imu::eval::consumer_input(case, STEPS, seed).unwrap()
+    dynid::sim::imu_eval::consumer_input(case, STEPS, seed).unwrap()
 }
 
 fn bench_ik(c: &mut Criterion) {

@@ -3,8 +3,8 @@
 //! (default 10000). Prints the wall time and steps per second of one `ik_batch` call (inputs prepared before).
 
 use dynid::compute::Backend;
-use dynid::imu::eval::ArmCase;
 use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik, ik_batch};
+use dynid::sim::imu_eval::ArmCase;
 use std::time::Instant;
 
 const STEPS: usize = 1000;
@@ -13,8 +13,9 @@ fn main() -> dynid::Result<()> {
     let batch: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(10_000);
     let case = ArmCase::arm6()?;
     // 16 distinct recordings (sensor errors drawn per seed), repeated to the batch size.
-    let distinct: Vec<IkInput> =
-        (0..16u64).map(|seed| dynid::imu::eval::consumer_input(&case, STEPS, seed)).collect::<dynid::Result<_>>()?;
+    let distinct: Vec<IkInput> = (0..16u64)
+        .map(|seed| dynid::sim::imu_eval::consumer_input(&case, STEPS, seed))
+        .collect::<dynid::Result<_>>()?;
     let inputs: Vec<IkInput> = (0..batch).map(|i| distinct[i % distinct.len()].clone()).collect();
     let options = IkOptions {
         mode: IkMode::Default,

@@ -5,9 +5,9 @@
 #[cfg(feature = "gpu")]
 mod run {
     use dynid::compute::Backend;
-    use dynid::imu::eval::ArmCase;
     use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik_batch};
     use dynid::imu::ik_gpu::profile_ik_batch;
+    use dynid::sim::imu_eval::ArmCase;
     use std::time::Instant;
 
     const STEPS: usize = 1000;
@@ -19,7 +19,7 @@ mod run {
         println!("{}", ctx.describe());
         let case = ArmCase::arm6()?;
         let distinct: Vec<IkInput> = (0..16u64)
-            .map(|seed| dynid::imu::eval::consumer_input(&case, STEPS, seed))
+            .map(|seed| dynid::sim::imu_eval::consumer_input(&case, STEPS, seed))
             .collect::<dynid::Result<_>>()?;
         let inputs: Vec<IkInput> = (0..batch).map(|i| distinct[i % distinct.len()].clone()).collect();
         let options = IkOptions {

@@ -28,6 +28,7 @@
 pub mod compute;
 pub mod dynamics;
 pub mod error;
+pub mod fsutil;
 pub mod imu;
 pub mod io;
 pub mod linalg;

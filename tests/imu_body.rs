@@ -405,7 +405,7 @@ fn eval_identify_with_the_imu_corrected_regressor() {
 fn a_second_sensor_on_the_upper_arm_solves_the_6dof_arm() {
     // One palm IMU does not determine the 6-DOF arm (README, Table 6); the upper arm's sensor determines the
     // shoulder, and the palm relative to it the elbow, forearm rotation and wrist.
-    let e = dynid::imu::eval::evaluate_arm6_two_sensors(&ImuErrors::none(), "ideal", 20.0, 7).unwrap();
+    let e = dynid::sim::imu_eval::evaluate_arm6_two_sensors(&ImuErrors::none(), "ideal", 20.0, 7).unwrap();
     println!("arm6, upper arm + palm, ideal: RMS {:.3?}°, max {:.2}°", e.rms_deg, e.max_deg);
     assert_eq!(e.joints.len(), 6);
     assert!(e.rms_deg.iter().all(|&r| r < 0.5) && e.max_deg < 2.0, "{:?} {}", e.rms_deg, e.max_deg);

@@ -3,7 +3,6 @@
 //! recovery from ideal data, rank drops at a known singularity, the batch API, errors, and Table 6.
 
 use dynid::compute::Backend;
-use dynid::imu::eval::{self, ArmCase, ArmMotion};
 use dynid::imu::ik::{
     Chain, DriftCorrection, IkInput, IkMode, IkOptions, IkOutput, IkRows, ik, ik_batch, sensor_jacobian,
 };
@@ -12,6 +11,7 @@ use dynid::imu::report::{Cutoff, ReportFrames, ReportOptions, report_process};
 use dynid::model::{Model, Trajectory, builtin};
 use dynid::sim::SimRng;
 use dynid::sim::imu::{ImuErrors, simulate_imu};
+use dynid::sim::imu_eval::{self as eval, ArmCase, ArmMotion};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 /// The arm case's truth, its ideal (or noisy) IMU recording, and the IK input.
@@ -294,7 +294,7 @@ fn table6_default_mode_against_report_mode() {
         }
     }
     // The target (under 5 % of samples above 1°) holds for the ideal sensor and for a consumer sensor whose gyroscope
-    // gains are calibrated; with the full consumer error model it does not (see the module docs of imu::eval).
+    // gains are calibrated; with the full consumer error model it does not (see the module docs of sim::imu_eval).
     for sensor in ["ideal", "consumer, gyro gains calibrated"] {
         let d = find("3-DOF", sensor, IkMode::Default);
         assert!(d.above_pct.iter().all(|p| p[0] < 5.0), "{sensor}: {:?}", d.above_pct);

@@ -8,7 +8,6 @@ mod common;
 use common::gpu::gpu_backend_or_skip;
 use dynid::Error;
 use dynid::compute::Backend;
-use dynid::imu::eval::{self, ArmCase};
 use dynid::imu::ik::{
     Chain, DriftCorrection, IkInput, IkMode, IkOptions, IkOutput, IkRows, ParentSensor, ik_batch, sensor_jacobian,
 };
@@ -16,6 +15,7 @@ use dynid::imu::orientation::{ImuRecording, OrientationMethod};
 use dynid::model::{Model, builtin};
 use dynid::sim::SimRng;
 use dynid::sim::imu::{ImuErrors, simulate_imu};
+use dynid::sim::imu_eval::{self as eval, ArmCase};
 use nalgebra::{Isometry3, Vector3};
 use std::sync::Arc;
 

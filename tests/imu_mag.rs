@@ -4,7 +4,6 @@
 
 use dynid::dynamics::GRAVITY;
 use dynid::imu::csv::parse_imu_csv;
-use dynid::imu::eval::{self, ArmCase};
 use dynid::imu::ik::IkMode;
 use dynid::imu::orientation::{self, OrientationMethod, OrientationOptions};
 use dynid::model::{Trajectory, builtin};
@@ -15,6 +14,7 @@ use dynid::sim::imu::{
     earth_field, imu_csv, imu_csv_with_mag, imu_truth_csv_with_mag, mag_errors_json, simulate_imu,
     simulate_magnetometer, simulate_magnetometer_with_errors, white_noise_std,
 };
+use dynid::sim::imu_eval::{self as eval, ArmCase};
 use nalgebra::{Matrix3, Unit, UnitQuaternion, Vector3};
 
 /// builtin:arm3 held at `q` for `n` samples at `fs`.

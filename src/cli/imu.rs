@@ -3,10 +3,10 @@
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use dynid::imu::csv::{read_imu_csv, write_orientation_csv};
-use dynid::imu::eval;
 use dynid::imu::ik::{Chain, IkInput, IkMode, IkOptions, ik_batch};
 use dynid::imu::orientation::{OrientationMethod, OrientationOptions, estimate_orientation};
 use dynid::model::{Model, UrdfOptions};
+use dynid::sim::imu_eval as eval;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::path::PathBuf;
 

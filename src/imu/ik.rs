@@ -60,7 +60,7 @@
 //! (singular values above the threshold). q̈ is the central difference of q̇ ([`crate::signal::gradient_uniform`]).
 //!
 //! ```
-//! use dynid::imu::eval::{ArmCase, RATE_HZ};
+//! use dynid::sim::imu_eval::{ArmCase, RATE_HZ};
 //! use dynid::imu::ik::{IkInput, IkMode, IkOptions, ik};
 //! use dynid::imu::orientation::ImuRecording;
 //! use dynid::sim::{SimRng, imu::{ImuErrors, simulate_imu}};

@@ -19,7 +19,6 @@
 
 pub mod body;
 pub mod csv;
-pub mod eval;
 pub mod ik;
 #[cfg(feature = "gpu")]
 pub mod ik_gpu;

@@ -77,24 +77,6 @@ pub struct ImuRecording {
 }
 
 impl ImuRecording {
-    /// The readings of a simulated IMU ([`crate::sim::imu::simulate_imu`]), without its ground truth and without a
-    /// magnetometer.
-    pub fn from_sim(rec: &crate::sim::imu::ImuRecording) -> Self {
-        Self::from_sim_with_mag(rec, None)
-    }
-
-    /// The readings of a simulated IMU and, when given, of its magnetometer
-    /// ([`crate::sim::imu::simulate_magnetometer`], µT), without their ground truth. A magnetometer whose length
-    /// differs from the IMU's is caught by [`ImuRecording::sample_period`], as for any recording.
-    pub fn from_sim_with_mag(rec: &crate::sim::imu::ImuRecording, mag: Option<&crate::sim::imu::MagRecording>) -> Self {
-        ImuRecording {
-            time: rec.time.clone(),
-            gyro: rec.gyro.clone(),
-            acc: rec.acc.clone(),
-            mag: mag.map(|m| m.mag.clone()),
-        }
-    }
-
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.time.len()

@@ -572,5 +572,5 @@ pub fn to_urdf_string(model: &Model) -> String {
 
 /// Writes a model to a URDF file atomically (a temporary file in the same directory, then a rename).
 pub fn write_urdf(model: &Model, path: &Path) -> Result<()> {
-    crate::io::write_atomic(path, to_urdf_string(model).as_bytes())
+    crate::fsutil::write_atomic(path, to_urdf_string(model).as_bytes())
 }

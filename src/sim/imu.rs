@@ -1111,3 +1111,22 @@ pub(crate) fn strapped(
         offset,
     })
 }
+
+impl crate::imu::ImuRecording {
+    /// The readings of a simulated IMU ([`simulate_imu`]), without its ground truth and without a magnetometer.
+    pub fn from_sim(rec: &ImuRecording) -> Self {
+        Self::from_sim_with_mag(rec, None)
+    }
+
+    /// The readings of a simulated IMU and, when given, of its magnetometer ([`simulate_magnetometer`], µT),
+    /// without their ground truth. A magnetometer whose length differs from the IMU's is caught by
+    /// [`crate::imu::ImuRecording::sample_period`], as for any recording.
+    pub fn from_sim_with_mag(rec: &ImuRecording, mag: Option<&MagRecording>) -> Self {
+        crate::imu::ImuRecording {
+            time: rec.time.clone(),
+            gyro: rec.gyro.clone(),
+            acc: rec.acc.clone(),
+            mag: mag.map(|m| m.mag.clone()),
+        }
+    }
+}

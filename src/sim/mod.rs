@@ -4,6 +4,7 @@
 //! and IMU kinematics are measured.
 
 pub mod imu;
+pub mod imu_eval;
 pub mod lab;
 pub mod motion;
 pub mod plates;

@@ -15,8 +15,8 @@
 //! its ±90°, so neither limit cuts the truth. The model world's gravity points along the arm at `q₀` (the arm
 //! hangs), away from the shoulder's singularity (joints 1 and 3 aligned at q₂ = 0).
 
-use super::ik::{Chain, DriftCorrection, IkInput, IkMode, IkOptions, ik};
-use super::orientation::{
+use crate::imu::ik::{Chain, DriftCorrection, IkInput, IkMode, IkOptions, ik};
+use crate::imu::orientation::{
     ImuRecording, OrientationMethod, OrientationOptions, OrientationRmse, estimate_orientation, orientation_rmse,
 };
 use crate::model::{Model, Trajectory, Workspace, builtin, forward_kinematics, frame_pose};
