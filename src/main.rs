@@ -604,10 +604,20 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 /// Exit codes: 0 success, 1 failure (any error, named with its file and field where it has one), 2 usage (clap's
-/// parse errors). A panic is a bug, never an answer to bad input; it is reported as such and exits 1 too, so that
+/// parse errors), 141 when the output's reader closed the pipe (as SIGPIPE's default would). A panic is a bug, never an answer to bad input; it is reported as such and exits 1 too, so that
 /// scripts see one failure code.
 fn main() -> ExitCode {
     std::panic::set_hook(Box::new(|info| {
+        // `dynid … | head`: the reader left. Not a bug; end quietly, as a program killed by SIGPIPE would (141).
+        let message = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if message.starts_with("failed printing to stdout") && message.contains("Broken pipe") {
+            std::process::exit(141);
+        }
         eprintln!("error: internal error, a bug in dynid (please report it with the command line): {info}");
         std::process::exit(1);
     }));

@@ -559,3 +559,83 @@ fn the_pipeline_identifies_a_session_of_recordings_together() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("session_bad.csv") && err.contains("line 1"), "{err}");
 }
+
+/// `db tune` (here `db build --tune`) stores, per series, the grid point of the best leave-one-out accuracy,
+/// the same accuracy `eval recognition --leave-one-out` measures there independently, and no point of the grid
+/// beats it; `--eps auto` then recognises with it and says so; an untuned database is refused by name; the
+/// tensors (and the checksum) are untouched.
+#[test]
+fn tuning_chooses_the_best_leave_one_out_point_and_eps_auto_uses_it() {
+    let lab = &labs().0;
+    let dir = lab.join("tune");
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("tuned.db");
+    let manifest = lab.join("manifest.csv");
+    let (m, d) = (manifest.to_str().unwrap(), db.to_str().unwrap());
+    let o = dynid(&["db", "build", "--manifest", m, "--out", d, "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let untuned = std::fs::read(&db).unwrap();
+    let q = lab.join("S1/warmup/rep01/M2");
+    let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "auto"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("has not been tuned") && err.contains("db tune"), "{err}");
+
+    let grid = ["--eps-grid", "0.02,0.05,0.2", "--elastic-grid", "0,0.05"];
+    let o = dynid(&[&["db", "tune", d, "--manifest", m, "--json"][..], &grid[..]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let choice = &t["series"]["warmup"];
+    // The independent measurement: eval recognition, leave-one-out, over the same grid.
+    let out = dir.join("eval");
+    let o = dynid(&[
+        "eval",
+        "recognition",
+        "--db",
+        d,
+        "--queries",
+        m,
+        "--leave-one-out",
+        "--eps",
+        "0.02,0.05,0.2",
+        "--elastic",
+        "0.05",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(out.join("accuracy.csv")).unwrap();
+    let rows: Vec<(String, f64, usize)> = table
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[1].to_string(), f[2].parse().unwrap(), f[3].parse().unwrap())
+        })
+        .collect();
+    assert_eq!(rows.len(), 6);
+    let best = rows.iter().map(|r| r.2).max().unwrap();
+    assert_eq!(choice["correct"].as_u64().unwrap() as usize, best, "{table}\n{choice}");
+    let label = choice["matching"].as_str().unwrap();
+    let eps = choice["eps"].as_f64().unwrap();
+    assert!(
+        rows.iter().any(|r| r.0 == label && (r.1 - eps).abs() < 1e-6 && r.2 == best),
+        "the chosen point {label} ε {eps} is not a best row of\n{table}"
+    );
+    // The tensors are as they were: same data section, checksum still verified on open.
+    let tuned = Database::open(&db).unwrap();
+    let header = |b: &[u8]| u64::from_le_bytes(b[..8].try_into().unwrap()) as usize + 8;
+    assert_eq!(tuned.file_bytes()[header(tuned.file_bytes())..], untuned[header(&untuned)..]);
+    assert_eq!(tuned.metadata()["tuning"]["series"]["warmup"], *choice);
+    // --eps auto recognises with the tuned point and reports it.
+    let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "auto", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((r["eps"].as_f64().unwrap() - eps).abs() < 1e-6);
+    assert_eq!(r["matching"], label);
+    assert_eq!(r["tuned"]["leave_one_out_correct"], choice["correct"]);
+    let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "auto", "--series", "taisou9"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("series taisou9 was not tuned"));
+    let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "often"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("a number > 0 or `auto`"));
+}

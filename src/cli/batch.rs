@@ -49,9 +49,10 @@ pub struct BatchArgs {
     /// Run only shard I of N (1-based), e.g. `--shard 3/8`.
     #[arg(long)]
     shard: Option<String>,
-    /// The ε threshold.
-    #[arg(long, default_value_t = 0.05)]
-    eps: f32,
+    /// The ε threshold, or `auto`: the database's tuned choice for each row's series (pooled without one), from
+    /// `dynid db tune`.
+    #[arg(long, default_value = "0.05")]
+    eps: super::EpsArg,
     /// auto, cpu or gpu for the criteria kernel (default: $DYNID_BACKEND, else the CPU).
     #[arg(long)]
     backend: Option<String>,
@@ -192,9 +193,10 @@ fn analyse(
     backend: &Backend,
     model: &dynid::model::Model,
     row: &Row,
-    eps: f32,
+    eps: super::EpsArg,
     report: Option<&Path>,
 ) -> Result<Value> {
+    let (eps, matching, tuned) = super::resolve_eps(db, eps, None, row.series.as_deref())?;
     let recordings: Vec<Recording> = match &row.session {
         Some(m) => dynid::method::read_session_manifest(m)?
             .into_iter()
@@ -212,7 +214,7 @@ fn analyse(
         series: row.series.clone(),
         subject: row.anthropometry.clone(),
         backend: backend.clone(),
-        ..MethodOptions::new(RecognizeOptions { eps, ..Default::default() })
+        ..MethodOptions::new(RecognizeOptions { eps, matching, ..Default::default() })
     };
     let r = identify_without_mocap(db, model, &recordings, &options, &mut |_, _| {})?;
     let first = &r.recordings[0];
@@ -238,6 +240,9 @@ fn analyse(
         "identification": identification,
         "identified_percent": id.identified_percent,
         "total_mass": id.total_mass,
+        "eps": eps,
+        "matching": dynid::recognition::evaluate::matching_label(matching),
+        "tuned": super::tuned_json(&tuned),
     }))
 }
 

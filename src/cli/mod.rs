@@ -85,3 +85,80 @@ pub fn database_model(
     }
     Ok(model)
 }
+
+/// `--eps`: a threshold, or `auto` for the database's tuned choice (`dynid db tune`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EpsArg {
+    Value(f32),
+    Auto,
+}
+
+impl std::str::FromStr for EpsArg {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s.eq_ignore_ascii_case("auto") {
+            return Ok(EpsArg::Auto);
+        }
+        match s.parse::<f32>() {
+            Ok(v) if v > 0.0 && v.is_finite() => Ok(EpsArg::Value(v)),
+            _ => Err(format!("expected a number > 0 or `auto`, found {s:?}")),
+        }
+    }
+}
+
+impl std::fmt::Display for EpsArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EpsArg::Value(v) => write!(f, "{v}"),
+            EpsArg::Auto => f.write_str("auto"),
+        }
+    }
+}
+
+/// ε and the matching for a recognition against `db`: the given ε (and `elastic` band, plain without), or with
+/// `auto` the database's tuned choice for `series` (the pooled one without a series; an explicit `elastic`
+/// still overrides the tuned matching). Returns the tuned choice too, to report it.
+pub fn resolve_eps(
+    db: &dynid::recognition::database::Database,
+    eps: EpsArg,
+    elastic: Option<f64>,
+    series: Option<&str>,
+) -> anyhow::Result<(f32, dynid::recognition::recognize::Matching, Option<dynid::recognition::tune::TunedChoice>)> {
+    use dynid::recognition::recognize::Matching;
+    let explicit = match elastic {
+        None => None,
+        Some(f) if (0.0..=1.0).contains(&f) => {
+            Some(if f == 0.0 { Matching::Plain } else { Matching::Elastic { band_fraction: f } })
+        }
+        Some(f) => anyhow::bail!("--elastic {f}: the band is a fraction of the motion's length, in [0, 1]"),
+    };
+    match eps {
+        EpsArg::Value(v) => Ok((v, explicit.unwrap_or(Matching::Plain), None)),
+        EpsArg::Auto => {
+            let Some(t) = dynid::recognition::tune::Tuning::from_database(db)? else {
+                anyhow::bail!(
+                    "--eps auto: the database {} has not been tuned; run `dynid db tune {} --manifest <its build \
+                     manifest>` (or build it with --tune)",
+                    db.path().display(),
+                    db.path().display()
+                );
+            };
+            let c = t.choice(series)?.clone();
+            Ok((c.eps, explicit.unwrap_or(c.matching), Some(c)))
+        }
+    }
+}
+
+/// The JSON of a tuned choice used by an answer (`null` when ε was given).
+pub fn tuned_json(c: &Option<dynid::recognition::tune::TunedChoice>) -> serde_json::Value {
+    match c {
+        None => serde_json::Value::Null,
+        Some(c) => serde_json::json!({
+            "eps": c.eps,
+            "matching": dynid::recognition::evaluate::matching_label(c.matching),
+            "leave_one_out_correct": c.correct,
+            "leave_one_out_total": c.total,
+            "leave_one_out_percent": c.percent(),
+        }),
+    }
+}

@@ -11,7 +11,7 @@ use dynid::method::{
     ImuSetup, MethodOptions, MethodResult, Recording, RecordingResult, Subject, identify_without_mocap,
 };
 use dynid::recognition::database::Database;
-use dynid::recognition::recognize::{Matching, RecognizeOptions};
+use dynid::recognition::recognize::RecognizeOptions;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
@@ -51,9 +51,10 @@ pub struct PipelineArgs {
     /// Compare only with the motions of this series.
     #[arg(long)]
     series: Option<String>,
-    /// The ε threshold.
-    #[arg(long, default_value_t = 0.05)]
-    eps: f32,
+    /// The ε threshold, or `auto`: the database's tuned ε and matching for --series (pooled without), from
+    /// `dynid db tune`.
+    #[arg(long, default_value = "0.05")]
+    eps: super::EpsArg,
     /// Elastic matching with this band (fraction of a motion's length).
     #[arg(long)]
     elastic: Option<f64>,
@@ -114,16 +115,22 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         None => None,
     };
     let recordings = read_recordings(args, sensors.as_deref())?;
-    let matching = match args.elastic {
-        Some(f) => Matching::Elastic { band_fraction: f },
-        None => Matching::Plain,
-    };
+    let (eps, matching, tuned) = super::resolve_eps(&db, args.eps, args.elastic, args.series.as_deref())?;
+    if let Some(c) = &tuned {
+        super::status(format_args!(
+            "ε = {eps} ({}) from the database's tuning: leave-one-out {}/{} ({:.1} %)",
+            dynid::recognition::evaluate::matching_label(matching),
+            c.correct,
+            c.total,
+            c.percent()
+        ));
+    }
     let subject = match (args.subject_mass, args.subject_height) {
         (Some(mass), Some(height)) => Some(Subject { mass, height, sex: args.subject_sex.clone() }),
         _ => None,
     };
     let mut options = MethodOptions {
-        recognize: RecognizeOptions { eps: args.eps, weights: None, matching },
+        recognize: RecognizeOptions { eps, weights: None, matching },
         series: args.series.clone(),
         subject,
         imu: None,
@@ -165,7 +172,12 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
             Some(r)
         }
     };
-    write_outputs(args, &db, &plain, corrected.as_ref())
+    let choice = json!({
+        "eps": eps,
+        "matching": dynid::recognition::evaluate::matching_label(matching),
+        "tuned": super::tuned_json(&tuned),
+    });
+    write_outputs(args, &db, &plain, corrected.as_ref(), choice)
 }
 
 fn recognition_json(db: &Database, r: &RecordingResult, with_ranking: bool) -> Value {
@@ -240,6 +252,7 @@ fn write_outputs(
     db: &Database,
     plain: &MethodResult,
     corrected: Option<&MethodResult>,
+    choice: Value,
 ) -> Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let write = |name: &str, text: String| dynid::io::write_atomic(&args.out.join(name), text.as_bytes());
@@ -249,6 +262,10 @@ fn write_outputs(
     } else {
         json!({"recordings": plain.recordings.iter().map(|r| recognition_json(db, r, false)).collect::<Vec<_>>()})
     };
+    let mut recognition = recognition;
+    for (k, v) in choice.as_object().expect("an object") {
+        recognition[k] = v.clone();
+    }
     write("recognition.json", serde_json::to_string_pretty(&recognition)?)?;
     write("identification.json", serde_json::to_string_pretty(&identification_json(plain))?)?;
     let last = corrected.unwrap_or(plain);

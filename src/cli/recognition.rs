@@ -38,6 +38,39 @@ dynid sim lab --subject S1 --c3d --out lab && dynid db build --manifest lab/mani
         #[arg(long)]
         no_verify: bool,
     },
+    /// Choose ε and the elastic band per series by leave-one-out recognition of the database's own repetitions,
+    /// and store the choice in its metadata (used by `--eps auto`).
+    #[command(after_help = "Every repetition of the build manifest is recognised against the rest, within its \
+series, at every ε × band of the grid; each series gets its most accurate point (ties: plain before elastic, the \
+narrower band, the ε nearest 0.05), and queries of unknown series the best point pooled over the series. The \
+database is rewritten atomically with its tensors unchanged.\n\n\
+Examples:\n  dynid db tune s1.db --manifest lab/manifest.csv\n  \
+dynid db tune s1.db --manifest lab/manifest.csv --eps-grid 0.02,0.05,0.1,0.2 --elastic-grid 0,0.02,0.05,0.1 --json")]
+    Tune(TuneArgs),
+}
+
+#[derive(Args)]
+pub struct TuneArgs {
+    /// The motion database (rewritten with its tuning).
+    db: PathBuf,
+    /// The manifest the database was built from (its recordings are the leave-one-out queries).
+    #[arg(long)]
+    manifest: PathBuf,
+    /// ε values of the grid, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.02,0.05,0.1,0.2")]
+    eps_grid: Vec<f32>,
+    /// Elastic band fractions of the grid, comma-separated (0 = the plain criterion).
+    #[arg(long, value_delimiter = ',', default_value = "0,0.05")]
+    elastic_grid: Vec<f64>,
+    /// The file read in a synthetic-lab directory entry.
+    #[arg(long, default_value = "wrench.csv")]
+    lab_file: String,
+    /// auto, cpu or gpu (default: $DYNID_BACKEND, else auto).
+    #[arg(long)]
+    backend: Option<String>,
+    /// Machine-readable output (the tuning document).
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -74,6 +107,9 @@ pub struct BuildArgs {
     /// Machine-readable output (what was written).
     #[arg(long)]
     json: bool,
+    /// Then tune ε and the elastic band on the database's own repetitions (`db tune` with its default grid).
+    #[arg(long)]
+    tune: bool,
 }
 
 #[derive(Args)]
@@ -127,9 +163,10 @@ pub struct RecognizeArgs {
 
 #[derive(Args)]
 pub struct ScoringArgs {
-    /// The ε threshold on normalised samples.
-    #[arg(long, default_value_t = 0.05)]
-    eps: f32,
+    /// The ε threshold on normalised samples, or `auto`: the database's tuned ε and matching for --series (the
+    /// pooled choice without), stored by `dynid db tune`.
+    #[arg(long, default_value = "0.05")]
+    eps: super::EpsArg,
     /// Channel weights of the mean criterion, comma-separated (default: equal).
     #[arg(long, value_delimiter = ',')]
     weights: Option<Vec<f64>>,
@@ -261,6 +298,20 @@ fn backend(name: &Option<String>) -> Result<Backend> {
 pub fn db_command(cmd: DbCommand) -> Result<()> {
     match cmd {
         DbCommand::Build(args) => db_build(&args),
+        DbCommand::Tune(args) => {
+            let grid = dynid::recognition::tune::TuneGrid {
+                eps: args.eps_grid.clone(),
+                band_fractions: args.elastic_grid.clone(),
+            };
+            let backend = backend(&args.backend)?;
+            let tuning = db_tune(&args.db, &args.manifest, &grid, &args.lab_file, &backend)?;
+            if args.json {
+                super::print_json(&tuning.to_json())?;
+            } else {
+                print_tuning(&tuning);
+            }
+            Ok(())
+        }
         DbCommand::Info { db, json, no_verify } => {
             let options = dynid::recognition::database::OpenOptions { verify_checksum: !no_verify };
             let db = Database::open_with(&db, options)?;
@@ -309,12 +360,21 @@ fn db_build(args: &BuildArgs) -> Result<()> {
         builder.model(spec, fingerprint);
     }
     builder.write(&args.out)?;
+    let tuning = if args.tune {
+        let tuning = db_tune(&args.out, &args.manifest, &Default::default(), &args.lab_file, &Backend::cpu())?;
+        if !args.json {
+            print_tuning(&tuning);
+        }
+        Some(tuning)
+    } else {
+        None
+    };
     let db = Database::open(&args.out)?;
     if args.json {
         super::print_json(&json!({
             "out": args.out.display().to_string(), "n_motions": db.n_motions(), "n_repetitions": db.n_repetitions(),
             "channels": db.channels(), "sample_rate_hz": db.sample_rate_hz(), "bytes": db.file_bytes().len(),
-            "seconds": started.elapsed().as_secs_f64(),
+            "seconds": started.elapsed().as_secs_f64(), "tuning": tuning.map(|t| t.to_json()),
         }))?;
     } else {
         super::status(format_args!(
@@ -328,6 +388,54 @@ fn db_build(args: &BuildArgs) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// Tunes the database at `path` on the recordings of `manifest` (leave-one-out) and stores the tuning in it.
+fn db_tune(
+    path: &Path,
+    manifest: &Path,
+    grid: &dynid::recognition::tune::TuneGrid,
+    lab_file: &str,
+    backend: &Backend,
+) -> Result<dynid::recognition::tune::Tuning> {
+    let db = Database::open(path)?;
+    let entries = read_manifest(manifest, true)?;
+    let queries = labelled_queries(&db, &entries, lab_file, true).with_context(|| {
+        format!("--manifest {}: tuning needs the database's own build manifest", manifest.display())
+    })?;
+    let spin = super::spinner(&format!(
+        "tuning: {} leave-one-out queries × {} ε × {} bands",
+        queries.len(),
+        grid.eps.len(),
+        grid.band_fractions.len()
+    ));
+    let started = std::time::Instant::now();
+    let tuning = dynid::recognition::tune::tune(&db, backend, &queries, grid);
+    spin.finish_and_clear();
+    let tuning = tuning?;
+    db.write_with_metadata("tuning", tuning.to_json(), path)?;
+    log::info!("tuned {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
+    Ok(tuning)
+}
+
+fn print_tuning(t: &dynid::recognition::tune::Tuning) {
+    println!("tuning (leave-one-out over the database's own repetitions):");
+    println!("  {:<12} {:>8} {:<16} {:>14}", "series", "ε", "matching", "accuracy");
+    let row = |name: &str, c: &dynid::recognition::tune::TunedChoice| {
+        println!(
+            "  {:<12} {:>8} {:<16} {:>6}/{:<4} {:>5.1} %",
+            name,
+            c.eps,
+            matching_label(c.matching),
+            c.correct,
+            c.total,
+            c.percent()
+        );
+    };
+    for (s, c) in &t.series {
+        row(s, c);
+    }
+    row("(pooled)", &t.pooled);
 }
 
 fn db_summary(db: &Database) -> Value {
@@ -345,6 +453,7 @@ fn db_summary(db: &Database) -> Value {
         "n_motions": db.n_motions(),
         "n_repetitions": db.n_repetitions(),
         "model": db.model().map(|m| json!({"name": m.name, "fingerprint": m.fingerprint})),
+        "tuning": db.metadata()["tuning"].clone(),
         "preprocessing": db.preprocessing(),
         "motions": db.motions().map(|m| json!({
             "series": m.series, "motion": m.motion, "length": m.length, "n_repetitions": m.n_repetitions,
@@ -363,6 +472,11 @@ fn print_db(db: &Database) {
         None => println!("model: none recorded"),
     }
     println!("preprocessing: {}", db.preprocessing());
+    match dynid::recognition::tune::Tuning::from_database(db) {
+        Ok(Some(t)) => print_tuning(&t),
+        Ok(None) => println!("tuning: none (`dynid db tune` chooses ε and the band for `--eps auto`)"),
+        Err(e) => println!("tuning: unreadable ({e})"),
+    }
     println!("{} motions, {} repetitions:", db.n_motions(), db.n_repetitions());
     println!("  {:<12} {:<10} {:>6} {:>8} {:>10}", "series", "motion", "reps", "length", "duration");
     for m in db.motions() {
@@ -377,13 +491,15 @@ fn print_db(db: &Database) {
     }
 }
 
-fn options_from(args: &ScoringArgs) -> Result<RecognizeOptions> {
-    let matching = match args.elastic {
-        None => Matching::Plain,
-        Some(f) if (0.0..=1.0).contains(&f) => Matching::Elastic { band_fraction: f },
-        Some(f) => bail!("--elastic {f}: the band is a fraction of the motion's length, in [0, 1]"),
-    };
-    Ok(RecognizeOptions { eps: args.eps, weights: args.weights.clone(), matching })
+/// The recognition options of `args` against `db` (ε resolved for `series` when `auto`), and the tuned choice
+/// used, if any.
+fn options_from(
+    args: &ScoringArgs,
+    db: &Database,
+    series: Option<&str>,
+) -> Result<(RecognizeOptions, Option<dynid::recognition::tune::TunedChoice>)> {
+    let (eps, matching, tuned) = super::resolve_eps(db, args.eps, args.elastic, series)?;
+    Ok((RecognizeOptions { eps, weights: args.weights.clone(), matching }, tuned))
 }
 
 fn read_query(db: &Database, path: &Path, lab_file: &str) -> Result<(Query, f64)> {
@@ -431,12 +547,15 @@ fn print_recognition(r: &Recognition, db: &Database, top: usize) {
 pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
     let db = Database::open(&args.db)?;
     let backend = backend(&args.scoring.backend)?;
-    let options = options_from(&args.scoring)?;
+    let (options, tuned) = options_from(&args.scoring, &db, args.series.as_deref())?;
     if let Some(q) = &args.query {
         let (query, t0) = read_query(&db, q, &args.lab_file)?;
         let prepared = prepare_queries(&db, std::slice::from_ref(&query), args.series.as_deref())?;
         let r = score(&db, &backend, &prepared, &options)?.remove(0);
         let mut out = recognition_json(&r, &db, args.top);
+        out["eps"] = json!(options.eps);
+        out["matching"] = json!(matching_label(options.matching));
+        out["tuned"] = super::tuned_json(&tuned);
         let mut wrenches = None;
         if args.identify {
             let (summary, measured, predicted) = identify_after(&db, &r, args, t0)?;
@@ -473,6 +592,7 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         if args.json {
             println!("{}", serde_json::to_string_pretty(&out)?);
         } else {
+            print_choice(&options, &tuned);
             print_recognition(&r, &db, args.top);
             if args.identify {
                 let id = &out["identification"];
@@ -515,13 +635,16 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         })
         .count();
     if args.json {
-        let mut out =
-            json!({ "results": results.iter().map(|r| recognition_json(r, &db, args.top)).collect::<Vec<_>>() });
+        let mut out = json!({
+            "eps": options.eps, "matching": matching_label(options.matching), "tuned": super::tuned_json(&tuned),
+            "results": results.iter().map(|r| recognition_json(r, &db, args.top)).collect::<Vec<_>>(),
+        });
         if labelled {
             out["accuracy"] = json!({ "correct": correct, "total": entries.len() });
         }
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
+        print_choice(&options, &tuned);
         for r in &results {
             print_recognition(r, &db, args.top.min(1));
         }
@@ -530,6 +653,20 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// With `--eps auto`, the tuned choice and its leave-one-out accuracy (a status line).
+fn print_choice(options: &RecognizeOptions, tuned: &Option<dynid::recognition::tune::TunedChoice>) {
+    if let Some(c) = tuned {
+        super::status(format_args!(
+            "ε = {} ({}) from the database's tuning: leave-one-out {}/{} ({:.1} %)",
+            options.eps,
+            matching_label(options.matching),
+            c.correct,
+            c.total,
+            c.percent()
+        ));
+    }
 }
 
 /// The identification after recognition: its summary, and the measured and reconstructed wrench (Figure 22).
@@ -707,7 +844,7 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
             subject,
             unseen: args.unseen.as_deref(),
             imu_sensors: args.imu_sensors.as_deref(),
-            recognize: options_from(&args.scoring)?,
+            recognize: options_from(&args.scoring, &Database::open(&args.db)?, None)?.0,
             out: args.out.as_deref(),
             json: args.json,
         });
@@ -719,7 +856,7 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
     use dynid::recognition::identify::{IdentificationScore, align_for_identification, score_identification};
     let db = Database::open(&args.db)?;
     let backend = backend(&args.scoring.backend)?;
-    let options = options_from(&args.scoring)?;
+    let (options, _) = options_from(&args.scoring, &db, None)?;
     let load = |spec: &str| dynid::model::Model::load(spec, &dynid::model::UrdfOptions::default());
     let model = load(&args.model)?;
     let truth_model = load(&args.truth)?;

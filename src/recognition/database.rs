@@ -930,6 +930,30 @@ impl Database {
         &self.metadata["preprocessing"]
     }
 
+    /// Writes this database to `path` (atomically; it may be this database's own file: the new bytes are built
+    /// before anything is written) with its metadata's `key` set to `value` — every tensor byte for byte as it
+    /// is, so the checksum stands. Used by `dynid db tune` to store the tuning (`tuning`). The open database
+    /// keeps its mapping of the old file; open the new one to read it.
+    ///
+    /// # Errors
+    /// A key that the format owns (`format`, `version`, `channels`, `sample_rate_hz`, `checksum`, `motions`,
+    /// `layout`); a file that is no longer a safetensors file; the write's.
+    pub fn write_with_metadata(&self, key: &str, value: Value, path: &Path) -> Result<()> {
+        const OWNED: [&str; 7] = ["format", "version", "channels", "sample_rate_hz", "checksum", "motions", "layout"];
+        if OWNED.contains(&key) {
+            return Err(Error::invalid("motion database metadata", format!("{key} belongs to the format")));
+        }
+        let st = SafeTensors::deserialize(&self.map)
+            .map_err(|e| Error::invalid(self.path.display().to_string(), format!("not a safetensors file: {e}")))?;
+        let mut doc = self.metadata.clone();
+        doc[key] = value;
+        let meta = HashMap::from([(METADATA_KEY.to_string(), doc.to_string())]);
+        let tensors: Vec<(String, safetensors::tensor::TensorView<'_>)> = st.tensors();
+        let bytes = safetensors::tensor::serialize(tensors, Some(meta))
+            .map_err(|e| Error::invalid("motion database", format!("safetensors serialisation failed: {e}")))?;
+        crate::fsutil::write_atomic(path, &bytes)
+    }
+
     /// The bytes of the mapped file (for checking that motion data is zero-copy).
     pub fn file_bytes(&self) -> &[u8] {
         &self.map

@@ -9,5 +9,6 @@ pub mod evaluate;
 pub mod identify;
 pub mod preprocess;
 pub mod recognize;
+pub mod tune;
 
 pub use recognize::{Matching, MotionScore, Query, Recognition, RecognizeOptions, recognize};

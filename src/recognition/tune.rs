@@ -1,0 +1,283 @@
+//! ε and the elastic band chosen by the database itself (`dynid db tune`, `db build --tune`, `--eps auto`).
+//!
+//! ## What is chosen, and how
+//! Every repetition of the database is recognised as a query against the rest (leave-one-out: the report's
+//! Table 3 protocol — the query's own repetition is excluded from its candidates; queries are the raw
+//! recordings of the build manifest, re-cut, resampled and normalised exactly as new recordings are), per
+//! series, for every point of a grid of ε × matching ([`TuneGrid`]: ε ∈ {0.02, 0.05, 0.1, 0.2} × plain and
+//! elastic band 0.05 by default). Each series gets the grid point of the highest leave-one-out accuracy; ties go
+//! to the plain criterion before an elastic one (cheaper), then the narrower band, then the ε nearest the
+//! report's 0.05. The choice for a query whose series is not given is the grid point of the highest accuracy
+//! pooled over the series (each query still recognised within its own series: the pooled figure is the share
+//! of correct answers over the whole database at one setting).
+//!
+//! ## Assumptions
+//! The database's own repetitions stand for the recordings it will be asked about: a database of one subject
+//! tunes for that subject's way of moving, and cross-subject accuracy is usually lower (README: S2/S3 against
+//! S1). The choice is stored in the database's metadata (`tuning`, [`Tuning::to_json`]) and reported with every
+//! answer that uses it.
+
+use super::database::Database;
+use super::evaluate::{AccuracyCell, LabelledQuery, evaluate, matching_label};
+use super::recognize::Matching;
+use crate::compute::Backend;
+use crate::{Error, Result};
+use serde_json::{Value, json};
+
+/// The grid searched: every ε with every band fraction (0 = the plain criterion).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TuneGrid {
+    pub eps: Vec<f32>,
+    pub band_fractions: Vec<f64>,
+}
+
+impl Default for TuneGrid {
+    fn default() -> Self {
+        TuneGrid { eps: vec![0.02, 0.05, 0.1, 0.2], band_fractions: vec![0.0, 0.05] }
+    }
+}
+
+/// One grid point's leave-one-out result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TunedChoice {
+    pub eps: f32,
+    pub matching: Matching,
+    pub correct: usize,
+    pub total: usize,
+}
+
+impl TunedChoice {
+    pub fn percent(&self) -> f64 {
+        100.0 * self.correct as f64 / self.total.max(1) as f64
+    }
+
+    fn to_json(&self) -> Value {
+        json!({
+            "eps": self.eps,
+            "matching": matching_label(self.matching),
+            "band_fraction": band(self.matching),
+            "correct": self.correct,
+            "total": self.total,
+            "percent": self.percent(),
+        })
+    }
+
+    fn from_json(v: &Value, what: &str) -> Result<Self> {
+        let bad = |m: &str| Error::invalid(format!("database metadata: tuning {what}"), m.to_string());
+        let eps = v["eps"].as_f64().ok_or_else(|| bad("no eps"))? as f32;
+        let b = v["band_fraction"].as_f64().ok_or_else(|| bad("no band_fraction"))?;
+        if !(eps > 0.0 && eps.is_finite() && (0.0..1.0).contains(&b)) {
+            return Err(bad(&format!("eps {eps} or band fraction {b} out of range")));
+        }
+        Ok(TunedChoice {
+            eps,
+            matching: if b == 0.0 { Matching::Plain } else { Matching::Elastic { band_fraction: b } },
+            correct: v["correct"].as_u64().unwrap_or(0) as usize,
+            total: v["total"].as_u64().unwrap_or(0) as usize,
+        })
+    }
+}
+
+fn band(m: Matching) -> f64 {
+    match m {
+        Matching::Plain => 0.0,
+        Matching::Elastic { band_fraction } => band_fraction,
+    }
+}
+
+/// The database's tuning: the choice per series and pooled, and every grid point's accuracy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tuning {
+    pub grid: TuneGrid,
+    /// (series, choice), in the database's series order.
+    pub series: Vec<(String, TunedChoice)>,
+    /// The choice for a query of unknown series.
+    pub pooled: TunedChoice,
+    /// Every cell of the search, per series.
+    pub cells: Vec<AccuracyCell>,
+}
+
+impl Tuning {
+    /// The choice for `series` (the pooled one for `None`).
+    ///
+    /// # Errors
+    /// A series the tuning does not know.
+    pub fn choice(&self, series: Option<&str>) -> Result<&TunedChoice> {
+        match series {
+            None => Ok(&self.pooled),
+            Some(s) => self.series.iter().find(|(n, _)| n == s).map(|(_, c)| c).ok_or_else(|| {
+                Error::invalid(
+                    "--eps auto",
+                    format!(
+                        "series {s} was not tuned (tuned: {})",
+                        self.series.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                )
+            }),
+        }
+    }
+
+    /// The metadata document stored under `tuning`.
+    pub fn to_json(&self) -> Value {
+        json!({
+            "protocol": "leave-one-out over the database's own repetitions (raw recordings of the build manifest)",
+            "grid": { "eps": self.grid.eps, "band_fractions": self.grid.band_fractions },
+            "series": self.series.iter().map(|(s, c)| (s.clone(), c.to_json())).collect::<serde_json::Map<_, _>>(),
+            "pooled": self.pooled.to_json(),
+            "cells": self.cells.iter().map(|c| json!({
+                "series": c.series, "eps": c.eps, "band_fraction": band(c.matching),
+                "correct": c.correct, "total": c.total,
+            })).collect::<Vec<_>>(),
+        })
+    }
+
+    /// The tuning stored in a database's metadata, if any.
+    ///
+    /// # Errors
+    /// A `tuning` document without its choices, or with values out of range.
+    pub fn from_database(db: &Database) -> Result<Option<Tuning>> {
+        let t = &db.metadata()["tuning"];
+        if t.is_null() {
+            return Ok(None);
+        }
+        let list = |v: &Value| v.as_array().map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<_>>());
+        let grid = TuneGrid {
+            eps: list(&t["grid"]["eps"]).unwrap_or_default().into_iter().map(|e| e as f32).collect(),
+            band_fractions: list(&t["grid"]["band_fractions"]).unwrap_or_default(),
+        };
+        let series = t["series"]
+            .as_object()
+            .ok_or_else(|| Error::invalid("database metadata: tuning", "no per-series choices"))?
+            .iter()
+            .map(|(s, v)| Ok((s.clone(), TunedChoice::from_json(v, &format!("series {s}"))?)))
+            .collect::<Result<Vec<_>>>()?;
+        let pooled = TunedChoice::from_json(&t["pooled"], "pooled")?;
+        let cells = t["cells"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|c| {
+                        let b = c["band_fraction"].as_f64()?;
+                        Some(AccuracyCell {
+                            series: c["series"].as_str()?.to_string(),
+                            matching: if b == 0.0 { Matching::Plain } else { Matching::Elastic { band_fraction: b } },
+                            eps: c["eps"].as_f64()? as f32,
+                            correct: c["correct"].as_u64()? as usize,
+                            total: c["total"].as_u64()? as usize,
+                        })
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        Ok(Some(Tuning { grid, series, pooled, cells }))
+    }
+}
+
+/// The better of two grid points at equal accuracy (module docs): plain first, then the narrower band, then
+/// the ε nearest 0.05.
+fn preferred(a: &TunedChoice, b: &TunedChoice) -> bool {
+    let key = |c: &TunedChoice| (band(c.matching), (f64::from(c.eps) - 0.05).abs());
+    let (ka, kb) = (key(a), key(b));
+    ka.0 < kb.0 || (ka.0 == kb.0 && ka.1 < kb.1)
+}
+
+fn best(choices: impl Iterator<Item = TunedChoice>) -> Option<TunedChoice> {
+    let mut out: Option<TunedChoice> = None;
+    for c in choices {
+        out = match out {
+            None => Some(c),
+            Some(o) => {
+                // Compare accuracies exactly (integer cross-multiplication).
+                let (x, y) = (c.correct * o.total.max(1), o.correct * c.total.max(1));
+                if x > y || (x == y && preferred(&c, &o)) { Some(c) } else { Some(o) }
+            }
+        };
+    }
+    out
+}
+
+/// Leave-one-out search of `grid` over `queries` (the database's own repetitions, each excluding itself: see
+/// [`super::evaluate::labelled_queries`] with `leave_one_out`).
+///
+/// # Errors
+/// An empty grid, a non-positive ε or a band outside [0, 1); queries that do not exclude themselves (not
+/// leave-one-out); those of [`evaluate`].
+pub fn tune(db: &Database, backend: &Backend, queries: &[LabelledQuery], grid: &TuneGrid) -> Result<Tuning> {
+    if grid.eps.is_empty() || grid.band_fractions.is_empty() {
+        return Err(Error::invalid("tuning grid", "needs at least one ε and one band fraction"));
+    }
+    if let Some(e) = grid.eps.iter().find(|e| !(**e > 0.0 && e.is_finite())) {
+        return Err(Error::invalid("tuning grid", format!("ε must be > 0, found {e}")));
+    }
+    if let Some(b) = grid.band_fractions.iter().find(|b| !(0.0..1.0).contains(*b)) {
+        return Err(Error::invalid("tuning grid", format!("band fractions must be in [0, 1), found {b}")));
+    }
+    if let Some(q) = queries.iter().find(|q| q.query.exclude.is_none()) {
+        return Err(Error::invalid(
+            "tuning",
+            format!("query {} does not exclude its own repetition: tuning needs leave-one-out queries", q.query.source),
+        ));
+    }
+    let matchings: Vec<Matching> = grid
+        .band_fractions
+        .iter()
+        .map(|&b| if b == 0.0 { Matching::Plain } else { Matching::Elastic { band_fraction: b } })
+        .collect();
+    let (cells, _) = evaluate(db, backend, queries, &grid.eps, &matchings, None)?;
+    let mut names: Vec<String> = Vec::new();
+    for m in db.motions() {
+        if !names.contains(&m.series.to_string()) && cells.iter().any(|c| c.series == m.series) {
+            names.push(m.series.to_string());
+        }
+    }
+    let point = |c: &AccuracyCell| TunedChoice { eps: c.eps, matching: c.matching, correct: c.correct, total: c.total };
+    let series = names
+        .iter()
+        .map(|s| {
+            let choice = best(cells.iter().filter(|c| &c.series == s).map(point)).expect("the series has cells");
+            (s.clone(), choice)
+        })
+        .collect();
+    let pooled = best(grid.eps.iter().flat_map(|&e| {
+        let cells = &cells;
+        matchings.iter().map(move |&m| {
+            let at: Vec<&AccuracyCell> = cells.iter().filter(|c| c.eps == e && c.matching == m).collect();
+            TunedChoice {
+                eps: e,
+                matching: m,
+                correct: at.iter().map(|c| c.correct).sum(),
+                total: at.iter().map(|c| c.total).sum(),
+            }
+        })
+    }))
+    .expect("the grid is not empty");
+    Ok(Tuning { grid: grid.clone(), series, pooled, cells })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(eps: f32, b: f64, correct: usize, total: usize) -> TunedChoice {
+        let matching = if b == 0.0 { Matching::Plain } else { Matching::Elastic { band_fraction: b } };
+        TunedChoice { eps, matching, correct, total }
+    }
+
+    #[test]
+    fn the_best_point_wins_and_ties_go_to_plain_then_the_reports_eps() {
+        let got = best([c(0.2, 0.0, 8, 10), c(0.1, 0.05, 9, 10), c(0.05, 0.0, 7, 10)].into_iter()).unwrap();
+        assert_eq!((got.eps, got.matching), (0.1, Matching::Elastic { band_fraction: 0.05 }));
+        let got = best([c(0.1, 0.05, 9, 10), c(0.2, 0.0, 9, 10), c(0.02, 0.0, 9, 10)].into_iter()).unwrap();
+        assert_eq!((got.eps, got.matching), (0.02, Matching::Plain), "plain first, then ε nearest 0.05");
+        let got = best([c(0.1, 0.0, 9, 10), c(0.05, 0.0, 9, 10)].into_iter()).unwrap();
+        assert_eq!(got.eps, 0.05);
+    }
+
+    #[test]
+    fn choices_round_trip_through_json() {
+        let x = c(0.1, 0.05, 9, 10);
+        assert_eq!(TunedChoice::from_json(&x.to_json(), "t").unwrap(), x);
+        let bad = json!({ "eps": -1.0, "band_fraction": 0.0 });
+        assert!(TunedChoice::from_json(&bad, "t").unwrap_err().to_string().contains("out of range"));
+    }
+}
