@@ -639,3 +639,29 @@ fn tuning_chooses_the_best_leave_one_out_point_and_eps_auto_uses_it() {
     let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "often"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("a number > 0 or `auto`"));
 }
+
+/// `db build --recut none` stores the choice in the database's preprocessing, queries follow it (kept whole),
+/// and a bad value is refused by name.
+#[test]
+fn a_database_built_without_the_recut_keeps_recordings_whole() {
+    let lab = &labs().0;
+    let db = lab.join("whole.db");
+    let m = lab.join("manifest.csv");
+    let o =
+        dynid(&["db", "build", "--manifest", m.to_str().unwrap(), "--out", db.to_str().unwrap(), "--recut", "none"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = Database::open(&db).unwrap();
+    assert_eq!(d.preprocessing()["recut"], "none");
+    for m in d.motions() {
+        assert!(m.repetitions.iter().all(|r| r.recut.is_some_and(|c| c.lag == 0 && c.start == 0)));
+    }
+    let q = lab.join("S1/warmup/rep02/M4");
+    let o = dynid(&["recognize", "--db", db.to_str().unwrap(), "--query", q.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["recognised"]["motion"], "M4");
+    let w = r["ranking"][0]["query_window_s"].as_array().unwrap();
+    assert_eq!(w[0].as_f64().unwrap(), 0.0, "a query is not cut: {w:?}");
+    let o = dynid(&["db", "build", "--manifest", m.to_str().unwrap(), "--out", db.to_str().unwrap(), "--recut", "dtw"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--recut dtw"));
+}

@@ -58,7 +58,7 @@ fn repetitions_are_recut_resampled_to_the_mean_length_and_normalised() {
 fn a_query_is_prepared_against_the_motion_reference() {
     let reference = motion(300, 20, 20, 1.0);
     let query = motion(300, 70, 0, 1.0);
-    let options = PreprocessOptions { recut_channels: ChannelSelection::One(0), normalize: true };
+    let options = PreprocessOptions { recut_channels: ChannelSelection::One(0), ..Default::default() };
     let q = prepare_query(&query, &reference, 256, &options).unwrap();
     assert_eq!(q.recut.lag, 50);
     assert_eq!(q.data.nrows(), 256);
@@ -89,4 +89,31 @@ fn recording_csv_errors_name_line_and_column() {
     assert!(e.contains("no data rows"), "{e}");
     let uneven = parse_recording("time,fx\n0,1\n0.01,1\n0.03,1\n", "u.csv", None).unwrap();
     assert!(uneven.sample_rate().is_err());
+}
+
+/// `recut: false` (`db build --recut none`): every repetition and query is kept whole — no lag, no sample
+/// removed — resampled to the mean raw length and normalised; the choice round-trips through the database's
+/// `preprocessing` JSON, and an unknown re-cut method is refused by name.
+#[test]
+fn without_the_recut_recordings_are_kept_whole() {
+    let reps = vec![motion(400, 30, 30, 1.0), motion(400, 80, 10, 1.02), motion(400, 5, 60, 0.98)];
+    let options = PreprocessOptions { recut: false, ..Default::default() };
+    let (length, prepared) = prepare_motion(&reps, 0, &options).unwrap();
+    assert_eq!(length, ((460.0f64 + 490.0 + 465.0) / 3.0).round() as usize);
+    for (p, r) in prepared.iter().zip(&reps) {
+        assert_eq!((p.recut.lag, p.recut.start, p.recut.end), (0, 0, r.nrows()));
+        // Exactly the raw recording resampled and normalised.
+        let mut x = dynid::signal::resample_columns(r, length).unwrap();
+        dynid::signal::normalize_columns(&mut x).unwrap();
+        assert!((&p.data - x).abs().max() < 1e-12);
+    }
+    let q = prepare_query(&motion(300, 70, 0, 1.0), &reps[0], 256, &options).unwrap();
+    assert_eq!((q.recut.lag, q.recut.start, q.recut.end), (0, 0, 370));
+    let json = options.to_json();
+    assert_eq!(json["recut"], "none");
+    assert_eq!(PreprocessOptions::from_json(&json, "db").unwrap(), options);
+    let mut bad = json.clone();
+    bad["recut"] = serde_json::json!("dtw");
+    let e = PreprocessOptions::from_json(&bad, "db").unwrap_err().to_string();
+    assert!(e.contains("recut") && e.contains("none"), "{e}");
 }

@@ -91,6 +91,11 @@ pub struct BuildArgs {
     /// analog rate).
     #[arg(long)]
     rate: Option<f64>,
+    /// How repetitions (and later queries) are re-cut: `xcorr` (against the motion's reference repetition by
+    /// cross-correlation, report Algorithm 3) or `none` (recordings that are not cut around one repetition, such
+    /// as fixed windows of an activity: kept whole, only resampled and normalised).
+    #[arg(long, default_value = "xcorr")]
+    recut: String,
     /// The channel the re-cut correlates (the report used Fz), or `all`.
     #[arg(long, default_value = "all")]
     recut_channel: String,
@@ -350,7 +355,15 @@ fn db_build(args: &BuildArgs) -> Result<()> {
         channels: args.channels.clone(),
         lab_file: args.lab_file.clone(),
         sample_rate_hz: args.rate,
-        preprocess: PreprocessOptions { recut_channels, normalize: !args.no_normalize },
+        preprocess: PreprocessOptions {
+            recut: match args.recut.as_str() {
+                "xcorr" => true,
+                "none" => false,
+                other => bail!("--recut {other}: expected xcorr or none"),
+            },
+            recut_channels,
+            normalize: !args.no_normalize,
+        },
     };
     let started = std::time::Instant::now();
     let bar = progress_bar(entries.len(), "reading recordings");

@@ -117,6 +117,10 @@ pub fn parse_recording(text: &str, name: &str, channels: Option<&[String]>) -> R
 /// How repetitions and queries are prepared.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PreprocessOptions {
+    /// Re-cut each repetition (and query) against the motion's reference by cross-correlation (report Algorithm
+    /// 3). Off for recordings that are not cut around one repetition (fixed windows of an activity): the whole
+    /// recording is kept, and only resampled and normalised.
+    pub recut: bool,
     /// Channels the re-cutting correlates (the report used Fz, or all six).
     pub recut_channels: ChannelSelection,
     /// Divide each channel by its maximum |value| (report 4.1.2).
@@ -125,7 +129,7 @@ pub struct PreprocessOptions {
 
 impl Default for PreprocessOptions {
     fn default() -> Self {
-        PreprocessOptions { recut_channels: ChannelSelection::All, normalize: true }
+        PreprocessOptions { recut: true, recut_channels: ChannelSelection::All, normalize: true }
     }
 }
 
@@ -177,7 +181,7 @@ pub fn prepare_motion(
         .iter()
         .enumerate()
         .map(|(i, r)| {
-            if i == reference {
+            if i == reference || !options.recut {
                 Ok(Recut { lag: 0, start: 0, end: r.nrows() })
             } else {
                 recut(&repetitions[reference], r, &options.recut_channels)
@@ -210,15 +214,18 @@ pub fn prepare_query(
     if query.ncols() != reference.ncols() {
         return Err(Error::shape("query channels", reference.ncols(), query.ncols()));
     }
-    let lag = recut_lag(reference, query, &options.recut_channels)?;
     let n = query.nrows();
+    if !options.recut {
+        return finish(query.clone(), Recut { lag: 0, start: 0, end: n }, length, options.normalize);
+    }
+    let lag = recut_lag(reference, query, &options.recut_channels)?;
     let cut = if 2 * lag.unsigned_abs() >= n { Recut { lag, start: 0, end: n } } else { trim(lag, n) };
     finish(query.clone(), cut, length, options.normalize)
 }
 
 impl PreprocessOptions {
     /// The options as the JSON object stored in a database's `preprocessing` field:
-    /// `{"recut": "xcorr", "recut_channels": "all" | {"one": c} | {"weights": [..]}, "resample": "fft",
+    /// `{"recut": "xcorr" | "none", "recut_channels": "all" | {"one": c} | {"weights": [..]}, "resample": "fft",
     /// "normalize": true}`.
     pub fn to_json(&self) -> serde_json::Value {
         let channels = match &self.recut_channels {
@@ -227,7 +234,7 @@ impl PreprocessOptions {
             ChannelSelection::Weights(w) => serde_json::json!({ "weights": w }),
         };
         serde_json::json!({
-            "recut": "xcorr",
+            "recut": if self.recut { "xcorr" } else { "none" },
             "recut_channels": channels,
             "resample": "fft",
             "normalize": self.normalize,
@@ -238,11 +245,14 @@ impl PreprocessOptions {
     /// `resample` methods are errors (a database prepared in a way dynid does not know cannot be queried).
     pub fn from_json(value: &serde_json::Value, what: &str) -> Result<Self> {
         let bad = |m: String| Error::invalid(format!("{what}: preprocessing"), m);
-        for (key, expected) in [("recut", "xcorr"), ("resample", "fft")] {
-            match value.get(key).and_then(|v| v.as_str()) {
-                Some(v) if v == expected => {}
-                other => return Err(bad(format!("`{key}` is {other:?}; this build only knows \"{expected}\""))),
-            }
+        let recut = match value.get("recut").and_then(|v| v.as_str()) {
+            Some("xcorr") => true,
+            Some("none") => false,
+            other => return Err(bad(format!("`recut` is {other:?}; this build knows \"xcorr\" and \"none\""))),
+        };
+        match value.get("resample").and_then(|v| v.as_str()) {
+            Some("fft") => {}
+            other => return Err(bad(format!("`resample` is {other:?}; this build only knows \"fft\""))),
         }
         let normalize =
             value.get("normalize").and_then(|v| v.as_bool()).ok_or_else(|| bad("`normalize` is not a bool".into()))?;
@@ -262,7 +272,7 @@ impl PreprocessOptions {
                 "`recut_channels` is {ch}; expected \"all\", {{\"one\": c}} or {{\"weights\": [..]}}"
             )));
         };
-        Ok(PreprocessOptions { recut_channels, normalize })
+        Ok(PreprocessOptions { recut, recut_channels, normalize })
     }
 }
 
