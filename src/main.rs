@@ -109,6 +109,17 @@ dynid reconstruct --model subject.urdf --floating-base --params id.json --trajec
         after_help = "Examples:\n  dynid c3d info walk.c3d\n  dynid c3d plates walk.c3d --out plates.csv"
     )]
     C3d(cli::c3d::C3dCommand),
+    /// Convert a ground-reaction file between formats, by extension: C3D force plates (`.c3d`), wrench CSV
+    /// (`.csv`), OpenSim ground reactions (`.mot`, `.sto`).
+    #[command(
+        after_help = "Reads a .c3d (every plate summed into the ground-on-body wrench, lab frame, moments about the lab \
+origin), a wrench .csv, or an OpenSim .mot/.sto ground-reaction file (per plate `ground_force_v*`, `ground_force_p*`, \
+`ground_torque_*`, any prefix; Y-up unless --up z); writes a wrench .csv or a .mot/.sto (one plate at the origin \
+carrying the total wrench, the moment as its free torque; Y-up unless --up z).\n\n\
+Examples:\n  dynid convert walk.c3d walk_wrench.csv\n  dynid convert subject01_walk1_grf.mot wrench.csv\n  \
+dynid convert wrench.csv grf.mot"
+    )]
+    Convert(cli::c3d::ConvertArgs),
     /// Bulk reanalysis: recognition and identification of many subjects' recordings, parallel, resumable,
     /// shardable.
     #[command(
@@ -568,6 +579,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Recognize(args) => cli::recognition::recognize_command(&args)?,
         Command::Eval(cmd) => cli::recognition::eval_command(cmd)?,
         Command::C3d(cmd) => cli::c3d::c3d_command(cmd)?,
+        Command::Convert(args) => cli::c3d::convert_command(&args)?,
         Command::Batch(args) => cli::batch::batch_command(&args)?,
         Command::Pipeline(args) => cli::pipeline::pipeline_command(&args)?,
         Command::Imu(cmd) => cli::imu::imu_command(cmd)?,

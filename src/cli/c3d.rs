@@ -194,3 +194,52 @@ fn print_info(file: &std::path::Path, info: &serde_json::Value) {
         println!("  {warnings} warning(s) about the file (shown with -v or in --json)");
     }
 }
+
+#[derive(clap::Args)]
+pub struct ConvertArgs {
+    /// The input: .c3d, .csv (a wrench), .mot or .sto (OpenSim ground reactions).
+    input: std::path::PathBuf,
+    /// The output: .csv (a wrench), .mot or .sto (written atomically).
+    output: std::path::PathBuf,
+    /// The up axis of the OpenSim files read or written: y (OpenSim's ground, turned +90° about X into dynid's
+    /// Z-up world) or z (already Z-up).
+    #[arg(long, default_value = "y")]
+    up: String,
+    /// Machine-readable output (what was written).
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn convert_command(args: &ConvertArgs) -> Result<()> {
+    use dynid::io::opensim::{self, UpAxis};
+    let up = match args.up.as_str() {
+        "y" | "Y" => UpAxis::Y,
+        "z" | "Z" => UpAxis::Z,
+        other => anyhow::bail!("--up {other}: expected y or z"),
+    };
+    let ext = |p: &std::path::Path| p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let wrench = match ext(&args.input).as_deref() {
+        Some("c3d") => C3d::read(&args.input)?.ground_wrench(&WrenchOptions::default())?,
+        Some("mot" | "sto") => opensim::read_grf(&args.input, up)?,
+        Some("csv") => dynid::io::csv::read_wrench(&args.input, &Default::default())?,
+        _ => anyhow::bail!("{}: unknown input format (expected .c3d, .csv, .mot or .sto)", args.input.display()),
+    };
+    match ext(&args.output).as_deref() {
+        Some("mot" | "sto") => opensim::write_grf(&args.output, &wrench, up)?,
+        Some("csv") => dynid::io::csv::write_wrench(&args.output, &wrench)?,
+        _ => anyhow::bail!("{}: unknown output format (expected .csv, .mot or .sto)", args.output.display()),
+    }
+    if args.json {
+        super::print_json(&serde_json::json!({
+            "input": args.input.display().to_string(), "output": args.output.display().to_string(),
+            "samples": wrench.len(), "up": args.up,
+        }))?;
+    } else {
+        super::status(format_args!(
+            "wrote {} ({} samples of the ground-on-body wrench)",
+            args.output.display(),
+            wrench.len()
+        ));
+    }
+    Ok(())
+}

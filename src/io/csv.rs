@@ -834,8 +834,13 @@ impl HeaderRules for WrenchRules {
     }
 }
 
-/// Reads a wrench CSV file (format in the module docs).
+/// Reads a wrench CSV file (format in the module docs), or an OpenSim ground-reaction file (`.mot`, `.sto`; Y-up,
+/// converted as `io::opensim` documents).
 pub fn read_wrench(path: &Path, options: &WrenchReadOptions) -> Result<WrenchSeries> {
+    // OpenSim's ground-reaction files (`.mot`, `.sto`: Y-up, per-plate force, point and free torque).
+    if super::opensim::is_storage_path(path) {
+        return super::opensim::read_grf(path, super::opensim::UpAxis::Y);
+    }
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     parse_wrench(&text, &path.display().to_string(), options)
 }

@@ -3,5 +3,6 @@
 
 pub mod c3d;
 pub mod csv;
+pub mod opensim;
 
 pub use crate::fsutil::write_atomic;

@@ -1,0 +1,320 @@
+//! OpenSim's storage files (`.mot`, `.sto`): the table format, and ground-reaction files read as dynid's
+//! ground-on-body wrench (and written back).
+//!
+//! ## The table
+//! A header of lines up to a line `endheader`; then one line of column labels, the first being `time`; then one
+//! row of numbers per sample. Header lines are `key=value` (`version`, `nRows`, `nColumns`, `inDegrees`,
+//! `DataType`, `OpenSimVersion`, …) or, in the older version-1 files that OpenSim's GUI and its examples still
+//! write, a first line holding the table's name. Columns are separated by tabs (the format's rule) or, in files
+//! written by other tools, by runs of spaces: a labels line containing a tab makes the file tab-separated (labels
+//! may then hold spaces), otherwise whitespace separates. `nRows` and `nColumns`, when present, must match the
+//! data. Every value must be a finite number; times must increase strictly. Errors name the file, the line and
+//! the column ([`crate::Error::Csv`]).
+//!
+//! ## Ground reactions
+//! OpenSim's external-loads files hold, per force plate, the force the ground applies to the body
+//! (`<prefix>ground_force_vx, _vy, _vz`, N), its point of application (`<prefix>ground_force_px, _py, _pz`, m) and
+//! the free torque about that point (`<prefix>ground_torque_x, _y, _z`, N·m), all in the ground frame; the prefix
+//! names the plate or the foot (`""`, `1_`, `2_`, `l_`, `r_`, `calcn_l_`, …). dynid's wrench is the total
+//! ground-on-body wrench with moments about the lab origin ([`crate::io::csv::WrenchSeries`]): for each plate
+//! `f` and `p × f + τ`, summed over plates. OpenSim's ground is **Y-up** and dynid's world **Z-up**: vectors are
+//! turned by +90° about X, `(x, y, z) → (x, −z, y)` ([`UpAxis::Y`], the default), unless the file is already
+//! Z-up ([`UpAxis::Z`]). Writing ([`grf_mot_text`]) puts the total wrench on one plate `ground_force_*` applied at
+//! the origin, its moment as the free torque — the same wrench, read back exactly.
+
+use super::csv::WrenchSeries;
+use crate::{Error, Result};
+use nalgebra::Vector3;
+use std::path::Path;
+
+/// The up axis of a file's ground frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum UpAxis {
+    /// OpenSim's convention: turned by +90° about X into dynid's Z-up world.
+    #[default]
+    Y,
+    /// Already Z-up: read as it is.
+    Z,
+}
+
+impl UpAxis {
+    /// A vector of the file's ground frame in dynid's world.
+    pub fn to_world(self, v: Vector3<f64>) -> Vector3<f64> {
+        match self {
+            UpAxis::Y => Vector3::new(v.x, -v.z, v.y),
+            UpAxis::Z => v,
+        }
+    }
+
+    /// A vector of dynid's world in the file's ground frame (the inverse of [`Self::to_world`]).
+    pub fn from_world(self, v: Vector3<f64>) -> Vector3<f64> {
+        match self {
+            UpAxis::Y => Vector3::new(v.x, v.z, -v.y),
+            UpAxis::Z => v,
+        }
+    }
+}
+
+/// A parsed storage table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StorageTable {
+    /// The name line of a version-1 header, if any.
+    pub name: Option<String>,
+    /// The header's `key=value` lines, in order.
+    pub header: Vec<(String, String)>,
+    /// Column labels, `time` first.
+    pub labels: Vec<String>,
+    /// Per column (labels order), its values.
+    pub columns: Vec<Vec<f64>>,
+    /// The file line of each row (1-based), for messages.
+    pub lines: Vec<usize>,
+}
+
+impl StorageTable {
+    /// A header value by key (case-sensitive, as OpenSim writes them).
+    pub fn header_value(&self, key: &str) -> Option<&str> {
+        self.header.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+    }
+
+    /// `inDegrees` (`yes`/`no`); `None` when the header does not say.
+    pub fn in_degrees(&self) -> Option<bool> {
+        self.header_value("inDegrees").map(|v| v.eq_ignore_ascii_case("yes"))
+    }
+
+    /// The column called `label`.
+    pub fn column(&self, label: &str) -> Option<&[f64]> {
+        self.labels.iter().position(|l| l == label).map(|i| self.columns[i].as_slice())
+    }
+
+    pub fn time(&self) -> &[f64] {
+        &self.columns[0]
+    }
+}
+
+fn csv_error(file: &str, line: usize, column: &str, message: impl Into<String>) -> Error {
+    Error::Csv { file: file.to_string(), line: line as u64, column: column.to_string(), message: message.into() }
+}
+
+/// Parses a storage file's text (module docs); `file` names it in errors.
+///
+/// # Errors
+/// No `endheader` line; no labels line or a first label other than `time`; a duplicated label; a row with
+/// another number of values than labels; a value that is not a finite number; `nRows` / `nColumns` that do not
+/// match; times that do not increase strictly; no rows.
+pub fn parse_storage(text: &str, file: &str) -> Result<StorageTable> {
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
+    let mut name = None;
+    let mut header = Vec::new();
+    let mut ended = false;
+    for (n, line) in lines.by_ref() {
+        let t = line.trim();
+        if t.eq_ignore_ascii_case("endheader") {
+            ended = true;
+            break;
+        }
+        if t.is_empty() {
+            continue;
+        }
+        match t.split_once('=') {
+            Some((k, v)) => header.push((k.trim().to_string(), v.trim().to_string())),
+            None if n == 1 => name = Some(t.to_string()),
+            // Free text in a header (a description) is allowed and kept out of the key list.
+            None => {}
+        }
+    }
+    if !ended {
+        return Err(csv_error(file, 0, "", "no `endheader` line: not an OpenSim storage file (.mot/.sto)"));
+    }
+    let (label_line, labels_text) = lines
+        .by_ref()
+        .find(|(_, l)| !l.trim().is_empty())
+        .ok_or_else(|| csv_error(file, 0, "", "no column labels after `endheader`"))?;
+    let tabbed = labels_text.contains('\t');
+    let split = |l: &str| -> Vec<String> {
+        if tabbed {
+            l.split('\t').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect()
+        } else {
+            l.split_whitespace().map(str::to_string).collect()
+        }
+    };
+    let labels = split(labels_text);
+    if labels.first().map(String::as_str) != Some("time") {
+        return Err(csv_error(
+            file,
+            label_line,
+            labels.first().map_or("", String::as_str),
+            "the first column must be `time`",
+        ));
+    }
+    for (i, l) in labels.iter().enumerate() {
+        if labels[..i].contains(l) {
+            return Err(csv_error(file, label_line, l, "this column label appears twice"));
+        }
+    }
+    let mut columns = vec![Vec::new(); labels.len()];
+    let mut rows = Vec::new();
+    for (n, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields = split(line);
+        if fields.len() != labels.len() {
+            return Err(csv_error(
+                file,
+                n,
+                "",
+                format!("{} values, the labels line has {} columns", fields.len(), labels.len()),
+            ));
+        }
+        for (c, f) in fields.iter().enumerate() {
+            let v: f64 = f.parse().map_err(|_| csv_error(file, n, &labels[c], format!("`{f}` is not a number")))?;
+            if !v.is_finite() {
+                return Err(csv_error(file, n, &labels[c], format!("{v} is not a finite number")));
+            }
+            columns[c].push(v);
+        }
+        rows.push(n);
+    }
+    if rows.is_empty() {
+        return Err(csv_error(file, label_line, "", "no data rows after the labels"));
+    }
+    let table = StorageTable { name, header, labels, columns, lines: rows };
+    for (key, found) in [("nRows", table.lines.len()), ("nColumns", table.labels.len())] {
+        if let Some(v) = table.header_value(key) {
+            let declared: usize =
+                v.parse().map_err(|_| csv_error(file, 0, key, format!("header `{key}={v}` is not a count")))?;
+            if declared != found {
+                return Err(csv_error(file, 0, key, format!("the header declares {declared}, the data have {found}")));
+            }
+        }
+    }
+    let time = table.time();
+    if let Some(k) = time.windows(2).position(|w| !(w[1] > w[0])) {
+        return Err(csv_error(
+            file,
+            table.lines[k + 1],
+            "time",
+            format!("{} does not increase after {}", time[k + 1], time[k]),
+        ));
+    }
+    Ok(table)
+}
+
+/// Reads a storage file (module docs).
+///
+/// # Errors
+/// Unreadable; those of [`parse_storage`].
+pub fn read_storage(path: &Path) -> Result<StorageTable> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse_storage(&text, &path.display().to_string())
+}
+
+/// Whether `path` names an OpenSim storage file by its extension (`.mot`, `.sto`).
+pub fn is_storage_path(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("mot") || e.eq_ignore_ascii_case("sto"))
+}
+
+/// The plates of a ground-reaction table: each prefix whose `ground_force_vx` column exists, in column order.
+pub fn grf_prefixes(table: &StorageTable) -> Vec<String> {
+    table.labels.iter().filter_map(|l| l.strip_suffix("ground_force_vx").map(str::to_string)).collect()
+}
+
+/// The total ground-on-body wrench of a ground-reaction table (module docs), in dynid's world.
+///
+/// # Errors
+/// No plate (`*ground_force_vx`), or a plate without one of its nine columns (named).
+pub fn grf_to_wrench(table: &StorageTable, file: &str, up: UpAxis) -> Result<WrenchSeries> {
+    let prefixes = grf_prefixes(table);
+    if prefixes.is_empty() {
+        return Err(csv_error(
+            file,
+            0,
+            "",
+            "no ground-reaction columns (`ground_force_vx`, or with a plate prefix such as `1_ground_force_vx`)",
+        ));
+    }
+    let n = table.time().len();
+    let mut values = vec![[0.0; 6]; n];
+    for p in &prefixes {
+        let col = |suffix: &str| -> Result<&[f64]> {
+            let label = format!("{p}{suffix}");
+            table.column(&label).ok_or_else(|| {
+                csv_error(
+                    file,
+                    0,
+                    &label,
+                    format!("missing: plate `{p}` needs {p}ground_force_v{{x,y,z}}, {p}ground_force_p{{x,y,z}} and {p}ground_torque_{{x,y,z}}"),
+                )
+            })
+        };
+        let v = [col("ground_force_vx")?, col("ground_force_vy")?, col("ground_force_vz")?];
+        let q = [col("ground_force_px")?, col("ground_force_py")?, col("ground_force_pz")?];
+        let t = [col("ground_torque_x")?, col("ground_torque_y")?, col("ground_torque_z")?];
+        for (i, out) in values.iter_mut().enumerate() {
+            let f = up.to_world(Vector3::new(v[0][i], v[1][i], v[2][i]));
+            let at = up.to_world(Vector3::new(q[0][i], q[1][i], q[2][i]));
+            let tau = up.to_world(Vector3::new(t[0][i], t[1][i], t[2][i]));
+            let m = at.cross(&f) + tau;
+            for k in 0..3 {
+                out[k] += f[k];
+                out[3 + k] += m[k];
+            }
+        }
+    }
+    Ok(WrenchSeries { time: table.time().to_vec(), values })
+}
+
+/// Reads an OpenSim ground-reaction file as dynid's wrench (module docs).
+///
+/// # Errors
+/// Those of [`read_storage`] and [`grf_to_wrench`].
+pub fn read_grf(path: &Path, up: UpAxis) -> Result<WrenchSeries> {
+    let table = read_storage(path)?;
+    grf_to_wrench(&table, &path.display().to_string(), up)
+}
+
+/// A ground-reaction `.mot` (version 1 header, tab-separated) holding `wrench`: one plate (`ground_force_*`)
+/// applied at the origin with the wrench's moment as its free torque, in the file's frame `up`.
+pub fn grf_mot_text(wrench: &WrenchSeries, name: &str, up: UpAxis) -> String {
+    use std::fmt::Write;
+    let labels = [
+        "time",
+        "ground_force_vx",
+        "ground_force_vy",
+        "ground_force_vz",
+        "ground_force_px",
+        "ground_force_py",
+        "ground_force_pz",
+        "ground_torque_x",
+        "ground_torque_y",
+        "ground_torque_z",
+    ];
+    let mut s = String::new();
+    let _ = writeln!(s, "{name}");
+    let _ = writeln!(s, "version=1");
+    let _ = writeln!(s, "nRows={}", wrench.len());
+    let _ = writeln!(s, "nColumns={}", labels.len());
+    let _ = writeln!(s, "inDegrees=no");
+    let _ = writeln!(s, "endheader");
+    let _ = writeln!(s, "{}", labels.join("\t"));
+    for (t, v) in wrench.time.iter().zip(&wrench.values) {
+        let f = up.from_world(Vector3::new(v[0], v[1], v[2]));
+        let m = up.from_world(Vector3::new(v[3], v[4], v[5]));
+        // `{:?}` writes the shortest text that reads back to the same f64.
+        let _ = write!(s, "{t:?}\t{:?}\t{:?}\t{:?}\t0.0\t0.0\t0.0\t{:?}\t{:?}\t{:?}", f.x, f.y, f.z, m.x, m.y, m.z);
+        s.push('\n');
+    }
+    s
+}
+
+/// Writes [`grf_mot_text`] atomically.
+///
+/// # Errors
+/// An empty or invalid wrench (non-finite values, times not increasing); the write's.
+pub fn write_grf(path: &Path, wrench: &WrenchSeries, up: UpAxis) -> Result<()> {
+    wrench.check().map_err(|e| Error::invalid(path.display().to_string(), e.to_string()))?;
+    let name = path.file_stem().map_or("ground reactions".to_string(), |s| s.to_string_lossy().into_owned());
+    crate::fsutil::write_atomic(path, grf_mot_text(wrench, &name, up).as_bytes())
+}

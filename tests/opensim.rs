@@ -1,0 +1,172 @@
+//! OpenSim storage files (`io::opensim`): both header styles, tab and space separation, ground reactions turned
+//! into dynid's ground-on-body wrench (Y-up → Z-up), the writer's round trip, `dynid convert`, and the errors.
+
+use dynid::io::csv::{WrenchSeries, read_wrench};
+use dynid::io::opensim::{UpAxis, grf_mot_text, grf_to_wrench, parse_storage, read_grf};
+use nalgebra::{Matrix3, Vector3};
+use std::process::Command;
+
+fn dynid(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_dynid")).args(args).output().unwrap()
+}
+
+const GRF_LABELS: [&str; 9] = [
+    "ground_force_vx",
+    "ground_force_vy",
+    "ground_force_vz",
+    "ground_force_px",
+    "ground_force_py",
+    "ground_force_pz",
+    "ground_torque_x",
+    "ground_torque_y",
+    "ground_torque_z",
+];
+
+/// Two plates (`""` and `1_`, as OpenSim's gait examples name them) in a version-1 file, tab-separated.
+fn two_plate_file(rows: &[(f64, [f64; 9], [f64; 9])]) -> String {
+    let mut labels = vec!["time".to_string()];
+    labels.extend(GRF_LABELS.iter().map(|l| l.to_string()));
+    labels.extend(GRF_LABELS.iter().map(|l| format!("1_{l}")));
+    let mut s = format!(
+        "subject01_walk1_grf.mot\nversion=1\nnRows={}\nnColumns={}\ninDegrees=yes\nendheader\n{}\n",
+        rows.len(),
+        labels.len(),
+        labels.join("\t")
+    );
+    for (t, a, b) in rows {
+        let v: Vec<String> =
+            std::iter::once(*t).chain(a.iter().copied()).chain(b.iter().copied()).map(|x| format!("{x}")).collect();
+        s.push_str(&v.join("\t"));
+        s.push('\n');
+    }
+    s
+}
+
+#[test]
+fn both_header_styles_and_separators_parse() {
+    let v1 = "walk\nversion=1\nnRows=2\nnColumns=3\ninDegrees=yes\nendheader\ntime\thip_flexion_r\tknee angle r\n0\t10\t-5\n0.01\t11\t-6\n";
+    let t = parse_storage(v1, "v1.mot").unwrap();
+    assert_eq!(t.name.as_deref(), Some("walk"));
+    assert_eq!(t.labels, ["time", "hip_flexion_r", "knee angle r"], "tabs: labels may hold spaces");
+    assert_eq!(t.in_degrees(), Some(true));
+    assert_eq!(t.column("hip_flexion_r").unwrap(), [10.0, 11.0]);
+    // OpenSim 4's .sto header, separated by spaces (other tools), a CRLF file.
+    let v2 = "version=1\r\nOpenSimVersion=4.1\r\nDataType=double\r\ninDegrees=no\r\nendheader\r\ntime  a   b\r\n0 1 2\r\n0.5 3 4\r\n";
+    let t = parse_storage(v2, "v2.sto").unwrap();
+    assert_eq!(t.name, None);
+    assert_eq!(t.header_value("OpenSimVersion"), Some("4.1"));
+    assert_eq!((t.in_degrees(), t.labels.len(), t.time().to_vec()), (Some(false), 3, vec![0.0, 0.5]));
+}
+
+#[test]
+fn ground_reactions_become_the_ground_on_body_wrench_about_the_origin_z_up() {
+    // Plate 1: force, point, free torque; plate 2 another. Y-up file frame.
+    let a = [10.0, 700.0, -20.0, 0.3, 0.0, 0.8, 0.0, 2.5, 0.0];
+    let b = [-5.0, 300.0, 15.0, 0.1, 0.01, 1.4, 0.0, -1.0, 0.0];
+    let text = two_plate_file(&[(0.0, a, b), (0.01, b, a)]);
+    let table = parse_storage(&text, "grf.mot").unwrap();
+    let w = grf_to_wrench(&table, "grf.mot", UpAxis::Y).unwrap();
+    // Independently: the rotation as a matrix (+90° about X), the moments as p × f + τ in the file frame.
+    let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+    let v = |x: &[f64]| Vector3::new(x[0], x[1], x[2]);
+    for (i, (p1, p2)) in [(a, b), (b, a)].iter().enumerate() {
+        let f = v(&p1[0..3]) + v(&p2[0..3]);
+        let m = v(&p1[3..6]).cross(&v(&p1[0..3])) + v(&p1[6..9]) + v(&p2[3..6]).cross(&v(&p2[0..3])) + v(&p2[6..9]);
+        let (f, m) = (r * f, r * m);
+        for k in 0..3 {
+            assert!((w.values[i][k] - f[k]).abs() < 1e-9, "sample {i} force {k}");
+            assert!((w.values[i][3 + k] - m[k]).abs() < 1e-9, "sample {i} moment {k}");
+        }
+    }
+    // Z-up: the vertical force is the file's y; a single vertical force puts the centre of pressure of the
+    // total wrench at its point (x, −z_file): cop = (−my/fz, mx/fz).
+    let one = "grf\nendheader\ntime\tground_force_vx\tground_force_vy\tground_force_vz\tground_force_px\tground_force_py\tground_force_pz\tground_torque_x\tground_torque_y\tground_torque_z\n0\t0\t650\t0\t0.25\t0\t0.6\t0\t0\t0\n";
+    let w = grf_to_wrench(&parse_storage(one, "one.mot").unwrap(), "one.mot", UpAxis::Y).unwrap();
+    let x = w.values[0];
+    assert_eq!(x[2], 650.0);
+    assert!((-x[4] / x[2] - 0.25).abs() < 1e-12 && (x[3] / x[2] - (-0.6)).abs() < 1e-12, "{x:?}");
+    // Already Z-up: no rotation.
+    let w = grf_to_wrench(&parse_storage(one, "one.mot").unwrap(), "one.mot", UpAxis::Z).unwrap();
+    assert_eq!(w.values[0][1], 650.0);
+}
+
+#[test]
+fn the_writer_round_trips_exactly_and_read_wrench_reads_mot_files() {
+    let wrench = WrenchSeries {
+        time: vec![0.0, 0.005, 0.01],
+        values: vec![
+            [1.5, -2.25, 700.125, 10.0 / 3.0, -0.1, 0.7],
+            [0.0, 1e-9, 690.0, 3.0, 0.2, -0.7],
+            [-1.0, 2.0, 680.5, 2.0, 0.3, 0.1],
+        ],
+    };
+    for up in [UpAxis::Y, UpAxis::Z] {
+        let text = grf_mot_text(&wrench, "round trip", up);
+        let back = grf_to_wrench(&parse_storage(&text, "rt.mot").unwrap(), "rt.mot", up).unwrap();
+        assert_eq!(back.time, wrench.time);
+        for (a, b) in back.values.iter().zip(&wrench.values) {
+            for k in 0..6 {
+                assert!((a[k] - b[k]).abs() <= 1e-12 * b[k].abs().max(1.0), "{up:?}: {a:?} vs {b:?}");
+            }
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("dynid-opensim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("grf.mot");
+    dynid::io::opensim::write_grf(&p, &wrench, UpAxis::Y).unwrap();
+    assert_eq!(read_wrench(&p, &Default::default()).unwrap(), read_grf(&p, UpAxis::Y).unwrap());
+}
+
+#[test]
+fn convert_goes_between_c3d_csv_and_mot() {
+    let dir = std::env::temp_dir().join(format!("dynid-opensim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let c3d = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/c3d/Eb015pi.c3d");
+    if !c3d.exists() {
+        println!("SKIP convert_goes_between_c3d_csv_and_mot: {} not found", c3d.display());
+        return;
+    }
+    let (csv, mot, back) = (dir.join("w.csv"), dir.join("w.mot"), dir.join("back.csv"));
+    for (a, b) in [(&c3d, &csv), (&csv, &mot), (&mot, &back)] {
+        let o = dynid(&["convert", a.to_str().unwrap(), b.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let want = dynid::io::c3d::C3d::read(&c3d).unwrap().ground_wrench(&Default::default()).unwrap();
+    let got = read_wrench(&csv, &Default::default()).unwrap();
+    let again = read_wrench(&back, &Default::default()).unwrap();
+    assert_eq!(got.len(), want.len());
+    for ((g, w), a) in got.values.iter().zip(&want.values).zip(&again.values) {
+        for k in 0..6 {
+            assert!((g[k] - w[k]).abs() <= 1e-9 * w[k].abs().max(1.0));
+            assert!((a[k] - g[k]).abs() <= 1e-9 * g[k].abs().max(1.0));
+        }
+    }
+    let o = dynid(&["convert", csv.to_str().unwrap(), dir.join("w.xyz").to_str().unwrap()]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("unknown output format"));
+}
+
+#[test]
+fn bad_storage_files_are_refused_with_file_line_and_column() {
+    let e = |text: &str| parse_storage(text, "bad.mot").unwrap_err().to_string();
+    assert!(e("time\ta\n0\t1\n").contains("no `endheader`"));
+    assert!(e("endheader\n").contains("no column labels"));
+    assert!(e("endheader\nt\ta\n0\t1\n").contains("`time`"));
+    assert!(e("endheader\ntime\ta\ta\n0\t1\t2\n").contains("appears twice"));
+    let m = e("endheader\ntime\ta\n0\t1\n0.1\n");
+    assert!(m.contains("bad.mot:4") && m.contains("1 values"), "{m}");
+    let m = e("endheader\ntime\ta\n0\t1\n0.1\tx\n");
+    assert!(m.contains("bad.mot:4") && m.contains("a: `x` is not a number"), "{m}");
+    let m = e("endheader\ntime\ta\n0\tnan\n");
+    assert!(m.contains("not a finite number"), "{m}");
+    let m = e("nRows=3\nendheader\ntime\ta\n0\t1\n");
+    assert!(m.contains("nRows") && m.contains("declares 3"), "{m}");
+    let m = e("endheader\ntime\ta\n0\t1\n0\t2\n");
+    assert!(m.contains("bad.mot:4") && m.contains("does not increase"), "{m}");
+    assert!(e("endheader\ntime\ta\n").contains("no data rows"));
+    let t = parse_storage("endheader\ntime\ta\n0\t1\n", "t.mot").unwrap();
+    let m = grf_to_wrench(&t, "t.mot", UpAxis::Y).unwrap_err().to_string();
+    assert!(m.contains("no ground-reaction columns"), "{m}");
+    let partial = "endheader\ntime\tl_ground_force_vx\tl_ground_force_vy\tl_ground_force_vz\tl_ground_force_px\tl_ground_force_py\tl_ground_force_pz\n0\t0\t1\t0\t0\t0\t0\n";
+    let m = grf_to_wrench(&parse_storage(partial, "p.mot").unwrap(), "p.mot", UpAxis::Y).unwrap_err().to_string();
+    assert!(m.contains("l_ground_torque_x") && m.contains("plate `l_`"), "{m}");
+}
