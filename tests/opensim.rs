@@ -170,3 +170,125 @@ fn bad_storage_files_are_refused_with_file_line_and_column() {
     let m = grf_to_wrench(&parse_storage(partial, "p.mot").unwrap(), "p.mot", UpAxis::Y).unwrap_err().to_string();
     assert!(m.contains("l_ground_torque_x") && m.contains("plate `l_`"), "{m}");
 }
+
+/// OpenSim's pelvis rotation, checked by where it turns the pelvis's forward axis (dynid: x forward, y left,
+/// z up): `pelvis_rotation` +90° turns it to the left, `pelvis_tilt` +90° up; and body-fixed order — tilt then
+/// rotation about the tilted Y — points it to the left, where the fixed-axes order would point it up.
+#[test]
+fn the_pelvis_rotation_follows_opensims_body_fixed_z_x_y_order_in_z_up_axes() {
+    use dynid::io::opensim::pelvis_rotation;
+    let forward = |tilt: f64, list: f64, rot: f64| pelvis_rotation(tilt, list, rot, UpAxis::Y) * Vector3::x();
+    let close = |a: Vector3<f64>, b: [f64; 3]| (a - Vector3::new(b[0], b[1], b[2])).norm() < 1e-12;
+    let q = std::f64::consts::FRAC_PI_2;
+    assert!(close(forward(0.0, 0.0, q), [0.0, 1.0, 0.0]), "rotation: {}", forward(0.0, 0.0, q));
+    assert!(close(forward(q, 0.0, 0.0), [0.0, 0.0, 1.0]), "tilt: {}", forward(q, 0.0, 0.0));
+    assert!(close(forward(q, 0.0, q), [0.0, 1.0, 0.0]), "tilt then rotation: {}", forward(q, 0.0, q));
+    // list +90° about the forward axis (OpenSim X): the pelvis's left axis (OpenSim −Z) turns up.
+    let left = pelvis_rotation(0.0, q, 0.0, UpAxis::Y) * Vector3::y();
+    assert!(close(left, [0.0, 0.0, 1.0]), "list: {left}");
+    assert!(
+        (pelvis_rotation(0.3, -0.2, 0.5, UpAxis::Y).angle() - pelvis_rotation(0.3, -0.2, 0.5, UpAxis::Z).angle()).abs()
+            < 1e-12
+    );
+}
+
+/// builtin:human from an OpenSim-style coordinates file: the pelvis coordinates give the free-flyer (positions
+/// turned Z-up, degrees to radians), joints by their names or through a coordinate map (scale, offset, a
+/// constant), velocities differentiated; the errors name what is missing.
+#[test]
+fn coordinates_become_a_trajectory_of_the_model() {
+    use dynid::io::opensim::{CoordinateMapping, coordinates_to_trajectory, read_coordinate_map};
+    let model = dynid::model::Model::load("builtin:human", &Default::default()).unwrap();
+    let joints: Vec<String> = model
+        .joints()
+        .iter()
+        .filter(|j| !matches!(j.kind, dynid::model::JointKind::Fixed | dynid::model::JointKind::FreeFlyer))
+        .map(|j| j.name.clone())
+        .collect();
+    let mut labels = vec!["time".to_string()];
+    labels.extend(dynid::io::opensim::PELVIS_COORDINATES.iter().map(|s| s.to_string()));
+    labels.extend(joints.iter().cloned());
+    labels.push("knee_angle_r".into());
+    let n = 200;
+    let mut text = format!(
+        "ik\nversion=1\nnRows={n}\nnColumns={}\ninDegrees=yes\nendheader\n{}\n",
+        labels.len(),
+        labels.join("\t")
+    );
+    for k in 0..n {
+        let t = k as f64 * 0.01;
+        let mut row = vec![t, 0.1, 0.9, 0.2, 0.0, 0.0, 0.0];
+        row.extend(joints.iter().map(|j| if j == "r_knee" { 10.0 + 20.0 * t } else { 0.0 }));
+        row.push(-45.0);
+        text.push_str(&row.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join("\t"));
+        text.push('\n');
+    }
+    let table = parse_storage(&text, "ik.mot").unwrap();
+    let f = coordinates_to_trajectory(&table, "ik.mot", &model, None, UpAxis::Y, &Default::default()).unwrap();
+    let tr = &f.trajectory;
+    let knee = model.joints().iter().find(|j| j.name == "r_knee").unwrap();
+    let base = &tr.q[0..7];
+    assert!(
+        (base[0] - 0.1).abs() < 1e-12 && (base[1] + 0.2).abs() < 1e-12 && (base[2] - 0.9).abs() < 1e-12,
+        "{base:?}"
+    );
+    assert!((base[3] - 1.0).abs() < 1e-12, "upright pelvis: identity rotation");
+    let k = 100;
+    let q = tr.q[k * tr.nq + knee.q_index];
+    assert!((q - (10.0 + 20.0 * 1.0f64).to_radians()).abs() < 1e-12, "{q}");
+    let v = tr.v[k * tr.nv + knee.v_index];
+    assert!((v - 20.0f64.to_radians()).abs() < 1e-6, "differentiated: {v}");
+    // A map: OpenSim's knee_angle_r drives r_knee with the opposite sign; l_knee held at 0.1 rad.
+    let map = vec![
+        CoordinateMapping { coordinate: Some("knee_angle_r".into()), joint: "r_knee".into(), scale: -1.0, offset: 0.0 },
+        CoordinateMapping { coordinate: None, joint: "l_knee".into(), scale: 1.0, offset: 0.1 },
+    ];
+    let f = coordinates_to_trajectory(&table, "ik.mot", &model, Some(&map), UpAxis::Y, &Default::default()).unwrap();
+    let l = model.joints().iter().find(|j| j.name == "l_knee").unwrap();
+    assert!((f.trajectory.q[knee.q_index] - 45f64.to_radians()).abs() < 1e-12);
+    assert!((f.trajectory.q[l.q_index] - 0.1).abs() < 1e-12);
+    // The map file reads to the same, and its errors name the line.
+    let dir = std::env::temp_dir().join(format!("dynid-opensim-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("map.csv");
+    std::fs::write(&p, "coordinate,joint,scale,offset\nknee_angle_r,r_knee,-1,\n,l_knee,,0.1\n").unwrap();
+    assert_eq!(read_coordinate_map(&p).unwrap(), map);
+    std::fs::write(&p, "coordinate,joint,scale\nknee_angle_r,r_knee,minus\n").unwrap();
+    let e = read_coordinate_map(&p).unwrap_err().to_string();
+    assert!(e.contains("map.csv:2") && e.contains("scale"), "{e}");
+    // Errors: a joint without its column; no inDegrees; a map joint the model lacks.
+    let short = text.replace("\tr_wrist", "\tr_wrist_gone");
+    let e = coordinates_to_trajectory(
+        &parse_storage(&short, "s.mot").unwrap(),
+        "s.mot",
+        &model,
+        None,
+        UpAxis::Y,
+        &Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("r_wrist") && e.contains("coordinate map"), "{e}");
+    let nodeg = text.replace("inDegrees=yes\n", "");
+    let e = coordinates_to_trajectory(
+        &parse_storage(&nodeg, "d.mot").unwrap(),
+        "d.mot",
+        &model,
+        None,
+        UpAxis::Y,
+        &Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("inDegrees"), "{e}");
+    let bad = vec![CoordinateMapping { coordinate: None, joint: "tail".into(), scale: 1.0, offset: 0.0 }];
+    let e = coordinates_to_trajectory(&table, "ik.mot", &model, Some(&bad), UpAxis::Y, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("tail"), "{e}");
+    // read_trajectory reads a .mot by joint names.
+    let mot = dir.join("ik.mot");
+    std::fs::write(&mot, &text).unwrap();
+    let via = dynid::io::csv::read_trajectory(&mot, &model, &Default::default()).unwrap();
+    assert_eq!(via.trajectory.q, tr.q);
+}

@@ -205,6 +205,13 @@ pub struct ConvertArgs {
     /// Z-up world) or z (already Z-up).
     #[arg(long, default_value = "y")]
     up: String,
+    /// With an OpenSim coordinates file (joint angles, no ground-reaction columns): the model whose trajectory
+    /// CSV to write (joints by name, or --coordinate-map; a free-flyer root from the pelvis coordinates).
+    #[arg(long)]
+    model: Option<String>,
+    /// `coordinate, joint[, scale[, offset]]`: which OpenSim coordinate drives which joint of --model.
+    #[arg(long, requires = "model")]
+    coordinate_map: Option<std::path::PathBuf>,
     /// Machine-readable output (what was written).
     #[arg(long)]
     json: bool,
@@ -218,6 +225,32 @@ pub fn convert_command(args: &ConvertArgs) -> Result<()> {
         other => anyhow::bail!("--up {other}: expected y or z"),
     };
     let ext = |p: &std::path::Path| p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if let Some(spec) = &args.model {
+        // Coordinates → a trajectory CSV of the model.
+        if !opensim::is_storage_path(&args.input) || ext(&args.output).as_deref() != Some("csv") {
+            anyhow::bail!("--model converts an OpenSim coordinates file (.mot/.sto) into a trajectory .csv");
+        }
+        let model = dynid::model::Model::load(spec, &Default::default())?;
+        let map = match &args.coordinate_map {
+            Some(p) => Some(opensim::read_coordinate_map(p)?),
+            None => None,
+        };
+        let t = opensim::read_coordinates(&args.input, &model, map.as_deref(), up, &Default::default())?;
+        dynid::io::csv::write_trajectory(&args.output, &model, &t.trajectory)?;
+        if args.json {
+            super::print_json(&serde_json::json!({
+                "input": args.input.display().to_string(), "output": args.output.display().to_string(),
+                "samples": t.trajectory.len(), "model": spec, "up": args.up,
+            }))?;
+        } else {
+            super::status(format_args!(
+                "wrote {} ({} samples of {spec}'s trajectory)",
+                args.output.display(),
+                t.trajectory.len()
+            ));
+        }
+        return Ok(());
+    }
     let wrench = match ext(&args.input).as_deref() {
         Some("c3d") => C3d::read(&args.input)?.ground_wrench(&WrenchOptions::default())?,
         Some("mot" | "sto") => opensim::read_grf(&args.input, up)?,

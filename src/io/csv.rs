@@ -525,6 +525,10 @@ impl HeaderRules for TrajectoryRules<'_> {
 
 /// Reads a trajectory CSV file for `model` (format in the module docs).
 pub fn read_trajectory(path: &Path, model: &Model, options: &TrajectoryReadOptions) -> Result<TrajectoryFile> {
+    // OpenSim coordinates (`.mot`, `.sto`): joints by their own names, the pelvis coordinates for a free-flyer.
+    if super::opensim::is_storage_path(path) {
+        return super::opensim::read_coordinates(path, model, None, super::opensim::UpAxis::Y, options);
+    }
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     parse_trajectory(&text, &path.display().to_string(), model, options)
 }

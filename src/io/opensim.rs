@@ -318,3 +318,219 @@ pub fn write_grf(path: &Path, wrench: &WrenchSeries, up: UpAxis) -> Result<()> {
     let name = path.file_stem().map_or("ground reactions".to_string(), |s| s.to_string_lossy().into_owned());
     crate::fsutil::write_atomic(path, grf_mot_text(wrench, &name, up).as_bytes())
 }
+
+// ---------------------------------------------------------------------------------------------------------------
+// Coordinates (joint angles) as a trajectory
+// ---------------------------------------------------------------------------------------------------------------
+
+/// OpenSim's pelvis coordinates (the `ground_pelvis` joint of its gait models), in their order.
+pub const PELVIS_COORDINATES: [&str; 6] =
+    ["pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_tilt", "pelvis_list", "pelvis_rotation"];
+
+/// One row of a coordinate map: the model's `joint` takes `scale · coordinate + offset` (after degrees are
+/// converted to radians for a revolute joint; `offset` in rad or m), or the constant `offset` when `coordinate`
+/// is `None`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoordinateMapping {
+    pub coordinate: Option<String>,
+    pub joint: String,
+    pub scale: f64,
+    pub offset: f64,
+}
+
+/// Reads a coordinate map CSV: `coordinate, joint[, scale[, offset]]` (header row; an empty coordinate makes the
+/// joint the constant offset; `#` starts a comment).
+///
+/// # Errors
+/// Unreadable; no `coordinate` or `joint` column; an empty joint, a scale or offset that is not a finite number;
+/// a joint mapped twice (each naming the line).
+pub fn read_coordinate_map(path: &Path) -> Result<Vec<CoordinateMapping>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let file = path.display().to_string();
+    let mut rdr = ::csv::ReaderBuilder::new()
+        .trim(::csv::Trim::All)
+        .comment(Some(b'#'))
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| csv_error(&file, 1, "", format!("not a CSV header: {e}")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let at = |name: &str| header.iter().position(|h| h == name);
+    let (Some(ci), Some(ji)) = (at("coordinate"), at("joint")) else {
+        return Err(csv_error(
+            &file,
+            1,
+            "",
+            format!("expected the columns coordinate, joint[, scale, offset], found {header:?}"),
+        ));
+    };
+    let (si, oi) = (at("scale"), at("offset"));
+    let mut out: Vec<CoordinateMapping> = Vec::new();
+    for rec in rdr.records() {
+        let rec =
+            rec.map_err(|e| csv_error(&file, e.position().map_or(0, |p| p.line() as usize), "", e.to_string()))?;
+        let line = rec.position().map_or(0, |p| p.line() as usize);
+        let field = |i: Option<usize>| i.and_then(|i| rec.get(i)).unwrap_or("");
+        let joint = field(Some(ji)).to_string();
+        if joint.is_empty() {
+            return Err(csv_error(&file, line, "joint", "is empty"));
+        }
+        let number = |i: Option<usize>, name: &str, default: f64| -> Result<f64> {
+            let s = field(i);
+            if s.is_empty() {
+                return Ok(default);
+            }
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| csv_error(&file, line, name, format!("`{s}` is not a finite number")))
+        };
+        let coordinate = Some(field(Some(ci)).to_string()).filter(|c| !c.is_empty());
+        let m = CoordinateMapping {
+            coordinate,
+            joint,
+            scale: number(si, "scale", 1.0)?,
+            offset: number(oi, "offset", 0.0)?,
+        };
+        if out.iter().any(|o| o.joint == m.joint) {
+            return Err(csv_error(&file, line, "joint", format!("{} is mapped twice", m.joint)));
+        }
+        out.push(m);
+    }
+    Ok(out)
+}
+
+/// The pelvis's world-from-body rotation in dynid's axes from OpenSim's `pelvis_tilt`, `pelvis_list`,
+/// `pelvis_rotation` (rad): OpenSim's `ground_pelvis` CustomJoint turns body-fixed about Z (tilt), then the new X
+/// (list), then the new Y (rotation), `R = Rz(tilt) Rx(list) Ry(rotation)`, in OpenSim's Y-up axes for both the
+/// ground and the pelvis; dynid's axes are `C R Cᵀ` with `C` the +90° turn about X ([`UpAxis::to_world`]).
+pub fn pelvis_rotation(tilt: f64, list: f64, rotation: f64, up: UpAxis) -> nalgebra::UnitQuaternion<f64> {
+    use nalgebra::{UnitQuaternion, Vector3};
+    let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), tilt)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), list)
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), rotation);
+    match up {
+        UpAxis::Y => {
+            let c = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+            c * r * c.inverse()
+        }
+        UpAxis::Z => r,
+    }
+}
+
+/// A coordinates table (`.mot` of joint angles) as a trajectory of `model`: each joint takes the coordinate of
+/// its own name, or what `map` says; a free-flyer root takes [`PELVIS_COORDINATES`] (translations in m, the
+/// rotation by [`pelvis_rotation`], positions turned by `up`); degrees (`inDegrees=yes`) become radians for the
+/// revolute joints and the pelvis's rotations. Velocities and accelerations are differentiated as for a
+/// trajectory CSV without them (`options`). Coordinates no joint uses are ignored.
+///
+/// # Errors
+/// A header that does not say `inDegrees`; a joint (or the free-flyer's pelvis coordinates) with no column; a
+/// map naming a joint the model lacks or a coordinate the file lacks; those of the trajectory parser.
+pub fn coordinates_to_trajectory(
+    table: &StorageTable,
+    file: &str,
+    model: &crate::model::Model,
+    map: Option<&[CoordinateMapping]>,
+    up: UpAxis,
+    options: &super::csv::TrajectoryReadOptions,
+) -> Result<super::csv::TrajectoryFile> {
+    use crate::model::JointKind;
+    use std::fmt::Write;
+    let degrees = table.in_degrees().ok_or_else(|| {
+        csv_error(file, 0, "inDegrees", "the header does not say whether angles are in degrees (inDegrees=yes|no)")
+    })?;
+    let to_rad = if degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
+    let column = |name: &str, what: &str| -> Result<&[f64]> {
+        table.column(name).ok_or_else(|| csv_error(file, 0, name, format!("no such column (needed for {what})")))
+    };
+    if let Some(map) = map {
+        for m in map {
+            if model.joints().iter().all(|j| j.name != m.joint) {
+                return Err(csv_error(
+                    file,
+                    0,
+                    &m.joint,
+                    format!("the coordinate map names a joint {} does not have", model.name()),
+                ));
+            }
+            if let Some(c) = &m.coordinate {
+                column(c, &format!("joint {}", m.joint))?;
+            }
+        }
+    }
+    let n = table.time().len();
+    let names = super::csv::trajectory_columns(model)?.positions;
+    let mut q = vec![vec![0.0; n]; names.len()];
+    for joint in model.joints() {
+        match joint.kind {
+            JointKind::Fixed => {}
+            JointKind::FreeFlyer => {
+                let c: Vec<&[f64]> = PELVIS_COORDINATES
+                    .iter()
+                    .map(|p| column(p, &format!("the floating base {}", joint.name)))
+                    .collect::<Result<_>>()?;
+                for k in 0..n {
+                    let p = up.to_world(Vector3::new(c[0][k], c[1][k], c[2][k]));
+                    let r = pelvis_rotation(c[3][k] * to_rad, c[4][k] * to_rad, c[5][k] * to_rad, up);
+                    let qi = joint.q_index;
+                    for i in 0..3 {
+                        q[qi + i][k] = p[i];
+                    }
+                    let w = r.quaternion();
+                    for (i, v) in [w.w, w.i, w.j, w.k].into_iter().enumerate() {
+                        q[qi + 3 + i][k] = v;
+                    }
+                }
+            }
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
+                let unit = if matches!(joint.kind, JointKind::Revolute { .. }) { to_rad } else { 1.0 };
+                let mapping = map.and_then(|m| m.iter().find(|m| m.joint == joint.name));
+                let (source, scale, offset) = match mapping {
+                    Some(m) => (m.coordinate.as_deref(), m.scale, m.offset),
+                    None => (Some(joint.name.as_str()), 1.0, 0.0),
+                };
+                let values: Option<&[f64]> = match source {
+                    Some(c) => {
+                        Some(column(c, &format!("joint {}; map other names with a coordinate map", joint.name))?)
+                    }
+                    None => None,
+                };
+                for k in 0..n {
+                    q[joint.q_index][k] = values.map_or(0.0, |v| scale * v[k] * unit) + offset;
+                }
+            }
+        }
+    }
+    let mut text = String::from("time");
+    for name in &names {
+        let _ = write!(text, ",{name}");
+    }
+    text.push('\n');
+    for k in 0..n {
+        let _ = write!(text, "{:?}", table.time()[k]);
+        for col in &q {
+            let _ = write!(text, ",{:?}", col[k]);
+        }
+        text.push('\n');
+    }
+    super::csv::parse_trajectory(&text, file, model, options)
+}
+
+/// Reads an OpenSim coordinates file as a trajectory of `model` ([`coordinates_to_trajectory`]).
+///
+/// # Errors
+/// Those of [`read_storage`] and [`coordinates_to_trajectory`].
+pub fn read_coordinates(
+    path: &Path,
+    model: &crate::model::Model,
+    map: Option<&[CoordinateMapping]>,
+    up: UpAxis,
+    options: &super::csv::TrajectoryReadOptions,
+) -> Result<super::csv::TrajectoryFile> {
+    let table = read_storage(path)?;
+    coordinates_to_trajectory(&table, &path.display().to_string(), model, map, up, options)
+}
