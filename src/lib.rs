@@ -29,6 +29,7 @@ pub mod compute;
 pub mod dynamics;
 pub mod error;
 pub mod fsutil;
+pub mod fuzzing;
 pub mod imu;
 pub mod io;
 pub mod linalg;

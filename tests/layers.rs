@@ -3,11 +3,11 @@
 //! module of its own layer or below. The order, lowest first:
 //!
 //! `error`, `fsutil`, `linalg` · `signal` · `model` · `io` · `compute` · `dynamics` · `imu` · `recognition` ·
-//! `sim` · `report` · `method` (the CLI, `src/cli`, is the binary's and may use everything).
+//! `sim` · `report` · `method` · `fuzzing` (the CLI, `src/cli`, is the binary's and may use everything).
 
 use std::path::Path;
 
-const LAYERS: [&[&str]; 11] = [
+const LAYERS: [&[&str]; 12] = [
     &["error", "fsutil", "linalg"],
     &["signal"],
     &["model"],
@@ -19,6 +19,7 @@ const LAYERS: [&[&str]; 11] = [
     &["sim"],
     &["report"],
     &["method"],
+    &["fuzzing"],
 ];
 
 fn layer(module: &str) -> Option<usize> {

@@ -346,7 +346,15 @@ pub struct CoordinateMapping {
 /// a joint mapped twice (each naming the line).
 pub fn read_coordinate_map(path: &Path) -> Result<Vec<CoordinateMapping>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let file = path.display().to_string();
+    parse_coordinate_map(&text, &path.display().to_string())
+}
+
+/// [`read_coordinate_map`] of text already read; `file` names it in errors.
+///
+/// # Errors
+/// As [`read_coordinate_map`], but for reading.
+pub fn parse_coordinate_map(text: &str, file: &str) -> Result<Vec<CoordinateMapping>> {
+    let file = file.to_string();
     let mut rdr = ::csv::ReaderBuilder::new()
         .trim(::csv::Trim::All)
         .comment(Some(b'#'))

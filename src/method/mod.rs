@@ -438,6 +438,14 @@ fn within(what: String) -> impl FnOnce(Error) -> Error {
 /// An unreadable file; no `path` column (line 1); an empty path (its line); no rows.
 pub fn read_session_manifest(path: &Path) -> Result<Vec<(PathBuf, Option<PathBuf>)>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse_session_manifest(&text, path)
+}
+
+/// [`read_session_manifest`] of text already read; `path` names it and its directory resolves the paths.
+///
+/// # Errors
+/// As [`read_session_manifest`], but for reading.
+pub fn parse_session_manifest(text: &str, path: &Path) -> Result<Vec<(PathBuf, Option<PathBuf>)>> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let what = |line: usize| format!("{}: line {line}", path.display());
     let mut rdr = ::csv::ReaderBuilder::new().trim(::csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());

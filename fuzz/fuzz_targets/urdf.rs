@@ -1,0 +1,7 @@
+//! `dynid::fuzzing::urdf`: any bytes yield the reader's Ok or Err, never a panic or a huge allocation.
+//! Run: `cargo +nightly fuzz run urdf fuzz/corpus/urdf -- -rss_limit_mb=512 -max_len=65536` (README, "Fuzzing").
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| dynid::fuzzing::urdf(data));

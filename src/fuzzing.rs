@@ -1,0 +1,167 @@
+//! The entry points of the fuzz targets (`fuzz/fuzz_targets/*.rs`, run by `cargo +nightly fuzz run <target>`) and
+//! of the corpus replay in the plain test suite (`tests/fuzz_corpus.rs`, which feeds every committed input of
+//! `fuzz/corpus/<target>/` through the same function): each reads arbitrary bytes with one of dynid's readers —
+//! the bytes as text (UTF-8, invalid sequences replaced) for the text formats — and must return, with the
+//! reader's `Ok` or `Err`, never a panic, an overflow or an allocation far beyond the input's size. When the input
+//! parses, what a command would do next with it is done too (a model's parameter layout, a wrench's checks, a
+//! ground-reaction table's wrench), so that a reader cannot hand on values that break the next stage.
+//!
+//! The top layer: it reaches every reader.
+
+use crate::io::csv::{TrajectoryReadOptions, WrenchReadOptions, parse_trajectory, parse_wrench};
+use crate::model::{Model, UrdfOptions, from_urdf_str};
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// Every target: its name (the fuzz target's and the corpus directory's) and its entry point.
+pub const TARGETS: [(&str, fn(&[u8])); 12] = [
+    ("c3d_parse", c3d),
+    ("urdf", urdf),
+    ("trajectory_csv", trajectory_csv),
+    ("wrench_csv", wrench_csv),
+    ("recording_csv", recording_csv),
+    ("manifest", manifest),
+    ("session_manifest", session_manifest),
+    ("imu_csv", imu_csv),
+    ("sensor_placements", sensor_placements),
+    ("opensim_storage", opensim_storage),
+    ("coordinate_map", coordinate_map),
+    ("database_file", database_file),
+];
+
+fn text(data: &[u8]) -> std::borrow::Cow<'_, str> {
+    String::from_utf8_lossy(data)
+}
+
+/// A small floating-base model for the trajectory readers (built once).
+fn model() -> &'static Model {
+    static MODEL: OnceLock<Model> = OnceLock::new();
+    MODEL.get_or_init(|| Model::load("builtin:human", &UrdfOptions::default()).expect("builtin:human loads"))
+}
+
+/// A C3D file: parsed; then its info, plates and (for files of a sane size) the plates' CSV.
+pub fn c3d(data: &[u8]) {
+    if let Ok(c) = crate::io::c3d::C3d::parse(data, "fuzz.c3d") {
+        let _ = c.info_json();
+        let _ = c.force_plates();
+        if c.analog().samples() < 100_000 {
+            let _ = c.plates_csv();
+        }
+    }
+}
+
+/// A URDF document, fixed and floating base; a model that loads gets its parameter layout and base parameters.
+pub fn urdf(data: &[u8]) {
+    let t = text(data);
+    for floating_base in [false, true] {
+        if let Ok(m) = from_urdf_str(&t, "fuzz.urdf", &UrdfOptions { floating_base, ..Default::default() })
+            && let Ok(layout) = crate::dynamics::ParameterLayout::new(&m)
+        {
+            let _ = layout.model_parameters(&m);
+            if m.nv() <= 64 {
+                let _ = crate::dynamics::base_parameters(&m, &layout, &crate::dynamics::GRAVITY, &Default::default());
+            }
+        }
+    }
+}
+
+/// A trajectory CSV of builtin:human (derivatives read or differentiated).
+pub fn trajectory_csv(data: &[u8]) {
+    let _ = parse_trajectory(&text(data), "fuzz.csv", model(), &TrajectoryReadOptions::default());
+    let lenient = TrajectoryReadOptions { ignore_extra_columns: true, ..Default::default() };
+    let _ = parse_trajectory(&text(data), "fuzz.csv", model(), &lenient);
+}
+
+/// A wrench CSV; one that parses is checked as every consumer checks it.
+pub fn wrench_csv(data: &[u8]) {
+    for ignore_extra_columns in [false, true] {
+        if let Ok(w) = parse_wrench(&text(data), "fuzz.csv", &WrenchReadOptions { ignore_extra_columns }) {
+            let _ = w.check();
+        }
+    }
+}
+
+/// A recording CSV (`time, <channel>…`), all channels and the six wrench channels.
+pub fn recording_csv(data: &[u8]) {
+    let t = text(data);
+    if let Ok(r) = crate::recognition::preprocess::parse_recording(&t, "fuzz.csv", None) {
+        let _ = r.sample_rate();
+    }
+    let six: Vec<String> = crate::method::WRENCH_CHANNELS.iter().map(|s| s.to_string()).collect();
+    let _ = crate::recognition::preprocess::parse_recording(&t, "fuzz.csv", Some(&six));
+}
+
+/// A database or query manifest, with and without the labels required.
+pub fn manifest(data: &[u8]) {
+    let t = text(data);
+    for labels in [false, true] {
+        let _ = crate::recognition::build::parse_manifest(&t, "fuzz.csv", Path::new(""), labels);
+    }
+}
+
+/// A session manifest (`path[, imu_dir]`).
+pub fn session_manifest(data: &[u8]) {
+    let _ = crate::method::parse_session_manifest(&text(data), Path::new("fuzz/session.csv"));
+}
+
+/// An IMU recording CSV.
+pub fn imu_csv(data: &[u8]) {
+    if let Ok(r) = crate::imu::csv::parse_imu_csv(&text(data), "fuzz.csv", &Default::default()) {
+        let _ = r.sample_period();
+    }
+}
+
+/// A sensor placement CSV (`name, frame, qw…qz, x, y, z`); placements that parse are checked against
+/// builtin:human's frames, as the IMU commands do.
+pub fn sensor_placements(data: &[u8]) {
+    if let Ok(p) = crate::imu::body::parse_sensor_placements(&text(data), "fuzz.csv") {
+        for s in &p {
+            let _ = model().frame_id(&s.frame);
+        }
+    }
+}
+
+/// An OpenSim storage file: the table, then as ground reactions and as builtin:human's coordinates.
+pub fn opensim_storage(data: &[u8]) {
+    use crate::io::opensim::{UpAxis, coordinates_to_trajectory, grf_to_wrench, parse_storage};
+    if let Ok(t) = parse_storage(&text(data), "fuzz.mot") {
+        let _ = grf_to_wrench(&t, "fuzz.mot", UpAxis::Y);
+        let _ = coordinates_to_trajectory(&t, "fuzz.mot", model(), None, UpAxis::Y, &Default::default());
+    }
+}
+
+/// An OpenSim coordinate map CSV.
+pub fn coordinate_map(data: &[u8]) {
+    let _ = crate::io::opensim::parse_coordinate_map(&text(data), "fuzz.csv");
+}
+
+/// A motion database file (written to a scratch file, since the reader maps a file): opened with and without
+/// the checksum, and when it opens, every motion, repetition, reference and tuning read.
+pub fn database_file(data: &[u8]) {
+    use crate::recognition::database::{Database, OpenOptions};
+    static DIR: OnceLock<std::path::PathBuf> = OnceLock::new();
+    let dir = DIR.get_or_init(|| {
+        let d = std::env::temp_dir().join(format!("dynid-fuzz-db-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&d);
+        d
+    });
+    let path = dir.join(format!("{:?}.db", std::thread::current().id()).replace(['(', ')'], ""));
+    if std::fs::write(&path, data).is_err() {
+        return;
+    }
+    for verify_checksum in [true, false] {
+        if let Ok(db) = Database::open_with(&path, OpenOptions { verify_checksum }) {
+            for m in db.motions() {
+                for r in 0..m.n_repetitions {
+                    let _ = m.repetition(r).iter().sum::<f32>();
+                }
+                if let Some(r) = m.reference {
+                    let _ = r.to_matrix();
+                }
+            }
+            let _ = crate::recognition::tune::Tuning::from_database(&db);
+            let _ = crate::recognition::recognize::database_preprocessing(&db);
+        }
+    }
+    let _ = std::fs::remove_file(&path);
+}
