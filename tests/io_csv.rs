@@ -175,7 +175,7 @@ fn floating_base_trajectory_round_trips_exactly() {
 
 #[test]
 fn free_flyer_columns_are_named_base_whatever_the_joint_is_called() {
-    let options = UrdfOptions { floating_base: true, floating_base_name: "root".into() };
+    let options = UrdfOptions { floating_base: true, floating_base_name: "root".into(), ..Default::default() };
     let m = model::from_urdf_file(&data_path("tests/data/tree36.urdf"), &options).unwrap();
     let names = trajectory_columns(&m).unwrap();
     assert_eq!(&names.positions[..7], &["base_px", "base_py", "base_pz", "base_qw", "base_qx", "base_qy", "base_qz"]);

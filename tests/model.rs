@@ -761,3 +761,53 @@ fn builtin_specifications_are_parsed_and_checked() {
     let unknown = model::builtin("arm6").unwrap().frame_id("nose").unwrap_err();
     assert!(unknown.to_string().contains("palm"), "{unknown}");
 }
+
+/// Inertia tensors no rigid body has: a negative principal moment, or principal moments breaking the triangle
+/// inequality. Closed forms: a box's and a thin rod's (the equality edge) pass; (1, 1, 3) and a negative moment
+/// fail. A URDF carrying one loads with a warning by default and is refused, naming the link's line, with
+/// `strict_inertia`.
+#[test]
+fn impossible_inertias_are_named_and_refused_when_strict() {
+    use dynid::model::{UrdfOptions, from_urdf_str, inertia_problem};
+    use nalgebra::Matrix3;
+    let (m, a, b, c) = (2.0, 0.3, 0.2, 0.1);
+    let boxed = Matrix3::from_diagonal(&nalgebra::Vector3::new(
+        m * (b * b + c * c) / 12.0,
+        m * (a * a + c * c) / 12.0,
+        m * (a * a + b * b) / 12.0,
+    ));
+    assert_eq!(inertia_problem(&boxed), None);
+    let rod = Matrix3::from_diagonal(&nalgebra::Vector3::new(0.0, 0.5, 0.5));
+    assert_eq!(inertia_problem(&rod), None, "the equality edge is a body (a thin rod)");
+    let bad = Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, 3.0));
+    assert!(inertia_problem(&bad).unwrap().contains("triangle inequality"));
+    // Rotated, the same tensor fails the same way (the check is on principal moments).
+    let r = nalgebra::Rotation3::from_euler_angles(0.3, -0.5, 1.1);
+    assert!(inertia_problem(&(r.matrix() * bad * r.matrix().transpose())).unwrap().contains("triangle"));
+    let negative = Matrix3::from_diagonal(&nalgebra::Vector3::new(-0.1, 1.0, 1.0));
+    assert!(inertia_problem(&negative).unwrap().contains("not positive semi-definite"));
+    let urdf = |ixx: f64, iyy: f64, izz: f64| {
+        format!(
+            r#"<robot name="r">
+  <link name="base"/>
+  <link name="arm">
+    <inertial>
+      <mass value="1"/>
+      <inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/>
+    </inertial>
+  </link>
+  <joint name="j" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+</robot>"#
+        )
+    };
+    let strict = UrdfOptions { strict_inertia: true, ..Default::default() };
+    assert!(from_urdf_str(&urdf(1.0, 1.0, 3.0), "r.urdf", &Default::default()).is_ok(), "default: warn, load");
+    let e = from_urdf_str(&urdf(1.0, 1.0, 3.0), "r.urdf", &strict).unwrap_err().to_string();
+    assert!(e.contains("r.urdf:6") && e.contains("arm") && e.contains("triangle inequality"), "{e}");
+    let e = from_urdf_str(&urdf(-1.0, 1.0, 1.0), "r.urdf", &strict).unwrap_err().to_string();
+    assert!(e.contains("not positive semi-definite"), "{e}");
+    assert!(from_urdf_str(&urdf(0.1, 0.1, 0.1), "r.urdf", &strict).is_ok());
+}

@@ -61,7 +61,7 @@ pub use kinematics::{
 };
 pub use mdh::{MdhJoint, MdhRow};
 pub use trajectory::Trajectory;
-pub use urdf::{UrdfOptions, from_urdf_file, from_urdf_str, to_urdf_string, write_urdf};
+pub use urdf::{UrdfOptions, from_urdf_file, from_urdf_str, inertia_problem, to_urdf_string, write_urdf};
 
 use crate::{Error, Result};
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};

@@ -28,12 +28,41 @@ pub struct UrdfOptions {
     pub floating_base: bool,
     /// Name of that free-flyer joint (default `base`; its q entries are `base_px`, …, `base_qz`).
     pub floating_base_name: String,
+    /// Refuse an inertia tensor that no rigid body has ([`inertia_problem`]: not positive semi-definite, or
+    /// principal moments breaking the triangle inequality) instead of loading it with a warning naming the link
+    /// (default: warn, as URDFs from CAD exports often carry such tensors on negligible links).
+    pub strict_inertia: bool,
 }
 
 impl Default for UrdfOptions {
     fn default() -> Self {
-        UrdfOptions { floating_base: false, floating_base_name: "base".into() }
+        UrdfOptions { floating_base: false, floating_base_name: "base".into(), strict_inertia: false }
     }
+}
+
+/// What is physically impossible about an inertia tensor about the centre of mass, if anything: a negative
+/// principal moment (not positive semi-definite), or principal moments `I1 ≤ I2 ≤ I3` with `I1 + I2 < I3` (the
+/// triangle inequality every rigid body satisfies, since `I3 = ∫(x² + y²) ≤ ∫(x² + z²) + ∫(y² + z²)`); both
+/// with a tolerance of 1e-9 of the largest moment.
+pub fn inertia_problem(inertia_com: &Matrix3<f64>) -> Option<String> {
+    let sym = (inertia_com + inertia_com.transpose()) * 0.5;
+    let mut e: Vec<f64> = sym.symmetric_eigenvalues().iter().copied().collect();
+    e.sort_by(f64::total_cmp);
+    let tol = 1e-9 * e[2].abs().max(e[0].abs());
+    if e[0] < -tol {
+        return Some(format!(
+            "the inertia tensor is not positive semi-definite (principal moments {:.3e}, {:.3e}, {:.3e} kg·m²)",
+            e[0], e[1], e[2]
+        ));
+    }
+    if e[0] + e[1] < e[2] - tol {
+        return Some(format!(
+            "the principal moments {:.3e}, {:.3e}, {:.3e} kg·m² break the triangle inequality ({:.3e} + {:.3e} < {:.3e}): \
+             no rigid body has them",
+            e[0], e[1], e[2], e[0], e[1], e[2]
+        ));
+    }
+    None
 }
 
 /// Reads a URDF file.
@@ -169,7 +198,7 @@ pub fn from_urdf_str(text: &str, source_name: &str, options: &UrdfOptions) -> Re
             "link" => {
                 let name = cx.required_attr(node, "name", "<link>")?.to_string();
                 let element = format!("<link name=\"{name}\">");
-                let inertia = parse_inertial(&cx, node, &element)?;
+                let inertia = parse_inertial(&cx, node, &element, options.strict_inertia)?;
                 if let Some(&prev) = link_index.get(&name) {
                     return Err(cx.err(
                         node,
@@ -325,7 +354,7 @@ pub fn from_urdf_str(text: &str, source_name: &str, options: &UrdfOptions) -> Re
     builder.build()
 }
 
-fn parse_inertial(cx: &Ctx, link: roxmltree::Node, link_element: &str) -> Result<Option<Inertia>> {
+fn parse_inertial(cx: &Ctx, link: roxmltree::Node, link_element: &str, strict: bool) -> Result<Option<Inertia>> {
     let mut result = None;
     for inertial in link.children().filter(|n| n.has_tag_name("inertial")) {
         let element = format!("{link_element} <inertial>");
@@ -358,16 +387,11 @@ fn parse_inertial(cx: &Ctx, link: roxmltree::Node, link_element: &str) -> Result
         let r = pose.rotation.to_rotation_matrix();
         let mut inertia_com = r.matrix() * i_inertial * r.matrix().transpose();
         inertia_com = (inertia_com + inertia_com.transpose()) * 0.5;
-        let eig = inertia_com.symmetric_eigenvalues();
-        if eig.iter().any(|&e| e < -1e-12 * eig.abs().max()) {
-            log::warn!(
-                "{}:{}: {ie}: the inertia tensor is not positive semi-definite (eigenvalues {:.3e}, {:.3e}, {:.3e})",
-                cx.source,
-                cx.line(inertia_node),
-                eig[0],
-                eig[1],
-                eig[2]
-            );
+        if let Some(problem) = inertia_problem(&inertia_com) {
+            if strict {
+                return Err(cx.err(inertia_node, &ie, problem));
+            }
+            log::warn!("{}:{}: {ie}: {problem}; loaded as it is", cx.source, cx.line(inertia_node));
         }
         result = Some(Inertia { mass, com: pose.translation.vector, inertia_com });
     }
