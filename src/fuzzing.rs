@@ -13,8 +13,11 @@ use crate::model::{Model, UrdfOptions, from_urdf_str};
 use std::path::Path;
 use std::sync::OnceLock;
 
+/// A fuzz target's entry point: any bytes in, nothing out (a panic is the failure).
+pub type Entry = fn(&[u8]);
+
 /// Every target: its name (the fuzz target's and the corpus directory's) and its entry point.
-pub const TARGETS: [(&str, fn(&[u8])); 12] = [
+pub const TARGETS: [(&str, Entry); 12] = [
     ("c3d_parse", c3d),
     ("urdf", urdf),
     ("trajectory_csv", trajectory_csv),
