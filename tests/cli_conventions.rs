@@ -8,7 +8,21 @@ use std::process::Output;
 use std::sync::OnceLock;
 
 fn dynid(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_dynid")).args(args).output().expect("run dynid")
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_dynid"));
+    // Mesa's Vulkan loader prints "XDG_RUNTIME_DIR is invalid or not set" on stderr when probing adapters in an
+    // environment without it (a bare container): the driver's line, not dynid's, which would fail the checks
+    // below that stderr holds only what dynid writes. Give the children one, as a desktop session would.
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let dir = std::env::temp_dir().join(format!("dynid-cli-xdg-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        c.env("XDG_RUNTIME_DIR", dir);
+    }
+    c.args(args).output().expect("run dynid")
 }
 
 fn text(b: &[u8]) -> String {
