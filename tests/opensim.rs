@@ -10,17 +10,7 @@ fn dynid(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_dynid")).args(args).output().unwrap()
 }
 
-const GRF_LABELS: [&str; 9] = [
-    "ground_force_vx",
-    "ground_force_vy",
-    "ground_force_vz",
-    "ground_force_px",
-    "ground_force_py",
-    "ground_force_pz",
-    "ground_torque_x",
-    "ground_torque_y",
-    "ground_torque_z",
-];
+use dynid::io::opensim::GRF_COLUMNS as GRF_LABELS;
 
 /// Two plates (`""` and `1_`, as OpenSim's gait examples name them) in a version-1 file, tab-separated.
 fn two_plate_file(rows: &[(f64, [f64; 9], [f64; 9])]) -> String {

@@ -162,3 +162,20 @@ pub fn tuned_json(c: &Option<dynid::recognition::tune::TunedChoice>) -> serde_js
         }),
     }
 }
+
+/// With `--eps auto`: the tuned ε and matching used and their leave-one-out accuracy (a status line).
+pub fn print_tuned(
+    eps: f32,
+    matching: dynid::recognition::recognize::Matching,
+    tuned: &Option<dynid::recognition::tune::TunedChoice>,
+) {
+    if let Some(c) = tuned {
+        status(format_args!(
+            "ε = {eps} ({}) from the database's tuning: leave-one-out {}/{} ({:.1} %)",
+            dynid::recognition::evaluate::matching_label(matching),
+            c.correct,
+            c.total,
+            c.percent()
+        ));
+    }
+}

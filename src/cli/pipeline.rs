@@ -116,15 +116,7 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
     };
     let recordings = read_recordings(args, sensors.as_deref())?;
     let (eps, matching, tuned) = super::resolve_eps(&db, args.eps, args.elastic, args.series.as_deref())?;
-    if let Some(c) = &tuned {
-        super::status(format_args!(
-            "ε = {eps} ({}) from the database's tuning: leave-one-out {}/{} ({:.1} %)",
-            dynid::recognition::evaluate::matching_label(matching),
-            c.correct,
-            c.total,
-            c.percent()
-        ));
-    }
+    super::print_tuned(eps, matching, &tuned);
     let subject = match (args.subject_mass, args.subject_height) {
         (Some(mass), Some(height)) => Some(Subject { mass, height, sex: args.subject_sex.clone() }),
         _ => None,

@@ -605,7 +605,7 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         if args.json {
             println!("{}", serde_json::to_string_pretty(&out)?);
         } else {
-            print_choice(&options, &tuned);
+            super::print_tuned(options.eps, options.matching, &tuned);
             print_recognition(&r, &db, args.top);
             if args.identify {
                 let id = &out["identification"];
@@ -657,7 +657,7 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         }
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        print_choice(&options, &tuned);
+        super::print_tuned(options.eps, options.matching, &tuned);
         for r in &results {
             print_recognition(r, &db, args.top.min(1));
         }
@@ -666,20 +666,6 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// With `--eps auto`, the tuned choice and its leave-one-out accuracy (a status line).
-fn print_choice(options: &RecognizeOptions, tuned: &Option<dynid::recognition::tune::TunedChoice>) {
-    if let Some(c) = tuned {
-        super::status(format_args!(
-            "ε = {} ({}) from the database's tuning: leave-one-out {}/{} ({:.1} %)",
-            options.eps,
-            matching_label(options.matching),
-            c.correct,
-            c.total,
-            c.percent()
-        ));
-    }
 }
 
 /// The identification after recognition: its summary, and the measured and reconstructed wrench (Figure 22).

@@ -216,6 +216,19 @@ pub fn is_storage_path(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("mot") || e.eq_ignore_ascii_case("sto"))
 }
 
+/// One plate's nine columns in OpenSim's ground-reaction files, after the plate's prefix.
+pub const GRF_COLUMNS: [&str; 9] = [
+    "ground_force_vx",
+    "ground_force_vy",
+    "ground_force_vz",
+    "ground_force_px",
+    "ground_force_py",
+    "ground_force_pz",
+    "ground_torque_x",
+    "ground_torque_y",
+    "ground_torque_z",
+];
+
 /// The plates of a ground-reaction table: each prefix whose `ground_force_vx` column exists, in column order.
 pub fn grf_prefixes(table: &StorageTable) -> Vec<String> {
     table.labels.iter().filter_map(|l| l.strip_suffix("ground_force_vx").map(str::to_string)).collect()
@@ -279,18 +292,7 @@ pub fn read_grf(path: &Path, up: UpAxis) -> Result<WrenchSeries> {
 /// applied at the origin with the wrench's moment as its free torque, in the file's frame `up`.
 pub fn grf_mot_text(wrench: &WrenchSeries, name: &str, up: UpAxis) -> String {
     use std::fmt::Write;
-    let labels = [
-        "time",
-        "ground_force_vx",
-        "ground_force_vy",
-        "ground_force_vz",
-        "ground_force_px",
-        "ground_force_py",
-        "ground_force_pz",
-        "ground_torque_x",
-        "ground_torque_y",
-        "ground_torque_z",
-    ];
+    let labels: Vec<&str> = std::iter::once("time").chain(GRF_COLUMNS).collect();
     let mut s = String::new();
     let _ = writeln!(s, "{name}");
     let _ = writeln!(s, "version=1");
