@@ -108,10 +108,10 @@ fn bad_trial_lists_are_refused_with_file_and_line() {
     let out = run("trajectory,forces\nt0.csv,w0.csv\n");
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bad.csv") && err.contains("line 1") && err.contains("wrench"), "{err}");
+    assert!(err.contains("bad.csv:1:") && err.contains("wrench"), "{err}");
     let out = run("trajectory,wrench,weight\nt0.csv,w0.csv,-2\n");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("line 2") && err.contains("weight"), "{err}");
+    assert!(err.contains("bad.csv:2: weight: must be > 0"), "{err}");
     let out = run("trajectory,wrench\nt0.csv,missing.csv\n");
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));

@@ -8,20 +8,21 @@
 //! trial.
 
 use crate::{ModelOpt, ReadArgs, load_model_opt, parse_gravity, read_trial};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
 use dynid::dynamics::ParameterLayout;
-use dynid::dynamics::identify::{ChannelStats, IdentifyOptions, Method, channel_stats};
-use dynid::dynamics::prior::{GaussianPrior, Variability};
+use dynid::dynamics::identify::{IdentifyOptions, Method};
 use dynid::dynamics::session::{
     Cutoff, DEFAULT_OFFSET_SD, Estimator, Offsets, SessionOptions, SessionResult, SessionTrial,
     identify_session_with_progress, predict_standard, session_kinematics,
 };
 use dynid::io::csv::{TrajectoryFile, WrenchSeries};
-use dynid::model::{Model, UrdfOptions};
-use nalgebra::DVector;
+use dynid::model::Model;
 use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+
+pub use dynid::method::session::{Prediction, identified_model, prediction_parameters, session_json, tempering_warning};
+use dynid::method::session::{SessionSettings, TrialPaths, parse_cutoff, prior_for, read_trials_manifest, stats_json};
 
 #[derive(Args)]
 pub struct IdentifyArgs {
@@ -100,168 +101,8 @@ pub struct IdentifyArgs {
     json: bool,
 }
 
-/// One row of a trials CSV.
-struct TrialPaths {
-    trajectory: PathBuf,
-    wrench: PathBuf,
-    weight: f64,
-}
-
-/// Reads a trials CSV (`trajectory, wrench[, weight]`, paths relative to the file).
-fn read_trials_csv(path: &Path) -> Result<Vec<TrialPaths>> {
-    let text = std::fs::read_to_string(path).map_err(|e| dynid::Error::io(path, e))?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
-    let header: Vec<String> = rdr
-        .headers()
-        .with_context(|| format!("{}: line 1: cannot read the header", path.display()))?
-        .iter()
-        .map(|h| h.to_ascii_lowercase())
-        .collect();
-    let col = |name: &str| header.iter().position(|h| h == name);
-    let (Some(ti), Some(wi)) = (col("trajectory"), col("wrench")) else {
-        bail!("{}: line 1: expected the columns trajectory, wrench[, weight]; found {:?}", path.display(), header);
-    };
-    let weight_col = col("weight");
-    if let Some(extra) = header.iter().find(|h| !["trajectory", "wrench", "weight"].contains(&h.as_str())) {
-        bail!("{}: line 1: unknown column {extra:?} (expected trajectory, wrench[, weight])", path.display());
-    }
-    let mut out = Vec::new();
-    for (k, rec) in rdr.records().enumerate() {
-        let line = rec.as_ref().ok().and_then(|r| r.position()).map(|p| p.line()).unwrap_or(k as u64 + 2);
-        let rec = rec.with_context(|| format!("{}: line {line}: not a CSV record", path.display()))?;
-        let field = |i: usize, name: &str| -> Result<String> {
-            let v = rec.get(i).unwrap_or("").to_string();
-            if v.is_empty() {
-                bail!("{}: line {line}: field {name} is empty", path.display());
-            }
-            Ok(v)
-        };
-        let weight = match weight_col.and_then(|i| rec.get(i)).filter(|s| !s.is_empty()) {
-            None => 1.0,
-            Some(s) => {
-                let w: f64 = s.parse().map_err(|_| {
-                    anyhow::anyhow!("{}: line {line}: field weight {s:?} is not a number", path.display())
-                })?;
-                if !(w.is_finite() && w > 0.0) {
-                    bail!("{}: line {line}: field weight must be > 0, found {s}", path.display());
-                }
-                w
-            }
-        };
-        out.push(TrialPaths {
-            trajectory: dir.join(field(ti, "trajectory")?),
-            wrench: dir.join(field(wi, "wrench")?),
-            weight,
-        });
-    }
-    if out.is_empty() {
-        bail!("{}: no trial (the file has a header but no rows)", path.display());
-    }
-    Ok(out)
-}
-
-fn parse_cutoff(text: Option<&str>, what: &str) -> Result<Cutoff> {
-    match text {
-        None | Some("auto") => Ok(Cutoff::Auto),
-        Some(s) => {
-            let f: f64 = s.parse().map_err(|_| anyhow::anyhow!("{what} {s:?}: expected a frequency in Hz or auto"))?;
-            if !(f.is_finite() && f > 0.0) {
-                bail!("{what} {s:?}: must be > 0 Hz");
-            }
-            Ok(Cutoff::Hz(f))
-        }
-    }
-}
-
-/// The `mass=` of a builtin spec such as `builtin:human:mass=58,height=1.63`.
-fn spec_mass(spec: &str) -> Option<f64> {
-    let params = spec.strip_prefix("builtin:")?.split_once(':')?.1;
-    params.split(',').find_map(|kv| kv.trim().strip_prefix("mass=")?.trim().parse().ok())
-}
-
-/// The prior model: `--prior`, else the builtin's own tables; a URDF gives none. A URDF that carries its own
-/// floating joint (as `sim lab` writes them) is loaded as it is; one without gets a free-flyer when MODEL has one.
-fn prior_parameters(
-    args: &IdentifyArgs,
-    model: &Model,
-    layout: &ParameterLayout,
-) -> Result<(Option<Vec<f64>>, String)> {
-    match &args.prior {
-        Some(spec) => {
-            let mut p = Model::load(spec, &UrdfOptions::default())?;
-            if model.has_floating_base() && !p.has_floating_base() {
-                p = Model::load(spec, &UrdfOptions { floating_base: true, ..UrdfOptions::default() })?;
-            }
-            let pl = ParameterLayout::new(&p)?;
-            if pl.body_names != layout.body_names || p.q_names() != model.q_names() {
-                bail!(
-                    "--prior {spec}: its joints and bodies differ from those of {} (bodies {:?} vs {:?})",
-                    args.model.model,
-                    pl.body_names,
-                    layout.body_names
-                );
-            }
-            Ok((Some(pl.model_parameters(&p)), spec.clone()))
-        }
-        None if args.model.model.starts_with("builtin:") => {
-            Ok((Some(layout.model_parameters(model)), format!("{} (its anthropometric tables)", args.model.model)))
-        }
-        None => Ok((None, "none: no prior was given (pass --prior MODEL)".to_string())),
-    }
-}
-
-pub fn identify_command(args: &IdentifyArgs) -> Result<()> {
-    let model = load_model_opt(&args.model)?;
-    let layout = ParameterLayout::new(&model)?;
-    let (prior, prior_source) = prior_parameters(args, &model, &layout)?;
-    let method = match &args.method {
-        Some(m) => Method::parse(m)?,
-        None if prior.is_some() => Method::Bayes,
-        None => Method::Ols,
-    };
-    let session = args.trials.is_some() || method == Method::Bayes;
-    if session {
-        return session_command(args, &model, &layout, prior, prior_source, method);
-    }
-    single_trial_command(args, &model, prior, prior_source, method)
-}
-
-fn session_options(
-    args: &IdentifyArgs,
-    model: &Model,
-    layout: &ParameterLayout,
-    prior: Option<Vec<f64>>,
-    method: Method,
-) -> Result<SessionOptions> {
-    let estimator = match method {
-        Method::Bayes => Estimator::Bayes,
-        Method::Ols => Estimator::Ols,
-        m => bail!(
-            "--method {}: a session (--trials) is identified by bayes or ols; {} works on one trial (--trajectory, --wrench)",
-            m.name(),
-            m.name()
-        ),
-    };
-    let gaussian = match (&prior, estimator) {
-        (Some(p), Estimator::Bayes) => {
-            Some(GaussianPrior::anthropometric(p, layout, &Variability::published().scaled(args.prior_spread))?)
-        }
-        (None, Estimator::Bayes) => bail!(
-            "--method bayes: no prior was given for the URDF model {}; pass --prior MODEL (a URDF with the same joints, or a builtin such as builtin:human:mass=..,height=..)",
-            args.model.model
-        ),
-        _ => None,
-    };
-    let mass = args.subject_mass.or_else(|| spec_mass(&args.model.model));
-    if let Some(m) = mass
-        && !(m.is_finite() && m > 0.0)
-    {
-        bail!("--subject-mass {m}: must be a mass > 0 kg");
-    }
-    if !(args.mass_sigma.is_finite() && args.mass_sigma > 0.0) {
-        bail!("--mass-sigma {}: must be > 0 kg", args.mass_sigma);
-    }
+/// The session settings the arguments give (the library's [`SessionSettings`]).
+fn settings(args: &IdentifyArgs, method: Method) -> Result<SessionSettings> {
     let offset_sd = match &args.offset_sigma {
         None => DEFAULT_OFFSET_SD,
         Some(s) => {
@@ -275,16 +116,20 @@ fn session_options(
             [v[0], v[0], v[0], v[1], v[1], v[1]]
         }
     };
-    let _ = model;
-    Ok(SessionOptions {
-        estimator,
-        prior: gaussian,
-        measured_mass: if estimator == Estimator::Bayes { mass.map(|m| (m, args.mass_sigma)) } else { None },
-        offsets: match (&args.offsets, estimator) {
-            (Some(o), _) => Offsets::parse(o)?,
-            (None, Estimator::Bayes) => Offsets::Constant,
-            (None, Estimator::Ols) => Offsets::None,
-        },
+    if let Some(m) = args.subject_mass
+        && !(m.is_finite() && m > 0.0)
+    {
+        bail!("--subject-mass {m}: must be a mass > 0 kg");
+    }
+    if !(args.mass_sigma.is_finite() && args.mass_sigma > 0.0) {
+        bail!("--mass-sigma {}: must be > 0 kg", args.mass_sigma);
+    }
+    Ok(SessionSettings {
+        method: Some(method),
+        prior_spread: args.prior_spread,
+        subject_mass: args.subject_mass,
+        mass_sigma: args.mass_sigma,
+        offsets: args.offsets.as_deref().map(Offsets::parse).transpose()?,
         offset_sd,
         kinematics_cutoff: if args.no_filter {
             Cutoff::Off
@@ -293,15 +138,30 @@ fn session_options(
         },
         regressor_cutoff: if args.no_filter { Cutoff::Off } else { parse_cutoff(args.cutoff.as_deref(), "--cutoff")? },
         gravity: parse_gravity(&args.read.gravity)?,
-        ..Default::default()
     })
+}
+
+pub fn identify_command(args: &IdentifyArgs) -> Result<()> {
+    let model = load_model_opt(&args.model)?;
+    let layout = ParameterLayout::new(&model)?;
+    let (prior, prior_source) = prior_for(&model, &args.model.model, args.prior.as_deref())?;
+    let method = match &args.method {
+        Some(m) => Method::parse(m)?,
+        None if prior.is_some() => Method::Bayes,
+        None => Method::Ols,
+    };
+    let session = args.trials.is_some() || method == Method::Bayes;
+    if session {
+        return session_command(args, &model, &layout, prior, prior_source, method);
+    }
+    single_trial_command(args, &model, prior, prior_source, method)
 }
 
 type Loaded = (String, TrajectoryFile, WrenchSeries, f64);
 
 fn load_trials(args: &IdentifyArgs, model: &Model) -> Result<Vec<Loaded>> {
     let paths = match (&args.trials, &args.trajectory, &args.wrench) {
-        (Some(t), _, _) => read_trials_csv(t)?,
+        (Some(t), _, _) => read_trials_manifest(t)?,
         (None, Some(t), Some(w)) => vec![TrialPaths { trajectory: t.clone(), wrench: w.clone(), weight: 1.0 }],
         _ => bail!("give --trials FILE, or --trajectory and --wrench"),
     };
@@ -326,7 +186,7 @@ fn load_validation(args: &IdentifyArgs, model: &Model) -> Result<Vec<Loaded>> {
         .map(|p| TrialPaths { trajectory: p[0].clone(), wrench: p[1].clone(), weight: 1.0 })
         .collect();
     if let Some(v) = &args.validate_trials {
-        paths.extend(read_trials_csv(v)?);
+        paths.extend(read_trials_manifest(v)?);
     }
     paths
         .iter()
@@ -337,118 +197,9 @@ fn load_validation(args: &IdentifyArgs, model: &Model) -> Result<Vec<Loaded>> {
         .collect()
 }
 
-/// Prediction of an unseen trial: per-channel statistics against the measured wrench as it is, and with each
-/// channel's mean difference removed (a plate offset is not the body's; the same treatment is given to any
-/// parameters compared this way, e.g. the tables').
-pub struct Prediction {
-    pub name: String,
-    pub samples: usize,
-    pub raw: Vec<ChannelStats>,
-    pub offset_free: Vec<ChannelStats>,
-}
-
 pub fn predict_trial(model: &Model, phi: &[f64], trial: &Loaded, options: &SessionOptions) -> Result<Prediction> {
     let (name, file, wrench, _) = trial;
-    let (traj, edge) = session_kinematics(model, file, wrench, name, options)?;
-    let n = traj.len();
-    let predicted = predict_standard(model, &traj, phi, &options.gravity, options.threads)?;
-    let keep = edge..n - edge;
-    let measured = DVector::from_iterator(6 * keep.len(), keep.clone().flat_map(|i| wrench.values[i]));
-    let fitted = DVector::from_iterator(6 * keep.len(), keep.clone().flat_map(|i| predicted.values[i]));
-    let raw = channel_stats(&measured, &fitted);
-    let m = keep.len();
-    let mut shifted = fitted.clone();
-    for c in 0..6 {
-        let mean = (0..m).map(|i| measured[6 * i + c] - fitted[6 * i + c]).sum::<f64>() / m as f64;
-        for i in 0..m {
-            shifted[6 * i + c] += mean;
-        }
-    }
-    Ok(Prediction { name: name.clone(), samples: m, raw, offset_free: channel_stats(&measured, &shifted) })
-}
-
-fn stats_json(s: &[ChannelStats]) -> serde_json::Value {
-    json!(
-        s.iter()
-            .map(|c| json!({"channel": c.name, "rms": c.rms, "normalized_rms": finite(c.normalized_rms)}))
-            .collect::<Vec<_>>()
-    )
-}
-
-fn finite(x: f64) -> serde_json::Value {
-    if x.is_finite() { json!(x) } else { serde_json::Value::Null }
-}
-
-/// The session result's JSON additions: segments, noise, trials (cutoffs, offsets), estimator assumptions.
-pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_json::Value {
-    let v3 = |v: &nalgebra::Vector3<f64>| json!([v.x, v.y, v.z]);
-    json!({
-        "estimator": {
-            "name": match result.estimator { Estimator::Bayes => "bayes", Estimator::Ols => "ols" },
-            "assumptions": match result.estimator {
-                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: Gaussian per trial and channel after decimation (AR(1) correlation), variance by evidence maximisation leaning on the channel's pooled value; the data tempered by the trials' overdispersion (trials as independent clusters) and, beyond one σ of the statistic, by the prior–data conflict (the estimate kept within the tables' published spread); plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
-                Estimator::Ols => "least squares on the base parameters, equal channel weights, flat plate offsets per trial and channel; σ from the residual variance",
-            },
-            "offsets": options.offsets.name(),
-            "offset_sd": options.offset_sd,
-            "measured_mass": options.measured_mass.map(|(m, s)| json!({"mass": m, "sd": s})),
-            "noise_iterations": result.iterations,
-            "noise_model": match options.noise { dynid::dynamics::session::NoiseModel::PerTrial => "per trial and channel", dynid::dynamics::session::NoiseModel::PerChannel => "per channel" },
-            "data_tempering": result.data_tempering,
-            "prior_conflict_tempering": result.conflict_tempering,
-            "overdispersion": result.overdispersion,
-            "shared_kinematic_error": options.shared_kinematic_error,
-            "consistency_constraint_active": result.constraint_active,
-        },
-        "noise_sd": result.noise_sd,
-        "residual_lag1_correlation": result.residual_correlation,
-        "segments": result.segments.iter().map(|s| json!({
-            "body": s.body,
-            "mass": s.mass, "mass_sd": s.mass_sd,
-            "com": v3(&s.com), "com_sd": v3(&s.com_sd),
-            "inertia_com_order": ["XX", "YY", "ZZ", "YZ", "XZ", "XY"],
-            "inertia_com": s.inertia, "inertia_com_sd": s.inertia_sd,
-            "prior": {"mass": s.prior_mass, "mass_sd": s.prior_mass_sd, "com": v3(&s.prior_com), "com_sd": v3(&s.prior_com_sd),
-                      "inertia_com": s.prior_inertia, "inertia_com_sd": s.prior_inertia_sd},
-            "physically_consistent": s.physically_consistent,
-        })).collect::<Vec<_>>(),
-        "trials": result.trials.iter().map(|t| json!({
-            "trial": t.name, "samples": t.samples, "dropped_samples": t.dropped, "rows": t.rows, "rate_hz": t.rate_hz,
-            "kinematics_cutoff_hz": t.kinematics_cutoff_hz, "regressor_cutoff_hz": t.regressor_cutoff_hz,
-            "decimation": t.decimation, "offset": t.offset, "drift": t.drift,
-            "noise_sd": t.noise_sd.map(|x| if x.is_finite() { json!(x) } else { serde_json::Value::Null }),
-            "residual_lag1_correlation": t.residual_correlation,
-        })).collect::<Vec<_>>(),
-    })
-}
-
-/// What to tell a user whose trials scattered more than their noise model says (the data were tempered).
-pub fn tempering_warning(result: &SessionResult) -> Option<String> {
-    let t = result.data_tempering;
-    (t < 0.5).then(|| {
-        format!(
-            "note: the trials' scores scatter {:.0}× more than their noise model allows: the kinematics explain the \
-             wrench poorly (borrowed repetitions, a poor alignment, marker errors), so the data were weighed {t:.3}× \
-             and the estimate leans on the tables",
-            1.0 / t
-        )
-    })
-}
-
-/// The identified subject: the model with each body's inertial parameters replaced by the identified ones.
-pub fn identified_model(model: &Model, layout: &ParameterLayout, phi: &[f64]) -> Result<Model> {
-    let mut m = model.clone();
-    for (k, &b) in layout.bodies.iter().enumerate() {
-        let p = dynid::dynamics::StandardParams(phi[10 * k..10 * k + 10].try_into().expect("10 parameters"));
-        if !p.is_physically_consistent() {
-            bail!(
-                "body {}: the identified parameters are not physically consistent; no URDF is written",
-                layout.body_names[k]
-            );
-        }
-        m = m.with_inertia(b, Some(p.to_inertia()?))?;
-    }
-    Ok(m)
+    Ok(dynid::method::session::predict_trial(model, phi, name, file, wrench, options)?)
 }
 
 fn session_command(
@@ -459,7 +210,7 @@ fn session_command(
     prior_source: String,
     method: Method,
 ) -> Result<()> {
-    let options = session_options(args, model, layout, prior, method)?;
+    let options = settings(args, method)?.options(model, &args.model.model, prior.as_deref())?;
     if args.out_urdf.is_some() && options.estimator == Estimator::Ols {
         bail!(
             "--out-urdf: OLS identifies base parameters, not each segment; use --method bayes (with a prior) for a subject URDF"
@@ -720,21 +471,6 @@ fn single_trial_command(
         log::warn!("{w}");
     }
     Ok(())
-}
-
-/// The standard parameters a session result predicts with (OLS: the base parameters on their representative
-/// columns, zeros elsewhere, which predicts the same wrench).
-pub fn prediction_parameters(result: &SessionResult) -> Vec<f64> {
-    match &result.identification.standard {
-        Some(p) => p.clone(),
-        None => {
-            let mut p = vec![0.0; result.layout.len()];
-            for (i, &c) in result.base.independent.iter().enumerate() {
-                p[c] = result.identification.base_values[i];
-            }
-            p
-        }
-    }
 }
 
 /// Measured and reconstructed wrench of trial `index` of a session result, on the samples identification used

@@ -33,6 +33,7 @@ use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
 pub mod ladder;
+pub mod session;
 
 /// The channels of a wrench database (the total ground-on-body wrench, as `dynid sim lab` and C3D give it).
 pub const WRENCH_CHANNELS: [&str; 6] = ["fx", "fy", "fz", "mx", "my", "mz"];
