@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# IK on a real GPU (H100/H200): one prepared run that prints the figures for README "IK on the GPU".
+# IK on a real GPU (H100/H200): one prepared run that prints the figures for docs/imu.md "IK on the GPU".
 # No network on the device machine: everything builds --offline from the vendored registry cache.
 # Usage (repository root):  bash benches/gpu_device_ik.sh [BATCH ...]   (default batches: 1000 10000)
 # Prints: the adapter and its SHADER_F64 support, the CPU-vs-GPU test results (tolerances), and for each batch

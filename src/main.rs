@@ -61,7 +61,7 @@ enum Command {
     /// Identify inertial parameters from trajectories and the wrenches measured with them: one trial or a
     /// session; with a prior, segments with σ (MAP under the anthropometric tables), else base parameters.
     #[command(
-        after_help = "The wrench is the ground-on-body wrench in world axes, moments about the world origin (see README, \"Interchange formats\").\n\nExamples:\n  dynid identify --model builtin:human:mass=72,height=1.78 --trials trials.csv --out id.json --out-urdf subject.urdf\n  dynid identify --model builtin:human:mass=72,height=1.78 --trajectory walk.csv --wrench walk_wrench.csv --out id.json\n  dynid identify --model subject.urdf --floating-base --trajectory t.csv --wrench w.csv --method prior --prior builtin:human --validate t2.csv w2.csv --out id.json"
+        after_help = "The wrench is the ground-on-body wrench in world axes, moments about the world origin (see docs/formats.md, \"Interchange formats\").\n\nExamples:\n  dynid identify --model builtin:human:mass=72,height=1.78 --trials trials.csv --out id.json --out-urdf subject.urdf\n  dynid identify --model builtin:human:mass=72,height=1.78 --trajectory walk.csv --wrench walk_wrench.csv --out id.json\n  dynid identify --model subject.urdf --floating-base --trajectory t.csv --wrench w.csv --method prior --prior builtin:human --validate t2.csv w2.csv --out id.json"
     )]
     Identify(cli::identify::IdentifyArgs),
     /// Predict the wrench of a trajectory from identified parameters.
@@ -123,7 +123,7 @@ dynid convert wrench.csv grf.mot"
     /// Bulk reanalysis: recognition and identification of many subjects' recordings, parallel, resumable,
     /// shardable.
     #[command(
-        after_help = "The manifest lists `subject, path[, series, wrench]`. Finished rows are skipped on a rerun; --shard I/N runs every N-th row (see README for a Slurm job array).\n\nExamples:\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results --shard 2/8"
+        after_help = "The manifest lists `subject, path[, series, wrench]`. Finished rows are skipped on a rerun; --shard I/N runs every N-th row (see docs/commands.md for a Slurm job array).\n\nExamples:\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results\n  dynid batch --db s1.db --model lab_s1/S1.urdf --manifest subjects.csv --out results --shard 2/8"
     )]
     Batch(cli::batch::BatchArgs),
     /// The report's method for one new subject: force plates (C3D or CSV) → recognition → identification

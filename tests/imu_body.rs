@@ -403,7 +403,7 @@ fn eval_identify_with_the_imu_corrected_regressor() {
 
 #[test]
 fn a_second_sensor_on_the_upper_arm_solves_the_6dof_arm() {
-    // One palm IMU does not determine the 6-DOF arm (README, Table 6); the upper arm's sensor determines the
+    // One palm IMU does not determine the 6-DOF arm (docs/imu.md, Table 6); the upper arm's sensor determines the
     // shoulder, and the palm relative to it the elbow, forearm rotation and wrist.
     let e = dynid::sim::imu_eval::evaluate_arm6_two_sensors(&ImuErrors::none(), "ideal", 20.0, 7).unwrap();
     println!("arm6, upper arm + palm, ideal: RMS {:.3?}°, max {:.2}°", e.rms_deg, e.max_deg);

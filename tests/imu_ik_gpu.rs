@@ -154,7 +154,7 @@ fn arm6_matches_the_cpu_while_the_chain_is_determined() {
 #[test]
 fn arm6_divergence_is_printed() {
     // Documentation, not a bound: how far the f32 kernel and the f64 kernel part on the 6-DOF arm over 10 and
-    // 20 s (README "IK on the GPU"), and how far each is from the truth. Both runs must complete.
+    // 20 s (docs/imu.md, "IK on the GPU"), and how far each is from the truth. Both runs must complete.
     let Some(gpu) = gpu_backend_or_skip("arm6_divergence_is_printed") else { return };
     let case = ArmCase::arm6().unwrap();
     for (mode, duration) in [(IkMode::Default, 10.0), (IkMode::Default, 20.0), (IkMode::Report, 10.0)] {

@@ -302,7 +302,7 @@ fn vqf_9d_finds_the_enu_truth_on_ideal_data() {
 }
 
 /// Table 6 with a magnetometer: an ideal 9D sensor meets the target (under 5 % of samples above 1°) on the 3-DOF
-/// arm. (The consumer 9D row does not, and is reported as it is: README, Table 6.)
+/// arm. (The consumer 9D row does not, and is reported as it is: docs/imu.md, Table 6.)
 #[test]
 fn table6_rows_with_a_magnetometer() {
     let case = ArmCase::arm3().unwrap();
@@ -386,12 +386,12 @@ fn gravity_magnetometer_loop() {
     assert!(err.contains("rest window"), "{err}");
 }
 
-/// The investigation behind README's Table 6 paragraph on the magnetometer rows, seeds 1–7 (prints; run with
+/// The investigation behind docs/imu.md's Table 6 paragraph on the magnetometer rows, seeds 1–7 (prints; run with
 /// `cargo test --release --no-default-features --test imu_mag -- --ignored --nocapture`): the 9D rows' joint
 /// errors against the correction gain and the VQF variant, VQF 9D's own orientation errors against the ENU truth
 /// with each sensor ideal in turn and with other VQF parameters, and a compass levelled by the true inclination.
 #[test]
-#[ignore = "prints the numbers of README's Table 6 investigation (about a minute in release)"]
+#[ignore = "prints the numbers of docs/imu.md's Table 6 investigation (about a minute in release)"]
 fn magnetometer_investigation() {
     let case = ArmCase::arm3().unwrap();
     let (e, m) = (ImuErrors::consumer(), MagnetometerErrors::consumer());

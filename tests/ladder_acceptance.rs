@@ -11,7 +11,7 @@
 //! Measured (2026-12-20) and not asserted: the IMU rungs are not better than recognition alone on every metric —
 //! S3's suit has segment masses 0.501 % BM against recognition's 0.492 (tables 0.486), inertias 14.1 against
 //! 14.0 %, whole-body CoM 16.9 against 16.4 mm; the report's four sensors give recognition's figures to the
-//! third decimal (their one determined joint, r_wrist, barely moves the wrench). README's ladder tables.
+//! third decimal (their one determined joint, r_wrist, barely moves the wrench). The ladder tables: docs/identification.md.
 
 use dynid::dynamics::ParameterLayout;
 use dynid::io::csv;

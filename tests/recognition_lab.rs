@@ -122,7 +122,7 @@ fn leave_one_out_and_crossed_recognition_are_accurate() {
     for c in &cells {
         println!("LOO {:?} ε {}: {}/{}", c.matching, c.eps, c.correct, c.total);
         assert_eq!(c.total, 18);
-        // Chance is 3/18; the report-size figures (27 repetitions) are in README.
+        // Chance is 3/18; the report-size figures (27 repetitions) are in docs/recognition.md.
         assert!(c.correct >= 12, "{c:?}");
     }
     // The excluded repetition is never the answer.

@@ -1,5 +1,5 @@
 //! `dynid::fuzzing::urdf`: any bytes yield the reader's Ok or Err, never a panic or a huge allocation.
-//! Run: `cargo +nightly fuzz run urdf fuzz/corpus/urdf -- -rss_limit_mb=512 -max_len=65536` (README, "Fuzzing").
+//! Run: `cargo +nightly fuzz run urdf fuzz/corpus/urdf -- -rss_limit_mb=512 -max_len=65536` (docs/validation.md, "Fuzzing").
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;

@@ -752,7 +752,7 @@ pub(crate) fn consistent_quadratic(
 }
 
 impl Identification {
-    /// The identification JSON (see README "Interchange formats").
+    /// The identification JSON (docs/formats.md, "Interchange formats").
     pub fn to_json(&self, model: &crate::model::Model, layout: &ParameterLayout) -> serde_json::Value {
         use serde_json::json;
         let finite = |x: f64| if x.is_finite() { json!(x) } else { serde_json::Value::Null };

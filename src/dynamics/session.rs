@@ -1089,7 +1089,7 @@ fn noise_groups(
 /// database subject (or measured by one set of IMUs on one model) are wrong partly in the same way in every
 /// trial (that subject's style and proportions, the sensors' mounting), and that part cannot be seen in the
 /// trials' scatter; 1 states that it is as large as the part that can. Measured on the synthetic lab (S2, S3
-/// against S1's database, README): 0.3 lets the suit's data move S3's segment masses to 1.07× the tables'
+/// against S1's database, docs/identification.md): 0.3 lets the suit's data move S3's segment masses to 1.07× the tables'
 /// error, 1 keeps every rung within 1.03×, 3 leaves the suit little of its gain.
 pub const SHARED_KINEMATIC_ERROR: f64 = 1.0;
 

@@ -13,7 +13,7 @@
 //!
 //! ## Assumptions
 //! The database's own repetitions stand for the recordings it will be asked about: a database of one subject
-//! tunes for that subject's way of moving, and cross-subject accuracy is usually lower (README: S2/S3 against
+//! tunes for that subject's way of moving, and cross-subject accuracy is usually lower (docs/recognition.md: S2/S3 against
 //! S1). The choice is stored in the database's metadata (`tuning`, [`Tuning::to_json`]) and reported with every
 //! answer that uses it.
 

@@ -223,12 +223,12 @@ pub fn evaluation_options(case: &ArmCase, mode: IkMode) -> IkOptions {
 
 /// The drift correction of the rows with a magnetometer: the causal 9D VQF's estimate, heading included
 /// ([`DriftCorrection::Estimate`]): the heading is then as the sensor would report it live. (The offline VQF
-/// is no better on this motion: README, Table 6.)
+/// is no better on this motion: docs/imu.md, Table 6.)
 pub const MAG_CORRECTION: DriftCorrection = DriftCorrection::Estimate { method: OrientationMethod::Vqf, heading: true };
 
 /// The correction gain of the rows with a magnetometer, 1/s (time constant 2 s; [`IkOptions::correction_gain`]):
 /// the 6D rows' default, so that the two differ only by the magnetometer. The model follows the gyroscope above
-/// about gain / 2π = 0.08 Hz and the estimate below. A sweep over 0.1–5 1/s on seeds 1–7 (README, Table 6) finds
+/// about gain / 2π = 0.08 Hz and the estimate below. A sweep over 0.1–5 1/s on seeds 1–7 (docs/imu.md, Table 6) finds
 /// no gain that brings the consumer rows under the target: the estimate itself is off by 1–7° on this motion
 /// (its inclination, from an accelerometer that also feels the arm's circles, is amplified about
 /// tan 64° ≈ 2 times into heading by the steep field), so pulling harder toward it does not help.

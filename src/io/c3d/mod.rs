@@ -848,7 +848,7 @@ fn collect_events(h: &Header, p: &Parameters) -> Vec<Event> {
 
 impl C3d {
     /// The total ground-on-body wrench of all plates at every analog sample, lab frame, moments about the lab
-    /// origin — the convention of dynid's wrench CSV and of identification (README, "Interchange formats"):
+    /// origin — the convention of dynid's wrench CSV and of identification (docs/formats.md, "Interchange formats"):
     /// `F = −Σ_k F_k`, `M = −Σ_k (M_k + c_k × F_k)`, with `F_k`, `M_k` what plate k measures (the subject on
     /// the plate) about its reference point `c_k`. Times are [`C3d::analog_times`]. The lab frame is taken as
     /// dynid's world frame: check that the file's lab z axis points up.
