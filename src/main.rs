@@ -109,15 +109,18 @@ dynid reconstruct --model subject.urdf --floating-base --params id.json --trajec
         after_help = "Examples:\n  dynid c3d info walk.c3d\n  dynid c3d plates walk.c3d --out plates.csv"
     )]
     C3d(cli::c3d::C3dCommand),
-    /// Convert a ground-reaction file between formats, by extension: C3D force plates (`.c3d`), wrench CSV
-    /// (`.csv`), OpenSim ground reactions (`.mot`, `.sto`).
+    /// Convert between formats, by extension: ground reactions (C3D force plates `.c3d`, wrench CSV `.csv`,
+    /// OpenSim `.mot`/`.sto`); with --model, OpenSim coordinates (`.mot`/`.sto`) and trajectory CSV both ways.
     #[command(
         after_help = "Reads a .c3d (every plate summed into the ground-on-body wrench, lab frame, moments about the lab \
 origin), a wrench .csv, or an OpenSim .mot/.sto ground-reaction file (per plate `ground_force_v*`, `ground_force_p*`, \
 `ground_torque_*`, any prefix; Y-up unless --up z); writes a wrench .csv or a .mot/.sto (one plate at the origin \
-carrying the total wrench, the moment as its free torque; Y-up unless --up z).\n\n\
+carrying the total wrench, the moment as its free torque; Y-up unless --up z). With --model: an OpenSim coordinates \
+file into the model's trajectory CSV, or a trajectory CSV into coordinates (degrees; the free-flyer as the pelvis \
+coordinates).\n\n\
 Examples:\n  dynid convert walk.c3d walk_wrench.csv\n  dynid convert subject01_walk1_grf.mot wrench.csv\n  \
-dynid convert wrench.csv grf.mot"
+dynid convert wrench.csv grf.mot\n  dynid convert ik.mot trajectory.csv --model builtin:human\n  \
+dynid convert trajectory.csv ik.mot --model builtin:human"
     )]
     Convert(cli::c3d::ConvertArgs),
     /// Bulk reanalysis: recognition and identification of many subjects' recordings, parallel, resumable,

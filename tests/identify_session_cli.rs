@@ -40,6 +40,8 @@ fn session_writes_segments_and_a_subject_urdf() {
         p(&dir.join("id.json")),
         "--out-urdf",
         p(&dir.join("subject.urdf")),
+        "--out-opensim",
+        p(&dir.join("segments_opensim.csv")),
     ]);
     let stdout = ok(&out);
     assert!(stdout.contains("segment") && stdout.contains("l_thigh"), "{stdout}");
@@ -54,6 +56,25 @@ fn session_writes_segments_and_a_subject_urdf() {
     assert_eq!(json["session"]["trials"].as_array().unwrap().len(), 2);
     // The weighed mass of the spec is held.
     assert!((json["total_mass"].as_f64().unwrap() - 70.0).abs() < 0.05, "{}", json["total_mass"]);
+    // The OpenSim table: 14 bodies (torso + head one), every identified kilogram once, each mass σ the
+    // segment's (torso's the two in quadrature).
+    let table = std::fs::read_to_string(dir.join("segments_opensim.csv")).unwrap();
+    let rows: Vec<Vec<String>> = table
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), 14);
+    let mass: f64 = rows.iter().map(|r| r[2].parse::<f64>().unwrap()).sum();
+    assert!((mass - json["total_mass"].as_f64().unwrap()).abs() < 1e-9, "{mass}");
+    let seg = |b: &str| segments.iter().find(|s| s["body"] == b).unwrap();
+    let femur = rows.iter().find(|r| r[0] == "femur_l").unwrap();
+    assert!((femur[2].parse::<f64>().unwrap() - seg("l_thigh")["mass"].as_f64().unwrap()).abs() < 1e-12);
+    assert!((femur[3].parse::<f64>().unwrap() - seg("l_thigh")["mass_sd"].as_f64().unwrap()).abs() < 1e-12);
+    let torso = rows.iter().find(|r| r[0] == "torso").unwrap();
+    let sd = |b: &str| seg(b)["mass_sd"].as_f64().unwrap();
+    assert!((torso[3].parse::<f64>().unwrap() - sd("torso").hypot(sd("head"))).abs() < 1e-12);
     // The URDF has the model's joints and the identified inertials.
     let subject = Model::load(p(&dir.join("subject.urdf")), &Default::default()).unwrap();
     assert_eq!(subject.q_names(), m.q_names());

@@ -282,3 +282,174 @@ fn coordinates_become_a_trajectory_of_the_model() {
     let via = dynid::io::csv::read_trajectory(&mot, &model, &Default::default()).unwrap();
     assert_eq!(via.trajectory.q, tr.q);
 }
+
+/// Rows of a segments table: name → (mass, mass centre, inertia matrix about it), OpenSim axes.
+fn segment_rows(text: &str) -> Vec<(String, f64, f64, Vector3<f64>, Matrix3<f64>)> {
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    assert_eq!(lines.next().unwrap(), dynid::io::opensim::SEGMENT_COLUMNS.join(","));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let x: Vec<f64> = f[2..].iter().map(|s| s.parse().unwrap()).collect();
+            let i = Matrix3::new(x[5], x[8], x[9], x[8], x[6], x[10], x[9], x[10], x[7]);
+            (f[0].to_string(), x[0], x[1], Vector3::new(x[2], x[3], x[4]), i)
+        })
+        .collect()
+}
+
+#[test]
+fn segments_table_rotates_each_segment_to_opensim_axes_and_combines_torso_and_head() {
+    use dynid::io::opensim::{dynid_to_opensim_axes, opensim_bodies_for, segments_table};
+    use dynid::model::{Model, UrdfOptions, forward_kinematics, Workspace};
+    let model = Model::load("builtin:human:mass=72,height=1.78", &UrdfOptions::default()).unwrap();
+    let sd = vec![("torso".to_string(), 0.3), ("head".to_string(), 0.4), ("l_thigh".to_string(), 0.2)];
+    let text = segments_table(&model, &opensim_bodies_for(&model), &sd).unwrap();
+    let rows = segment_rows(&text);
+    assert_eq!(rows.len(), 14);
+    // Every kilogram is somewhere, once.
+    let total: f64 = rows.iter().map(|r| r.1).sum();
+    assert!((total - 72.0).abs() < 1e-9, "{total}");
+    let r = dynid_to_opensim_axes();
+    // The rotation is proper and turns dynid's up (z) into OpenSim's up (y), dynid's left (y) into OpenSim's −z.
+    assert!((r.determinant() - 1.0).abs() < 1e-15);
+    assert_eq!(r * Vector3::z(), Vector3::y());
+    assert_eq!(r * Vector3::y(), -Vector3::z());
+    let body = |n: &str| model.bodies()[model.body_id(n).unwrap()].inertia.unwrap();
+    // A single segment: the mass centre and the tensor turned, nothing else (thigh: along −z in dynid, −y here).
+    let thigh = rows.iter().find(|x| x.0 == "femur_l").unwrap();
+    let t = body("l_thigh");
+    assert_eq!(thigh.1, t.mass);
+    assert!((thigh.2 - 0.2).abs() < 1e-15);
+    assert!((thigh.3 - r * t.com).norm() < 1e-15 && thigh.3.y < 0.0);
+    assert!((thigh.4 - r * t.inertia_com * r.transpose()).norm() < 1e-15);
+    // The long axis's moment (dynid z) is OpenSim's y moment, the smallest of the thigh's three.
+    assert!((thigh.4[(1, 1)] - t.inertia_com[(2, 2)]).abs() < 1e-15);
+    assert!(thigh.4[(1, 1)] < thigh.4[(0, 0)] && thigh.4[(1, 1)] < thigh.4[(2, 2)]);
+    // torso + head, checked the other way round: both tensors about the world origin, summed, then moved to the
+    // combined centre (the parallel-axis theorem used in reverse), in the torso's frame.
+    let mut ws = Workspace::new(&model);
+    forward_kinematics(&model, &mut ws, &model.neutral_configuration()).unwrap();
+    let torso_pose = ws.body_poses[model.body_id("torso").unwrap()];
+    let about = |m: f64, c: Vector3<f64>| m * (c.dot(&c) * Matrix3::identity() - c * c.transpose());
+    let (mut m_sum, mut first, mut i_origin) = (0.0, Vector3::zeros(), Matrix3::zeros());
+    for n in ["torso", "head"] {
+        let b = body(n);
+        let pose = torso_pose.inverse() * ws.body_poses[model.body_id(n).unwrap()];
+        let c = (pose * nalgebra::Point3::from(b.com)).coords;
+        let rot = pose.rotation.to_rotation_matrix().into_inner();
+        m_sum += b.mass;
+        first += b.mass * c;
+        i_origin += rot * b.inertia_com * rot.transpose() + about(b.mass, c);
+    }
+    let com = first / m_sum;
+    let expected = r * (i_origin - about(m_sum, com)) * r.transpose();
+    let torso = rows.iter().find(|x| x.0 == "torso").unwrap();
+    assert!((torso.1 - m_sum).abs() < 1e-12);
+    assert!((torso.2 - 0.5).abs() < 1e-15, "{}", torso.2); // √(0.3² + 0.4²)
+    assert!((torso.3 - r * com).norm() < 1e-12);
+    assert!((torso.4 - expected).norm() < 1e-12 * expected.norm(), "{}\n{}", torso.4, expected);
+    // The head sits above the torso's origin: the combined centre is higher than the torso's own.
+    assert!(torso.3.y > (r * body("torso").com).y);
+    // No σ given: NaN, never a made-up number.
+    assert!(rows.iter().find(|x| x.0 == "pelvis").unwrap().2.is_nan());
+    // Every row is a rigid body OpenSim accepts (positive definite, triangle inequality).
+    for (name, m, _, _, i) in &rows {
+        assert!(*m > 0.0 && dynid::model::inertia_problem(i).is_none(), "{name}");
+        assert!(i.symmetric_eigenvalues().min() > 0.0, "{name}");
+    }
+}
+
+#[test]
+fn segments_table_of_a_urdf_without_human_bodies_is_one_row_per_body() {
+    use dynid::io::opensim::{BodyMapping, opensim_bodies_for, segments_table};
+    let model = dynid::model::Model::load("builtin:arm6", &Default::default()).unwrap();
+    let mapping = opensim_bodies_for(&model);
+    assert!(mapping.iter().all(|m| m.bodies == vec![m.opensim.clone()]));
+    let rows = segment_rows(&segments_table(&model, &mapping, &[]).unwrap());
+    assert_eq!(rows.len(), mapping.len());
+    let bad = [BodyMapping { opensim: "x".into(), bodies: vec!["no_such_body".into()] }];
+    let e = segments_table(&model, &bad, &[]).unwrap_err().to_string();
+    assert!(e.contains("no_such_body"), "{e}");
+}
+
+#[test]
+fn pelvis_angles_invert_pelvis_rotation_in_both_frames_and_at_gimbal_lock() {
+    use dynid::io::opensim::{pelvis_angles, pelvis_rotation};
+    let mut seed = 7u64;
+    let mut uniform = |lo: f64, hi: f64| {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let pi = std::f64::consts::PI;
+    for up in [UpAxis::Y, UpAxis::Z] {
+        for _ in 0..500 {
+            let (t, l, r) = (uniform(-pi, pi), uniform(-0.49 * pi, 0.49 * pi), uniform(-pi, pi));
+            let q = pelvis_rotation(t, l, r, up);
+            let (t2, l2, r2) = pelvis_angles(&q, up);
+            assert!((t2 - t).abs() < 1e-9 && (l2 - l).abs() < 1e-9 && (r2 - r).abs() < 1e-9, "{t} {l} {r}");
+        }
+        // Gimbal lock: list ±90°; the angles returned give the same rotation.
+        for l in [pi / 2.0, -pi / 2.0] {
+            let q = pelvis_rotation(0.4, l, -0.3, up);
+            let (t2, l2, r2) = pelvis_angles(&q, up);
+            assert!((l2 - l).abs() < 1e-6 && r2 == 0.0);
+            assert!(pelvis_rotation(t2, l2, r2, up).angle_to(&q) < 1e-6);
+        }
+    }
+}
+
+#[test]
+fn a_trajectory_written_as_coordinates_reads_back_the_same_configurations() {
+    use dynid::model::{Model, Trajectory, UrdfOptions};
+    use nalgebra::{UnitQuaternion, Vector3};
+    let model = Model::load("builtin:human", &UrdfOptions::default()).unwrap();
+    let (nq, nv) = (model.nq(), model.nv());
+    let mut traj = Trajectory::new(&model);
+    for k in 0..200 {
+        let t = k as f64 / 100.0;
+        let mut q = vec![0.0; nq];
+        q[0] = 0.3 * t;
+        q[1] = -0.1 + 0.05 * t;
+        q[2] = 0.95 + 0.02 * (3.0 * t).sin();
+        // A full turn about the vertical over the trial: the pelvis rotation crosses ±180°.
+        let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 3.5 * t)
+            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2 * (2.0 * t).sin())
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -0.3 + 0.1 * t);
+        let w = r.quaternion();
+        q[3..7].copy_from_slice(&[w.w, w.i, w.j, w.k]);
+        for (i, x) in q.iter_mut().enumerate().skip(7) {
+            *x = 0.8 * ((i as f64) * 0.37 + 1.3 * t).sin();
+        }
+        traj.push(t, &q, &vec![0.0; nv], &vec![0.0; nv]).unwrap();
+    }
+    let dir = std::env::temp_dir().join(format!("dynid-opensim-coords-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("traj.csv");
+    dynid::io::csv::write_trajectory(&csv, &model, &traj).unwrap();
+    let (mot, back) = (dir.join("ik.mot"), dir.join("back.csv"));
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    for (a, b) in [(s(&csv), s(&mot)), (s(&mot), s(&back))] {
+        let out = dynid(&["convert", &a, &b, "--model", "builtin:human", "-q"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let text = std::fs::read_to_string(&mot).unwrap();
+    assert!(text.contains("inDegrees=yes") && text.contains("pelvis_tilt\tpelvis_list\tpelvis_rotation"));
+    // Unwrapped: no 360° jump in any angle column, though the turn passes ±180°.
+    let table = parse_storage(&text, "ik.mot").unwrap();
+    for c in ["pelvis_tilt", "pelvis_list", "pelvis_rotation"] {
+        let x = table.column(c).unwrap();
+        assert!(x.windows(2).all(|w| (w[1] - w[0]).abs() < 10.0), "{c}");
+    }
+    let read = dynid::io::csv::read_trajectory(&back, &model, &Default::default()).unwrap().trajectory;
+    assert_eq!(read.len(), traj.len());
+    for k in 0..traj.len() {
+        let (a, b) = (&traj.q[k * nq..(k + 1) * nq], &read.q[k * nq..(k + 1) * nq]);
+        for i in (0..3).chain(7..nq) {
+            assert!((a[i] - b[i]).abs() < 1e-12, "sample {k} q[{i}]: {} vs {}", a[i], b[i]);
+        }
+        let qa = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(a[3], a[4], a[5], a[6]));
+        let qb = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(b[3], b[4], b[5], b[6]));
+        assert!(qa.angle_to(&qb) < 1e-9, "sample {k}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -411,6 +411,14 @@ impl Identification {
         let subject = msession::identified_model(&self.model, &self.layout, phi).py()?;
         dynid::io::write_atomic(&path, dynid::model::to_urdf_string(&subject).as_bytes()).py()
     }
+    /// Writes the identified segments as a table for OpenSim (one row per OpenSim body — builtin:human's
+    /// segments under the gait models' names, torso + head combined — with mass, its σ, mass centre and inertia
+    /// about it in OpenSim's axes: `dynid identify --out-opensim`'s file; bayes only).
+    fn to_opensim_segments(&self, path: &Bound<'_, PyAny>) -> PyResult<()> {
+        let path = as_path(path)?.ok_or_else(|| PyTypeError::new_err("to_opensim_segments: path must be a path"))?;
+        let text = msession::opensim_segments(&self.model, &self.result).py()?;
+        dynid::io::write_atomic(&path, text.as_bytes()).py()
+    }
     fn __repr__(&self) -> String {
         let id = &self.result.identification;
         format!(

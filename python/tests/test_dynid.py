@@ -20,6 +20,19 @@ def read_columns(path):
     return {name: body[:, k].copy() for k, name in enumerate(header)}
 
 
+def read_columns_skipping(path):
+    """A CSV with leading # comment lines, its numeric columns as arrays (text columns left out)."""
+    with open(path) as f:
+        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+    out = {}
+    for k, name in enumerate(rows[0]):
+        try:
+            out[name] = np.array([float(r[k]) for r in rows[1:]])
+        except ValueError:
+            pass
+    return out
+
+
 def trials_of(lab):
     with open(lab / "trials.csv") as f:
         return [(r["trajectory"], r["wrench"]) for r in csv.DictReader(f)]
@@ -58,7 +71,7 @@ def test_identify_matches_cli(cli, lab, tmp_path):
     model = dynid.Model.load(HUMAN)
     res = dynid.identify(model, trials=lab / "trials.csv")
     cli.run("identify", "--model", HUMAN, "--trials", lab / "trials.csv", "--out", tmp_path / "id.json",
-            "--out-urdf", tmp_path / "cli.urdf")
+            "--out-urdf", tmp_path / "cli.urdf", "--out-opensim", tmp_path / "cli_opensim.csv")
     ref = __import__("json").loads((tmp_path / "id.json").read_text())
     assert res.method == ref["method"] == "bayes"
     assert res.base_names == [p["name"] for p in ref["base_parameters"]]
@@ -80,6 +93,12 @@ def test_identify_matches_cli(cli, lab, tmp_path):
     sub = dynid.Model.load(tmp_path / "py.urdf")
     assert sub.total_mass == pytest.approx(sum(s["mass"] for s in seg), rel=1e-9)
     assert sub.total_mass == pytest.approx(dynid.Model.load(tmp_path / "cli.urdf").total_mass, rel=1e-9)
+    # The OpenSim segment table: the CLI's, row for row.
+    res.to_opensim_segments(tmp_path / "py_opensim.csv")
+    ours, theirs = (read_columns_skipping(tmp_path / f) for f in ("py_opensim.csv", "cli_opensim.csv"))
+    assert ours.keys() == theirs.keys() and len(ours["mass"]) == 14
+    for k in ours:
+        np.testing.assert_allclose(ours[k], theirs[k], rtol=1e-8, atol=1e-12)
 
 
 def test_dict_trials_equal_path_trials(lab):

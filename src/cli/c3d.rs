@@ -206,7 +206,9 @@ pub struct ConvertArgs {
     #[arg(long, default_value = "y")]
     up: String,
     /// With an OpenSim coordinates file (joint angles, no ground-reaction columns): the model whose trajectory
-    /// CSV to write (joints by name, or --coordinate-map; a free-flyer root from the pelvis coordinates).
+    /// CSV to write (joints by name, or --coordinate-map; a free-flyer root from the pelvis coordinates); with a
+    /// trajectory CSV and a .mot/.sto output: the model whose coordinates to write (degrees, joints by name, the
+    /// free-flyer as pelvis_tx … pelvis_rotation).
     #[arg(long)]
     model: Option<String>,
     /// `coordinate, joint[, scale[, offset]]`: which OpenSim coordinate drives which joint of --model.
@@ -226,11 +228,34 @@ pub fn convert_command(args: &ConvertArgs) -> Result<()> {
     };
     let ext = |p: &std::path::Path| p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if let Some(spec) = &args.model {
+        let model = dynid::model::Model::load(spec, &Default::default())?;
+        if ext(&args.input).as_deref() == Some("csv") && opensim::is_storage_path(&args.output) {
+            // A trajectory CSV of the model → OpenSim coordinates.
+            if args.coordinate_map.is_some() {
+                anyhow::bail!("--coordinate-map maps a coordinates file's names when reading it; writing uses the joints' names");
+            }
+            let t = dynid::io::csv::read_trajectory(&args.input, &model, &Default::default())?;
+            opensim::write_coordinates(&args.output, &model, &t.trajectory, up)?;
+            if args.json {
+                super::print_json(&serde_json::json!({
+                    "input": args.input.display().to_string(), "output": args.output.display().to_string(),
+                    "samples": t.trajectory.len(), "model": spec, "up": args.up,
+                }))?;
+            } else {
+                super::status(format_args!(
+                    "wrote {} ({} samples of {spec}'s coordinates, degrees)",
+                    args.output.display(),
+                    t.trajectory.len()
+                ));
+            }
+            return Ok(());
+        }
         // Coordinates → a trajectory CSV of the model.
         if !opensim::is_storage_path(&args.input) || ext(&args.output).as_deref() != Some("csv") {
-            anyhow::bail!("--model converts an OpenSim coordinates file (.mot/.sto) into a trajectory .csv");
+            anyhow::bail!(
+                "--model converts an OpenSim coordinates file (.mot/.sto) into a trajectory .csv, or a trajectory .csv into coordinates (.mot/.sto)"
+            );
         }
-        let model = dynid::model::Model::load(spec, &Default::default())?;
         let map = match &args.coordinate_map {
             Some(p) => Some(opensim::read_coordinate_map(p)?),
             None => None,

@@ -96,6 +96,10 @@ pub struct IdentifyArgs {
     /// Also write the identified subject as a URDF (the model's joints, the identified inertials).
     #[arg(long)]
     out_urdf: Option<PathBuf>,
+    /// Also write the identified segments as a table for OpenSim (one row per OpenSim body: mass, mass centre,
+    /// inertia about it, OpenSim's axes; docs/formats.md, "OpenSim segments").
+    #[arg(long)]
+    out_opensim: Option<PathBuf>,
     /// Print the JSON on standard output as well.
     #[arg(long)]
     json: bool,
@@ -211,9 +215,10 @@ fn session_command(
     method: Method,
 ) -> Result<()> {
     let options = settings(args, method)?.options(model, &args.model.model, prior.as_deref())?;
-    if args.out_urdf.is_some() && options.estimator == Estimator::Ols {
+    if (args.out_urdf.is_some() || args.out_opensim.is_some()) && options.estimator == Estimator::Ols {
+        let flag = if args.out_urdf.is_some() { "--out-urdf" } else { "--out-opensim" };
         bail!(
-            "--out-urdf: OLS identifies base parameters, not each segment; use --method bayes (with a prior) for a subject URDF"
+            "{flag}: OLS identifies base parameters, not each segment; use --method bayes (with a prior) for a subject URDF or segment table"
         );
     }
     let loaded = load_trials(args, model)?;
@@ -255,6 +260,11 @@ fn session_command(
         dynid::io::write_atomic(path, text.as_bytes())?;
         json["urdf"] = json!(path.display().to_string());
     }
+    if let Some(path) = &args.out_opensim {
+        let text = dynid::method::session::opensim_segments(model, &result)?;
+        dynid::io::write_atomic(path, text.as_bytes())?;
+        json["opensim_segments"] = json!(path.display().to_string());
+    }
     let text = serde_json::to_string_pretty(&json)?;
     dynid::io::write_atomic(&args.out, text.as_bytes())?;
     if args.json {
@@ -264,7 +274,7 @@ fn session_command(
     if !crate::cli::quiet() {
         print_session(&result, model, &predictions, seconds);
         println!("wrote {}", args.out.display());
-        if let Some(p) = &args.out_urdf {
+        for p in [&args.out_urdf, &args.out_opensim].into_iter().flatten() {
             println!("wrote {}", p.display());
         }
     }
@@ -353,9 +363,10 @@ fn single_trial_command(
     use dynid::dynamics::trial::{ParallelFilter, Trial, TrialOptions, identify_trial};
     let model = model.clone();
     let gravity = parse_gravity(&args.read.gravity)?;
-    if args.out_urdf.is_some() {
+    if args.out_urdf.is_some() || args.out_opensim.is_some() {
+        let flag = if args.out_urdf.is_some() { "--out-urdf" } else { "--out-opensim" };
         bail!(
-            "--out-urdf: method {} identifies base parameters only; use --method bayes for a subject URDF",
+            "{flag}: method {} identifies base parameters only; use --method bayes for a subject URDF or segment table",
             method.name()
         );
     }

@@ -237,7 +237,7 @@ fn identification_json(r: &MethodResult) -> Value {
 }
 
 /// Writes OUT: recognition.json, identification.json (recognition alone), with IMUs identification_imu.json and
-/// imu_joints.csv (the first recording's), subject.urdf (the final identification), the first recording's
+/// imu_joints.csv (the first recording's), subject.urdf and segments_opensim.csv (the final identification), the first recording's
 /// measured and reconstructed wrench, and report/.
 fn write_outputs(
     args: &PipelineArgs,
@@ -284,6 +284,7 @@ fn write_outputs(
     if let Some(phi) = &last.session.identification.standard {
         let subject = super::identify::identified_model(&last.model, &last.session.layout, phi)?;
         write("subject.urdf", dynid::model::to_urdf_string(&subject))?;
+        write("segments_opensim.csv", dynid::method::session::opensim_segments(&last.model, &last.session)?)?;
     }
     let first = &last.recordings[0];
     let (measured, predicted) = super::identify::session_wrench_comparison(

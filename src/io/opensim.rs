@@ -544,3 +544,291 @@ pub fn read_coordinates(
     let table = read_storage(path)?;
     coordinates_to_trajectory(&table, &path.display().to_string(), model, map, up, options)
 }
+
+/// How a dynid body becomes a body of an OpenSim model in [`segments_table`]: the dynid bodies (their inertias
+/// combined exactly when there are several) written as one row named `opensim`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyMapping {
+    pub opensim: String,
+    /// The dynid bodies; the first is the one whose frame the row is expressed in.
+    pub bodies: Vec<String>,
+}
+
+/// builtin:human's segments as the bodies of OpenSim's full-body gait models (Rajagopal et al. 2016, and
+/// gait2392 / gait2354 for the legs and torso): `torso` holds dynid's torso and head (OpenSim's torso carries the
+/// head and neck); `ulna_*` holds the whole forearm (OpenSim splits it into ulna and radius: give the radius
+/// the mass it should carry and subtract it, or set it to a negligible value); `calcn_*` holds the whole foot
+/// (OpenSim's talus, calcaneus and toes).
+pub fn builtin_human_opensim_bodies() -> Vec<BodyMapping> {
+    let m = |o: &str, b: &[&str]| BodyMapping { opensim: o.into(), bodies: b.iter().map(|s| s.to_string()).collect() };
+    vec![
+        m("pelvis", &["pelvis"]),
+        m("torso", &["torso", "head"]),
+        m("humerus_l", &["l_upper_arm"]),
+        m("ulna_l", &["l_forearm"]),
+        m("hand_l", &["l_hand"]),
+        m("humerus_r", &["r_upper_arm"]),
+        m("ulna_r", &["r_forearm"]),
+        m("hand_r", &["r_hand"]),
+        m("femur_l", &["l_thigh"]),
+        m("tibia_l", &["l_shank"]),
+        m("calcn_l", &["l_foot"]),
+        m("femur_r", &["r_thigh"]),
+        m("tibia_r", &["r_shank"]),
+        m("calcn_r", &["r_foot"]),
+    ]
+}
+
+/// The rotation from dynid's world axes (x forward, y left, z up) to OpenSim's (x forward, y up, z right):
+/// `(x, y, z) → (x, z, −y)`, the inverse of [`UpAxis::Y`]'s reading turn.
+pub fn dynid_to_opensim_axes() -> nalgebra::Matrix3<f64> {
+    nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0)
+}
+
+/// The columns of [`segments_table`].
+pub const SEGMENT_COLUMNS: [&str; 13] = [
+    "opensim_body",
+    "dynid_bodies",
+    "mass",
+    "mass_sd",
+    "mass_center_x",
+    "mass_center_y",
+    "mass_center_z",
+    "Ixx",
+    "Iyy",
+    "Izz",
+    "Ixy",
+    "Ixz",
+    "Iyz",
+];
+
+/// A table of identified segments an OpenSim user applies to a model, one row per body of `mapping`: mass
+/// (kg, with its standard deviation from `mass_sd` by dynid body name, combined in quadrature; NaN when not
+/// given), mass centre (m) and inertia about the mass centre (kg·m², OpenSim's order `Ixx Iyy Izz Ixy Ixz Iyz`,
+/// products as the tensor's off-diagonal entries, which is what `Body::set_inertia` takes).
+///
+/// Frames: each row is in the frame of its first dynid body at `model`'s neutral configuration, with axes turned
+/// to OpenSim's convention by [`dynid_to_opensim_axes`]; for builtin:human that is the segment's proximal joint
+/// centre, the axes of a subject standing upright (x forward, y up, z to the right), as OpenSim's gait models
+/// place their limb bodies. OpenSim's pelvis origin is not dynid's (the mid-point of the hip centres): add the
+/// hip centre's offset in the OpenSim model's pelvis frame to the pelvis row's mass centre. Bodies combined
+/// (torso + head) are summed exactly: masses added, the combined mass centre, the parallel-axis theorem.
+/// Comment lines (`#`) first say all this; the rest is CSV.
+///
+/// # Errors
+/// A dynid body of `mapping` missing from `model` or without an inertia.
+pub fn segments_table(model: &crate::model::Model, mapping: &[BodyMapping], mass_sd: &[(String, f64)]) -> Result<String> {
+    use crate::model::{Workspace, forward_kinematics};
+    use nalgebra::Matrix3;
+    use std::fmt::Write;
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &mut ws, &model.neutral_configuration())?;
+    let r = dynid_to_opensim_axes();
+    let mut text = String::new();
+    let _ = writeln!(text, "# dynid identified segments for OpenSim, model {}", model.name());
+    let _ = writeln!(
+        text,
+        "# units: kg, m, kg*m^2; each row in the frame of the first of dynid_bodies at the neutral pose, axes x forward, y up, z right (OpenSim's)"
+    );
+    let _ = writeln!(text, "# inertia about the mass centre; pelvis: dynid's origin is the mid-point of the hip centres, add the hip offset of your model");
+    text.push_str(&SEGMENT_COLUMNS.join(","));
+    text.push('\n');
+    let skew = |v: &Vector3<f64>| Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0);
+    for row in mapping {
+        let Some(first) = row.bodies.first() else {
+            return Err(Error::invalid(format!("OpenSim body {}", row.opensim), "maps no dynid body"));
+        };
+        let frame = ws.body_poses[model.body_id(first)?];
+        // (mass, CoM in the row's frame, inertia about the body's own CoM in the row's axes) per dynid body.
+        let mut parts = Vec::new();
+        let mut variance = 0.0;
+        let mut have_sd = true;
+        for name in &row.bodies {
+            let id = model.body_id(name)?;
+            let Some(inertia) = model.bodies()[id].inertia else {
+                return Err(Error::invalid(format!("OpenSim body {}", row.opensim), format!("dynid body {name} has no inertia")));
+            };
+            let rel = frame.inverse() * ws.body_poses[id];
+            let rot = rel.rotation.to_rotation_matrix().into_inner();
+            parts.push((inertia.mass, rel * nalgebra::Point3::from(inertia.com), rot * inertia.inertia_com * rot.transpose()));
+            match mass_sd.iter().find(|(b, _)| b == name) {
+                Some((_, sd)) => variance += sd * sd,
+                None => have_sd = false,
+            }
+        }
+        let mass: f64 = parts.iter().map(|p| p.0).sum();
+        if !(mass > 0.0) {
+            return Err(Error::invalid(format!("OpenSim body {}", row.opensim), format!("mass {mass} kg is not > 0")));
+        }
+        let com = parts.iter().fold(Vector3::zeros(), |acc, p| acc + p.0 * p.1.coords) / mass;
+        let mut inertia = Matrix3::zeros();
+        for (m, c, i) in &parts {
+            let d = skew(&(c.coords - com));
+            inertia += i - *m * d * d;
+        }
+        let com_o: Vector3<f64> = r * com;
+        let i_o = r * inertia * r.transpose();
+        let sd = if have_sd { variance.sqrt() } else { f64::NAN };
+        let _ = writeln!(
+            text,
+            "{},{},{mass:?},{sd:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?}",
+            row.opensim,
+            row.bodies.join("+"),
+            com_o.x,
+            com_o.y,
+            com_o.z,
+            i_o[(0, 0)],
+            i_o[(1, 1)],
+            i_o[(2, 2)],
+            i_o[(0, 1)],
+            i_o[(0, 2)],
+            i_o[(1, 2)]
+        );
+    }
+    Ok(text)
+}
+
+/// The mapping [`segments_table`] uses for `model`: [`builtin_human_opensim_bodies`] when the model has
+/// builtin:human's segments (a scaled builtin or its URDF export), else one row per body with an inertia, under
+/// its own name.
+pub fn opensim_bodies_for(model: &crate::model::Model) -> Vec<BodyMapping> {
+    let has = |n: &str| model.bodies().iter().any(|b| b.name == n && b.inertia.is_some());
+    if crate::model::human_segment_names().iter().all(|n| has(n)) {
+        return builtin_human_opensim_bodies();
+    }
+    model
+        .bodies()
+        .iter()
+        .filter(|b| b.inertia.is_some_and(|i| i.mass > 0.0))
+        .map(|b| BodyMapping { opensim: b.name.clone(), bodies: vec![b.name.clone()] })
+        .collect()
+}
+
+/// OpenSim's pelvis angles `(tilt, list, rotation)` (rad) of the pelvis's world-from-body rotation `r` in
+/// dynid's axes: the inverse of [`pelvis_rotation`] (`R = Rz(tilt) Rx(list) Ry(rotation)` in OpenSim's axes),
+/// with `list` in [−90°, 90°]; at `list = ±90°` (gimbal lock) tilt and rotation share one angle and `rotation` is
+/// set to 0.
+pub fn pelvis_angles(r: &nalgebra::UnitQuaternion<f64>, up: UpAxis) -> (f64, f64, f64) {
+    use nalgebra::{UnitQuaternion, Vector3};
+    let ro = match up {
+        UpAxis::Y => {
+            let c = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+            c.inverse() * r * c
+        }
+        UpAxis::Z => *r,
+    };
+    let m = ro.to_rotation_matrix().into_inner();
+    let list = m[(2, 1)].clamp(-1.0, 1.0).asin();
+    if m[(2, 1)].abs() > 1.0 - 1e-12 {
+        // cos(list) = 0: Rz(tilt) Rx(±90°) Ry(rotation) depends on tilt ± rotation only.
+        return (m[(1, 0)].atan2(m[(0, 0)]), list, 0.0);
+    }
+    (-m[(0, 1)].atan2(m[(1, 1)]), list, (-m[(2, 0)]).atan2(m[(2, 2)]))
+}
+
+/// A coordinates `.mot` (OpenSim's version-1 header, `inDegrees=yes`, tab-separated) of `trajectory` on `model`:
+/// `time`, then for a free-flyer root [`PELVIS_COORDINATES`] (translations in m turned to the file's frame `up`,
+/// angles by [`pelvis_angles`], unwrapped over time so that they do not jump by 360°), then every revolute
+/// (degrees) and prismatic (m) joint under its own name. [`read_coordinates`] reads it back to the same
+/// configurations.
+///
+/// # Errors
+/// A trajectory of another model (sizes); a model with a free-flyer that is not the root's.
+pub fn coordinates_mot_text(
+    model: &crate::model::Model,
+    trajectory: &crate::model::Trajectory,
+    name: &str,
+    up: UpAxis,
+) -> Result<String> {
+    use crate::model::JointKind;
+    use std::fmt::Write;
+    if trajectory.nq != model.nq() || trajectory.q.len() != trajectory.time.len() * model.nq() {
+        return Err(Error::shape(
+            format!("trajectory of {}", model.name()),
+            format!("{} positions per sample", model.nq()),
+            format!("{} values for {} samples", trajectory.q.len(), trajectory.time.len()),
+        ));
+    }
+    let n = trajectory.time.len();
+    let nq = model.nq();
+    let deg = 180.0 / std::f64::consts::PI;
+    let mut labels = vec!["time".to_string()];
+    let mut columns: Vec<Vec<f64>> = Vec::new();
+    for (b, joint) in model.joints().iter().enumerate() {
+        match joint.kind {
+            JointKind::Fixed => {}
+            JointKind::FreeFlyer => {
+                if !model.roots().any(|r| r == b) {
+                    return Err(Error::Model {
+                        model: model.name().to_string(),
+                        message: format!("free-flyer {} is not the root's: OpenSim's pelvis coordinates cannot hold it", joint.name),
+                    });
+                }
+                let qi = joint.q_index;
+                let mut c = vec![Vec::with_capacity(n); 6];
+                for k in 0..n {
+                    let q = &trajectory.q[k * nq..(k + 1) * nq];
+                    let p = up.from_world(Vector3::new(q[qi], q[qi + 1], q[qi + 2]));
+                    let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                        q[qi + 3],
+                        q[qi + 4],
+                        q[qi + 5],
+                        q[qi + 6],
+                    ));
+                    let (tilt, list, rot) = pelvis_angles(&r, up);
+                    for (i, v) in [p.x, p.y, p.z, tilt * deg, list * deg, rot * deg].into_iter().enumerate() {
+                        c[i].push(v);
+                    }
+                }
+                for col in &mut c[3..] {
+                    unwrap_degrees(col);
+                }
+                labels.extend(PELVIS_COORDINATES.iter().map(|s| s.to_string()));
+                columns.extend(c);
+            }
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
+                let unit = if matches!(joint.kind, JointKind::Revolute { .. }) { deg } else { 1.0 };
+                labels.push(joint.name.clone());
+                columns.push((0..n).map(|k| trajectory.q[k * nq + joint.q_index] * unit).collect());
+            }
+        }
+    }
+    let mut s = String::new();
+    let _ = writeln!(s, "{name}");
+    let _ = writeln!(s, "version=1");
+    let _ = writeln!(s, "nRows={n}");
+    let _ = writeln!(s, "nColumns={}", labels.len());
+    let _ = writeln!(s, "inDegrees=yes");
+    let _ = writeln!(s, "endheader");
+    let _ = writeln!(s, "{}", labels.join("\t"));
+    for k in 0..n {
+        let _ = write!(s, "{:?}", trajectory.time[k]);
+        for c in &columns {
+            let _ = write!(s, "\t{:?}", c[k]);
+        }
+        s.push('\n');
+    }
+    Ok(s)
+}
+
+/// Removes 360° jumps between consecutive samples of an angle in degrees.
+fn unwrap_degrees(x: &mut [f64]) {
+    for k in 1..x.len() {
+        let d = x[k] - x[k - 1];
+        x[k] -= 360.0 * (d / 360.0).round();
+    }
+}
+
+/// Writes [`coordinates_mot_text`] atomically.
+///
+/// # Errors
+/// Those of [`coordinates_mot_text`]; the write's.
+pub fn write_coordinates(
+    path: &Path,
+    model: &crate::model::Model,
+    trajectory: &crate::model::Trajectory,
+    up: UpAxis,
+) -> Result<()> {
+    let name = path.file_stem().map_or("coordinates".to_string(), |s| s.to_string_lossy().into_owned());
+    crate::fsutil::write_atomic(path, coordinates_mot_text(model, trajectory, &name, up)?.as_bytes())
+}

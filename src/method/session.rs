@@ -314,6 +314,23 @@ pub fn identified_model(model: &Model, layout: &ParameterLayout, phi: &[f64]) ->
     Ok(m)
 }
 
+/// The identified segments as a table an OpenSim user applies to a model ([`crate::io::opensim::segments_table`]:
+/// builtin:human's segments under the gait models' body names, or one row per body), with each segment's mass σ.
+///
+/// # Errors
+/// No standard parameters (OLS identifies base parameters only); those of [`identified_model`].
+pub fn opensim_segments(model: &Model, result: &SessionResult) -> Result<String> {
+    let Some(phi) = &result.identification.standard else {
+        return Err(Error::invalid(
+            "OpenSim segments",
+            "OLS identifies base parameters, not each segment; use the bayes method (with a prior)",
+        ));
+    };
+    let subject = identified_model(model, &result.layout, phi)?;
+    let sd: Vec<(String, f64)> = result.segments.iter().map(|s| (s.body.clone(), s.mass_sd)).collect();
+    crate::io::opensim::segments_table(&subject, &crate::io::opensim::opensim_bodies_for(&subject), &sd)
+}
+
 /// Prediction of an unseen trial: per-channel statistics against the measured wrench as it is, and with each
 /// channel's mean difference removed (a plate offset is not the body's; the same treatment is given to any
 /// parameters compared this way, e.g. the tables').
