@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 pub type Entry = fn(&[u8]);
 
 /// Every target: its name (the fuzz target's and the corpus directory's) and its entry point.
-pub const TARGETS: [(&str, Entry); 12] = [
+pub const TARGETS: [(&str, Entry); 13] = [
     ("c3d_parse", c3d),
     ("urdf", urdf),
     ("trajectory_csv", trajectory_csv),
@@ -25,6 +25,7 @@ pub const TARGETS: [(&str, Entry); 12] = [
     ("recording_csv", recording_csv),
     ("manifest", manifest),
     ("session_manifest", session_manifest),
+    ("trials_manifest", trials_manifest),
     ("imu_csv", imu_csv),
     ("sensor_placements", sensor_placements),
     ("opensim_storage", opensim_storage),
@@ -105,6 +106,11 @@ pub fn manifest(data: &[u8]) {
 /// A session manifest (`path[, imu_dir]`).
 pub fn session_manifest(data: &[u8]) {
     let _ = crate::method::parse_session_manifest(&text(data), Path::new("fuzz/session.csv"));
+}
+
+/// A trials manifest of `dynid identify --trials` and Python's `dynid.identify` (`trajectory, wrench[, weight]`).
+pub fn trials_manifest(data: &[u8]) {
+    let _ = crate::method::session::parse_trials_manifest(&text(data), Path::new("fuzz/trials.csv"));
 }
 
 /// An IMU recording CSV.
