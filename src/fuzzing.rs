@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 pub type Entry = fn(&[u8]);
 
 /// Every target: its name (the fuzz target's and the corpus directory's) and its entry point.
-pub const TARGETS: [(&str, Entry); 13] = [
+pub const TARGETS: [(&str, Entry); 14] = [
     ("c3d_parse", c3d),
     ("urdf", urdf),
     ("trajectory_csv", trajectory_csv),
@@ -26,6 +26,7 @@ pub const TARGETS: [(&str, Entry); 13] = [
     ("manifest", manifest),
     ("session_manifest", session_manifest),
     ("trials_manifest", trials_manifest),
+    ("batch_manifest", batch_manifest),
     ("imu_csv", imu_csv),
     ("sensor_placements", sensor_placements),
     ("opensim_storage", opensim_storage),
@@ -111,6 +112,11 @@ pub fn session_manifest(data: &[u8]) {
 /// A trials manifest of `dynid identify --trials` and Python's `dynid.identify` (`trajectory, wrench[, weight]`).
 pub fn trials_manifest(data: &[u8]) {
     let _ = crate::method::session::parse_trials_manifest(&text(data), Path::new("fuzz/trials.csv"));
+}
+
+/// A subjects manifest of `dynid batch`.
+pub fn batch_manifest(data: &[u8]) {
+    let _ = crate::method::batch::parse_batch_manifest(&text(data), Path::new("fuzz/subjects.csv"));
 }
 
 /// An IMU recording CSV.

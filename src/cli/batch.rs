@@ -21,7 +21,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use dynid::compute::Backend;
 use dynid::io::csv;
-use dynid::method::{MethodOptions, Recording, Subject, identify_without_mocap};
+use dynid::method::{MethodOptions, Recording, identify_without_mocap};
 use dynid::recognition::build::is_c3d;
 use dynid::recognition::database::Database;
 use dynid::recognition::recognize::RecognizeOptions;
@@ -67,21 +67,7 @@ pub struct BatchArgs {
     json: bool,
 }
 
-/// One manifest row.
-struct Row {
-    index: usize,
-    line: u64,
-    subject: String,
-    path: PathBuf,
-    series: Option<String>,
-    wrench: PathBuf,
-    /// Whether the `wrench` column named the wrench (else it is the recording's own).
-    wrench_given: bool,
-    /// A session manifest (`session` column): its recordings are identified together.
-    session: Option<PathBuf>,
-    /// `mass`, `height` (and `sex`, default male): identification on the subject's scaled tables.
-    anthropometry: Option<Subject>,
-}
+type Row = dynid::method::batch::BatchRow;
 
 /// `I/N` → (I − 1, N).
 pub fn parse_shard(text: &str) -> Result<(usize, usize)> {
@@ -97,82 +83,7 @@ pub fn parse_shard(text: &str) -> Result<(usize, usize)> {
 }
 
 fn read_rows(path: &Path) -> Result<Vec<Row>> {
-    let base = path.parent().unwrap_or(Path::new(""));
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut reader = ::csv::ReaderBuilder::new().trim(::csv::Trim::All).from_reader(text.as_bytes());
-    let header: Vec<String> =
-        reader.headers().with_context(|| format!("{}: header", path.display()))?.iter().map(str::to_string).collect();
-    let col = |n: &str| header.iter().position(|h| h == n);
-    let (Some(sc), pc, session_c) = (col("subject"), col("path"), col("session")) else {
-        bail!(
-            "{}:1: the subjects manifest needs a `subject` column; the header is {}",
-            path.display(),
-            header.join(", ")
-        );
-    };
-    if pc.is_none() && session_c.is_none() {
-        bail!(
-            "{}:1: the subjects manifest needs a `path` or a `session` column; the header is {}",
-            path.display(),
-            header.join(", ")
-        );
-    }
-    let (series_c, wrench_c) = (col("series"), col("wrench"));
-    let (mass_c, height_c, sex_c) = (col("mass"), col("height"), col("sex"));
-    let mut rows = Vec::new();
-    for (i, record) in reader.records().enumerate() {
-        let line = i as u64 + 2;
-        let record = record.with_context(|| format!("{}:{line}", path.display()))?;
-        let get = |c: Option<usize>| c.and_then(|c| record.get(c)).map(str::trim).filter(|s| !s.is_empty());
-        let subject = get(Some(sc)).with_context(|| format!("{}:{line}: subject is empty", path.display()))?;
-        if subject.contains(['/', '\\']) || subject == "." || subject == ".." {
-            bail!(
-                "{}:{line}: subject {subject:?} must be a plain name (it names the output directory)",
-                path.display()
-            );
-        }
-        let session = get(session_c).map(|s| base.join(s));
-        let p = match (get(pc), &session) {
-            (Some(p), _) => base.join(p),
-            (None, Some(s)) => s.clone(),
-            (None, None) => bail!("{}:{line}: path (or session) is empty", path.display()),
-        };
-        let number = |c: Option<usize>, what: &str| -> Result<Option<f64>> {
-            get(c)
-                .map(|v| {
-                    v.parse::<f64>()
-                        .ok()
-                        .filter(|x| x.is_finite() && *x > 0.0)
-                        .with_context(|| format!("{}:{line}: {what} {v:?} is not a positive number", path.display()))
-                })
-                .transpose()
-        };
-        let anthropometry = match (number(mass_c, "mass")?, number(height_c, "height")?) {
-            (Some(mass), Some(height)) => Some(Subject { mass, height, sex: get(sex_c).unwrap_or("male").to_string() }),
-            (None, None) => None,
-            _ => bail!("{}:{line}: give both mass and height (or neither)", path.display()),
-        };
-        let wrench = match get(wrench_c) {
-            Some(w) => base.join(w),
-            None if p.is_dir() => p.join("wrench.csv"),
-            None => p.clone(),
-        };
-        rows.push(Row {
-            index: i,
-            line,
-            subject: subject.to_string(),
-            path: p,
-            series: get(series_c).map(str::to_string),
-            wrench_given: get(wrench_c).is_some(),
-            wrench,
-            session,
-            anthropometry,
-        });
-    }
-    if rows.is_empty() {
-        bail!("{}: the subjects manifest lists no rows", path.display());
-    }
-    Ok(rows)
+    Ok(dynid::method::batch::read_batch_manifest(path)?)
 }
 
 /// The ground-on-body wrench of a row: its `wrench` file, a C3D file's plates, or a wrench CSV.

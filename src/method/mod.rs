@@ -32,6 +32,7 @@ use crate::recognition::recognize::{PreparedQueries, Query, Recognition, Recogni
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
+pub mod batch;
 pub mod ladder;
 pub mod session;
 
