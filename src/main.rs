@@ -244,6 +244,10 @@ struct ReadArgs {
     /// Gravity in world axes, m/s², as "gx,gy,gz".
     #[arg(long, default_value = "0,0,-9.81", allow_hyphen_values = true)]
     gravity: String,
+    /// The length unit of the input files: m, or mm (base positions and prismatic joints in mm, with their
+    /// derivatives; moments in N·mm). Converted to metres on reading.
+    #[arg(long, default_value = "m", value_parser = ["m", "mm"])]
+    length_unit: String,
 }
 
 #[derive(Subcommand)]
@@ -334,12 +338,14 @@ fn read_trial(
     read: &ReadArgs,
     cutoff: f64,
 ) -> Result<(csv::TrajectoryFile, csv::WrenchSeries)> {
+    let length_unit = csv::LengthUnit::parse(&read.length_unit)?;
     let opts = csv::TrajectoryReadOptions {
         ignore_extra_columns: read.ignore_extra_columns,
         differentiation: csv::DifferentiationOptions { cutoff_hz: cutoff, ..Default::default() },
+        length_unit,
     };
     let t = csv::read_trajectory(traj, model, &opts)?;
-    let w = csv::read_wrench(wrench, &csv::WrenchReadOptions { ignore_extra_columns: read.ignore_extra_columns })?;
+    let w = csv::read_wrench(wrench, &csv::WrenchReadOptions { ignore_extra_columns: read.ignore_extra_columns, length_unit })?;
     Ok((t, w))
 }
 
@@ -387,7 +393,11 @@ fn reconstruct_command(
                 .ok_or_else(|| anyhow::anyhow!("{}: base_parameters[{i}].value is not a number", params.display()))?,
         );
     }
-    let opts = csv::TrajectoryReadOptions { ignore_extra_columns: read.ignore_extra_columns, ..Default::default() };
+    let opts = csv::TrajectoryReadOptions {
+        ignore_extra_columns: read.ignore_extra_columns,
+        length_unit: csv::LengthUnit::parse(&read.length_unit)?,
+        ..Default::default()
+    };
     let traj = csv::read_trajectory(trajectory, &model, &opts)?;
     let w = dynid::dynamics::trial::predict_wrench(&model, &traj.trajectory, &cols, &values, &gravity)?;
     csv::write_wrench(out, &w)?;

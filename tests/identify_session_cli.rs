@@ -157,3 +157,46 @@ fn bad_trial_lists_are_refused_with_file_and_line() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--out-urdf"));
     assert!(!dir.join("x.urdf").exists());
 }
+
+/// The same session in millimetres (base positions and their derivatives, moments in N·mm), read with
+/// `--length-unit mm`, identifies the same subject as in metres.
+#[test]
+fn millimetre_files_with_the_unit_flag_identify_the_same_subject() {
+    use dynid::io::csv::{read_trajectory, read_wrench};
+    let dir = tmpdir("session-mm");
+    let m = session(&dir);
+    let mut list = String::from("trajectory,wrench,weight\n");
+    for k in 0..2 {
+        let mut t = read_trajectory(&dir.join(format!("t{k}.csv")), &m, &Default::default()).unwrap().trajectory;
+        let (nq, nv) = (t.nq, t.nv);
+        for i in 0..t.len() {
+            t.q[i * nq..i * nq + 3].iter_mut().for_each(|x| *x *= 1e3);
+            t.v[i * nv..i * nv + 3].iter_mut().for_each(|x| *x *= 1e3);
+            t.a[i * nv..i * nv + 3].iter_mut().for_each(|x| *x *= 1e3);
+        }
+        write_trajectory(&dir.join(format!("t{k}_mm.csv")), &m, &t).unwrap();
+        let mut w = read_wrench(&dir.join(format!("w{k}.csv")), &Default::default()).unwrap();
+        w.values.iter_mut().for_each(|v| v[3..].iter_mut().for_each(|x| *x *= 1e3));
+        write_wrench(&dir.join(format!("w{k}_mm.csv")), &w).unwrap();
+        list.push_str(&format!("t{k}_mm.csv,w{k}_mm.csv,1\n"));
+    }
+    std::fs::write(dir.join("trials_mm.csv"), list).unwrap();
+    let run = |trials: &str, out: &str, extra: &[&str]| {
+        // Least squares: the data alone decide (with exact data from the tables' own model, bayes would return the
+        // tables whatever the files said).
+        let mut args = vec!["identify", "--model", SPEC, "--method", "ols", "--trials", trials, "--out", out, "-q"];
+        args.extend_from_slice(extra);
+        ok(&dynid(&args));
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap();
+        v["base_parameters"].as_array().unwrap().iter().map(|p| p["value"].as_f64().unwrap()).collect::<Vec<f64>>()
+    };
+    let (a, b, c) = (dir.join("m.json"), dir.join("mm.json"), dir.join("mm_as_m.json"));
+    let metres = run(p(&dir.join("trials.csv")), p(&a), &[]);
+    let millimetres = run(p(&dir.join("trials_mm.csv")), p(&b), &["--length-unit", "mm"]);
+    for (x, y) in metres.iter().zip(&millimetres) {
+        assert!((x - y).abs() < 1e-9 * (1.0 + x.abs()), "{x} vs {y}");
+    }
+    // Read as metres, the millimetre files describe a giant (and a different fit): the flag matters.
+    let wrong = run(p(&dir.join("trials_mm.csv")), p(&c), &[]);
+    assert!(metres.iter().zip(&wrong).any(|(x, y)| (x - y).abs() > 1e-3 * (1.0 + x.abs())));
+}

@@ -583,7 +583,7 @@ fn unknown_columns_are_errors_unless_ignored() {
     let w = parse_wrench(
         "time,fx,fy,fz,mx,my,mz,cop_x\n0,1,2,3,4,5,6,x\n",
         "w.csv",
-        &WrenchReadOptions { ignore_extra_columns: true },
+        &WrenchReadOptions { ignore_extra_columns: true, ..Default::default() },
     )
     .unwrap();
     assert_eq!(w.values, vec![[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]]);

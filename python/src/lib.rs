@@ -213,10 +213,17 @@ fn dict_to_csv(dict: &Bound<'_, PyDict>, what: &str) -> PyResult<String> {
 }
 
 /// A trajectory argument: a path (CSV, `.mot`, `.sto`) or a dict of columns.
-fn read_trajectory_arg(obj: &Bound<'_, PyAny>, model: &EngineModel, what: &str, ignore_extra: bool) -> PyResult<TrajectoryFile> {
+fn read_trajectory_arg(
+    obj: &Bound<'_, PyAny>,
+    model: &EngineModel,
+    what: &str,
+    ignore_extra: bool,
+    length_unit: csv::LengthUnit,
+) -> PyResult<TrajectoryFile> {
     let options = TrajectoryReadOptions {
         ignore_extra_columns: ignore_extra,
         differentiation: csv::DifferentiationOptions { cutoff_hz: 10.0, ..Default::default() },
+        length_unit,
     };
     if let Some(p) = as_path(obj)? {
         return obj.py().detach(|| csv::read_trajectory(&p, model, &options)).py();
@@ -229,8 +236,13 @@ fn read_trajectory_arg(obj: &Bound<'_, PyAny>, model: &EngineModel, what: &str, 
 }
 
 /// A wrench argument: a path (CSV, `.mot`, `.sto`, C3D) or a dict with `time, fx, fy, fz, mx, my, mz`.
-fn read_wrench_arg(obj: &Bound<'_, PyAny>, what: &str, ignore_extra: bool) -> PyResult<WrenchSeries> {
-    let options = WrenchReadOptions { ignore_extra_columns: ignore_extra };
+fn read_wrench_arg(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    ignore_extra: bool,
+    length_unit: csv::LengthUnit,
+) -> PyResult<WrenchSeries> {
+    let options = WrenchReadOptions { ignore_extra_columns: ignore_extra, length_unit };
     if let Some(p) = as_path(obj)? {
         if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d")) {
             return obj
@@ -438,7 +450,8 @@ impl Identification {
 #[pyfunction]
 #[pyo3(signature = (
     model, trials, method = None, prior = None, prior_spread = 1.0, subject_mass = None, mass_sigma = 0.1,
-    offsets = None, kinematics_cutoff = None, cutoff = None, gravity = (0.0, 0.0, -9.81), ignore_extra_columns = false
+    offsets = None, kinematics_cutoff = None, cutoff = None, gravity = (0.0, 0.0, -9.81), ignore_extra_columns = false,
+    length_unit = "m"
 ))]
 #[allow(clippy::too_many_arguments)]
 fn identify(
@@ -455,8 +468,10 @@ fn identify(
     cutoff: Option<&Bound<'_, PyAny>>,
     gravity: (f64, f64, f64),
     ignore_extra_columns: bool,
+    length_unit: &str,
 ) -> PyResult<Identification> {
     let m = &model.inner;
+    let length_unit = csv::LengthUnit::parse(length_unit).py()?;
     let prior_spec = match prior {
         None => None,
         Some(p) if p.is_none() => None,
@@ -495,9 +510,10 @@ fn identify(
                     let options = TrajectoryReadOptions {
                         ignore_extra_columns,
                         differentiation: csv::DifferentiationOptions { cutoff_hz: 10.0, ..Default::default() },
+                        length_unit,
                     };
                     let t = csv::read_trajectory(&row.trajectory, m, &options)?;
-                    let w = csv::read_wrench(&row.wrench, &WrenchReadOptions { ignore_extra_columns })?;
+                    let w = csv::read_wrench(&row.wrench, &WrenchReadOptions { ignore_extra_columns, length_unit })?;
                     Ok((t, w))
                 })
                 .py()?;
@@ -523,8 +539,14 @@ fn identify(
                 Some(p) => p.display().to_string(),
                 None => format!("trials[{k}]"),
             };
-            let t = read_trajectory_arg(&t0, m, &format!("trials[{k}] trajectory"), ignore_extra_columns)?;
-            let w = read_wrench_arg(&tuple.get_item(1)?, &format!("trials[{k}] wrench"), ignore_extra_columns)?;
+            let t =
+                read_trajectory_arg(&t0, m, &format!("trials[{k}] trajectory"), ignore_extra_columns, length_unit)?;
+            let w = read_wrench_arg(
+                &tuple.get_item(1)?,
+                &format!("trials[{k}] wrench"),
+                ignore_extra_columns,
+                length_unit,
+            )?;
             let weight: f64 = if tuple.len() == 3 { tuple.get_item(2)?.extract()? } else { 1.0 };
             if !(weight.is_finite() && weight > 0.0) {
                 return Err(PyValueError::new_err(format!("trials[{k}]: weight must be > 0, found {weight}")));

@@ -324,3 +324,23 @@ def test_identify_without_mocap_matches_pipeline(cli, db_lab, lab, tmp_path):
     assert sub.total_mass == pytest.approx(58.0, abs=0.5)
     with pytest.raises(ValueError, match="go together"):
         db.identify(motions, subject_mass=58, model=str(s1 / "S1.urdf"))
+
+
+def test_length_unit_mm(lab, tmp_path):
+    """Millimetre files (base positions and derivatives, moments in N·mm) with length_unit="mm" give the metre files'
+    least-squares identification."""
+    model = dynid.Model.load(HUMAN)
+    mm_trials = []
+    for k, (t, w) in enumerate(trials_of(lab)):
+        tc, wc = read_columns(t), read_columns(w)
+        for name in tc:
+            if name.startswith(("base_p", "base_d")) and not name.startswith("base_dw"):
+                tc[name] = tc[name] * 1e3
+        for name in ("mx", "my", "mz"):
+            wc[name] = wc[name] * 1e3
+        mm_trials.append((tc, wc))
+    metres = dynid.identify(model, trials=trials_of(lab), method="ols")
+    mm = dynid.identify(model, trials=mm_trials, method="ols", length_unit="mm")
+    np.testing.assert_allclose(mm.base_parameters, metres.base_parameters, rtol=1e-6, atol=1e-8)
+    with pytest.raises(ValueError, match="expected m or mm"):
+        dynid.identify(model, trials=mm_trials, length_unit="inch")

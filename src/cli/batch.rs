@@ -91,7 +91,7 @@ fn read_row_wrench(path: &Path) -> Result<csv::WrenchSeries> {
     Ok(if is_c3d(path) {
         dynid::io::c3d::C3d::read(path)?.ground_wrench(&Default::default())?
     } else {
-        csv::read_wrench(path, &csv::WrenchReadOptions { ignore_extra_columns: true })?
+        csv::read_wrench(path, &csv::WrenchReadOptions { ignore_extra_columns: true, ..Default::default() })?
     })
 }
 

@@ -900,7 +900,7 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
         let best = r.best().context("no candidate motion")?;
         let correct = best.name == q.motion;
         let wrench_path = if e.path.is_dir() { e.path.join(&args.lab_file) } else { e.path.clone() };
-        let wrench = csv::read_wrench(&wrench_path, &csv::WrenchReadOptions { ignore_extra_columns: true })?;
+        let wrench = csv::read_wrench(&wrench_path, &csv::WrenchReadOptions { ignore_extra_columns: true, ..Default::default() })?;
         let aligned = align_for_identification(
             &db,
             best,

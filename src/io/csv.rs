@@ -156,6 +156,36 @@ impl Default for DifferentiationOptions {
     }
 }
 
+/// The length unit of a file's lengths (positions, prismatic joints, moments' lever arms); dynid works in metres.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LengthUnit {
+    #[default]
+    Metre,
+    Millimetre,
+}
+
+impl LengthUnit {
+    /// Metres per file unit.
+    pub fn metres(self) -> f64 {
+        match self {
+            LengthUnit::Metre => 1.0,
+            LengthUnit::Millimetre => 1e-3,
+        }
+    }
+
+    /// `m` or `mm`.
+    ///
+    /// # Errors
+    /// Any other text.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.trim() {
+            "m" => Ok(LengthUnit::Metre),
+            "mm" => Ok(LengthUnit::Millimetre),
+            other => Err(Error::invalid("length unit", format!("{other:?}: expected m or mm"))),
+        }
+    }
+}
+
 /// Options of [`read_trajectory`] and [`parse_trajectory`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TrajectoryReadOptions {
@@ -164,6 +194,8 @@ pub struct TrajectoryReadOptions {
     pub ignore_extra_columns: bool,
     /// How absent velocities and accelerations are computed.
     pub differentiation: DifferentiationOptions,
+    /// The unit of the file's base positions and prismatic joints (and of their derivatives); angles are rad.
+    pub length_unit: LengthUnit,
 }
 
 /// Where a trajectory's velocities or accelerations came from.
@@ -583,6 +615,21 @@ pub fn parse_trajectory(
         }
     }
 
+    // Lengths to metres: the base position and prismatic joints, with their derivatives when read.
+    let to_m = options.length_unit.metres();
+    if to_m != 1.0 {
+        for j in model.joints() {
+            let (qs, vs): (Vec<usize>, Vec<usize>) = match j.kind {
+                JointKind::FreeFlyer => ((0..3).map(|i| j.q_index + i).collect(), (0..3).map(|i| j.v_index + i).collect()),
+                JointKind::Prismatic { .. } => (vec![j.q_index], vec![j.v_index]),
+                _ => continue,
+            };
+            for c in qs.into_iter().map(|i| q0 + i).chain(vs.into_iter().flat_map(|i| [v0 + i, a0 + i])) {
+                columns[c].iter_mut().for_each(|x| *x *= to_m);
+            }
+        }
+    }
+
     // Sets are complete or absent (checked with the header); an empty model set counts as read.
     let has_v = (v0..a0).all(|c| !columns[c].is_empty());
     let has_a = (a0..a0 + nv).all(|c| !columns[c].is_empty());
@@ -808,6 +855,8 @@ impl WrenchSeries {
 pub struct WrenchReadOptions {
     /// Skip unknown columns instead of failing (default false).
     pub ignore_extra_columns: bool,
+    /// The moments' length unit (N·m, or N·mm with [`LengthUnit::Millimetre`]); forces are N.
+    pub length_unit: LengthUnit,
 }
 
 struct WrenchRules;
@@ -856,7 +905,9 @@ pub fn parse_wrench(text: &str, source_name: &str, options: &WrenchReadOptions) 
         read_table(text, source_name, &schema, options.ignore_extra_columns, &WrenchRules)?;
     let time = std::mem::take(&mut columns[0]);
     check_increasing(&time, &lines, source_name)?;
-    let values = (0..time.len()).map(|k| std::array::from_fn(|i| columns[1 + i][k])).collect();
+    let to_m = options.length_unit.metres();
+    let values =
+        (0..time.len()).map(|k| std::array::from_fn(|i| columns[1 + i][k] * if i >= 3 { to_m } else { 1.0 })).collect();
     Ok(WrenchSeries { time, values })
 }
 

@@ -57,7 +57,7 @@ impl Recording {
     /// The readers' errors (file and field named); fewer than two samples.
     pub fn read(path: &Path) -> Result<Self> {
         let is_c3d = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d"));
-        let options = csv::WrenchReadOptions { ignore_extra_columns: true };
+        let options = csv::WrenchReadOptions { ignore_extra_columns: true, ..Default::default() };
         let wrench = if is_c3d {
             crate::io::c3d::C3d::read(path)?.ground_wrench(&Default::default())?
         } else if path.is_dir() {
