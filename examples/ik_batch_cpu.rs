@@ -26,14 +26,19 @@ fn main() -> dynid::Result<()> {
     let clock = Instant::now();
     ik(&case.model, &case.chain, &inputs[0], &options)?;
     let one = clock.elapsed().as_secs_f64();
+    // The same trajectory with every step by the SVD path (the reference the certified Cholesky step replaces).
+    let clock = Instant::now();
+    dynid::imu::ik::with_reference_solver(|| ik(&case.model, &case.chain, &inputs[0], &options))?;
+    let one_svd = clock.elapsed().as_secs_f64();
     let clock = Instant::now();
     ik_batch(&Backend::Cpu, &case.model, &case.chain, &inputs, &options)?;
     let all = clock.elapsed().as_secs_f64();
     let threads = dynid::compute::available_threads();
     println!(
-        "6-DOF arm, {STEPS} steps: one trajectory {:.1} ms ({:.0} steps/s); {batch} trajectories on {threads} threads {all:.1} s ({:.0} steps/s)",
+        "6-DOF arm, {STEPS} steps: one trajectory {:.1} ms ({:.0} steps/s; SVD path {:.0} steps/s); {batch} trajectories on {threads} threads {all:.1} s ({:.0} steps/s)",
         one * 1e3,
         STEPS as f64 / one,
+        STEPS as f64 / one_svd,
         (batch * STEPS) as f64 / all
     );
     Ok(())

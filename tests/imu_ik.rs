@@ -489,3 +489,45 @@ fn leg_hip_swing_from_a_thigh_imu() {
         assert!(out.trajectory.q.chunks(nq).all(|q| q[i] == out.trajectory.q[i]));
     }
 }
+
+/// The certified Cholesky step (`imu::ik`, without an SVD where every singular value clears the threshold) gives
+/// the SVD path's trajectories: the 6-DOF and 3-DOF arms, default mode, consumer-grade sensors, 1,000 steps —
+/// within the reference's own sensitivity to a 1e-15 rad change of q0 (or 1e-12 rad), the same rank drops.
+#[test]
+fn the_certified_step_gives_the_svd_paths_trajectories() {
+    use dynid::imu::ik::{IkMode, with_reference_solver};
+    for case in [ArmCase::arm6().unwrap(), ArmCase::arm3().unwrap()] {
+        let options = IkOptions {
+            mode: IkMode::Default,
+            rest_window: Some((0.0, 1.5)),
+            gravity: case.gravity,
+            ..IkOptions::default()
+        };
+        for seed in 0..4u64 {
+            let input = eval::consumer_input(&case, 1000, seed).unwrap();
+            let fast = ik(&case.model, &case.chain, &input, &options).unwrap();
+            let reference = with_reference_solver(|| ik(&case.model, &case.chain, &input, &options)).unwrap();
+            let err = fast
+                .trajectory
+                .q
+                .iter()
+                .zip(&reference.trajectory.q)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            let mut nudged = input.clone();
+            nudged.initial_q[case.chain.q_index[0]] += 1e-15;
+            let r2 = with_reference_solver(|| ik(&case.model, &case.chain, &nudged, &options)).unwrap();
+            let e2 = r2.trajectory.q.iter().zip(&reference.trajectory.q).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            eprintln!("{} seed {seed}: certified vs svd {err:e}; svd vs svd with q0 + 1e-15: {e2:e}", case.chain.name);
+            // Per step the two agree to 1e-12 (the unit test in imu::ik); over 1,000 closed-loop steps through
+            // near-singular poses and the velocity limit's holds, a last-bit difference grows as a 1e-15 rad nudge
+            // of q0 does: the certified path stays within that sensitivity.
+            assert!(err <= 1e-12_f64.max(10.0 * e2), "{} seed {seed}: {err:e} rad (sensitivity {e2:e})", case.chain.name);
+            if e2 < 1e-9 {
+                assert_eq!(
+                    fast.rank_drops.iter().map(|d| d.sample).collect::<Vec<_>>(),
+                    reference.rank_drops.iter().map(|d| d.sample).collect::<Vec<_>>()
+                );
+            }
+        }
+    }
+}

@@ -879,6 +879,144 @@ fn solve(
 /// is the transpose of J's), then the damped normal equations by Cholesky, whose rank is then unknown
 /// (reported as 0, σ_min as NaN).
 fn damped_solve(j: &DMatrix<f64>, xi: &DVector<f64>, options: &IkOptions) -> Result<(DVector<f64>, usize, f64)> {
+    if !REFERENCE_SOLVER.with(|f| f.get())
+        && let Some(fast) = certified_solve(j, xi, options)
+    {
+        return Ok(fast);
+    }
+    damped_solve_svd(j, xi, options)
+}
+
+thread_local! {
+    static REFERENCE_SOLVER: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` with every IK step on this thread solved by the SVD path (the reference the certified Cholesky path
+/// is tested against, `tests/imu_ik.rs`); not for production use.
+#[doc(hidden)]
+pub fn with_reference_solver<T>(f: impl FnOnce() -> T) -> T {
+    REFERENCE_SOLVER.with(|c| c.set(true));
+    let out = f();
+    REFERENCE_SOLVER.with(|c| c.set(false));
+    out
+}
+
+/// Cholesky of the n × n symmetric `a` (lower factor in place); `false` when `a` is not positive definite.
+fn cholesky_in_place(a: &mut [[f64; 6]; 6], n: usize) -> bool {
+    for c in 0..n {
+        let mut d = a[c][c];
+        for k in 0..c {
+            d -= a[c][k] * a[c][k];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[c][c] = d;
+        for r in c + 1..n {
+            let mut x = a[r][c];
+            for k in 0..c {
+                x -= a[r][k] * a[c][k];
+            }
+            a[r][c] = x / d;
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ y = b` in place with the factor of [`cholesky_in_place`].
+fn cholesky_solve(l: &[[f64; 6]; 6], n: usize, b: &mut [f64; 6]) {
+    for r in 0..n {
+        let mut x = b[r];
+        for k in 0..r {
+            x -= l[r][k] * b[k];
+        }
+        b[r] = x / l[r][r];
+    }
+    for r in (0..n).rev() {
+        let mut x = b[r];
+        for k in r + 1..n {
+            x -= l[k][r] * b[k];
+        }
+        b[r] = x / l[r][r];
+    }
+}
+
+/// The damped step without an SVD where that is exactly the SVD path's answer: when `A − s² I` is positive
+/// definite (A = J Jᵀ, or Jᵀ J for tall J; s the larger of the adaptive threshold and the rank-report threshold),
+/// every singular value of J exceeds s, so the adaptive damping is 0, the rank is full and no rank drop is
+/// reported; the step is then the Moore–Penrose solution `Jᵀ A⁻¹ ξ` (or `A⁻¹ Jᵀ ξ`) by a Cholesky factorisation
+/// of A on the stack. A constant λ > 0 is `Jᵀ (J Jᵀ + λ² I)⁻¹ ξ` by Cholesky whatever the singular values (with
+/// the same certificate for the rank report). `None`: the SVD path decides (near-singular J, over 6 rows or
+/// columns, λ = 0 constant damping). The smallest singular value is then not computed: the certified lower
+/// bound s is returned in its place (the caller only compares it with the rank-report threshold).
+fn certified_solve(j: &DMatrix<f64>, xi: &DVector<f64>, options: &IkOptions) -> Option<(DVector<f64>, usize, f64)> {
+    let (rows, m) = j.shape();
+    if rows == 0 || m == 0 || rows > 6 || m > 6 {
+        return None;
+    }
+    let (lambda, s) = match options.damping {
+        Damping::Adaptive { threshold, lambda_max } if threshold > 0.0 && lambda_max >= 0.0 => {
+            (0.0, threshold.max(options.singular_threshold))
+        }
+        Damping::Constant(l) if l > 0.0 && l.is_finite() => (l, options.singular_threshold),
+        _ => return None,
+    };
+    if !(s > 0.0) || !j.iter().chain(xi.iter()).all(|x| x.is_finite()) {
+        return None;
+    }
+    let wide = rows <= m;
+    let n = rows.min(m);
+    let mut a = [[0.0; 6]; 6];
+    for r in 0..n {
+        for c in 0..=r {
+            let mut x = 0.0;
+            if wide {
+                for k in 0..m {
+                    x += j[(r, k)] * j[(c, k)];
+                }
+            } else {
+                for k in 0..rows {
+                    x += j[(k, r)] * j[(k, c)];
+                }
+            }
+            a[r][c] = x;
+            a[c][r] = x;
+        }
+    }
+    let mut certificate = a;
+    for (d, row) in certificate.iter_mut().enumerate().take(n) {
+        row[d] -= s * s;
+    }
+    if !cholesky_in_place(&mut certificate, n) {
+        return None;
+    }
+    for (d, row) in a.iter_mut().enumerate().take(n) {
+        row[d] += lambda * lambda;
+    }
+    if !cholesky_in_place(&mut a, n) {
+        return None;
+    }
+    let mut y = [0.0; 6];
+    let mut qdot = DVector::zeros(m);
+    if wide {
+        y[..rows].copy_from_slice(xi.as_slice());
+        cholesky_solve(&a, n, &mut y);
+        for c in 0..m {
+            qdot[c] = (0..rows).map(|r| j[(r, c)] * y[r]).sum();
+        }
+    } else {
+        for (c, v) in y.iter_mut().enumerate().take(m) {
+            *v = (0..rows).map(|r| j[(r, c)] * xi[r]).sum();
+        }
+        cholesky_solve(&a, n, &mut y);
+        qdot.as_mut_slice().copy_from_slice(&y[..m]);
+    }
+    Some((qdot, n, s))
+}
+
+/// [`damped_solve`] by the SVD (the reference path).
+fn damped_solve_svd(j: &DMatrix<f64>, xi: &DVector<f64>, options: &IkOptions) -> Result<(DVector<f64>, usize, f64)> {
     let m = j.ncols();
     let (inv, transposed) = match damped_pseudo_inverse(j, options.damping) {
         Ok(inv) => (inv, false),
@@ -1140,4 +1278,55 @@ pub(crate) fn gpu_targets(
         (IkMode::Report, None) => vec![Vector3::zeros(); n],
     };
     Ok(GpuTargets { angular: t.angular, second, cutoff_hz: t.cutoff_hz })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The certified path gives the SVD path's step wherever it applies (1e-12 relative), declines near
+    /// singularities, and both agree on the rank report.
+    #[test]
+    fn certified_solve_equals_the_svd_path_and_declines_near_singularities() {
+        let mut seed = 11u64;
+        let mut u = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut taken, mut declined) = (0, 0);
+        for case in 0..3000 {
+            let rows = [3, 6][case % 2];
+            let m = 1 + case % 6;
+            let mut j = DMatrix::from_fn(rows, m, |_, _| u());
+            if case % 5 == 0 {
+                // Nearly dependent columns: σ_min near or below the threshold.
+                let scale = 10f64.powf(-1.0 - 3.0 * (u() + 0.5));
+                let c0 = j.column(0).clone_owned();
+                if m > 1 {
+                    let noise = DVector::from_fn(rows, |_, _| u() * scale);
+                    j.set_column(m - 1, &(c0 + noise));
+                }
+            }
+            let xi = DVector::from_fn(rows, |_, _| u());
+            for damping in [Damping::Adaptive { threshold: 0.02, lambda_max: 0.05 }, Damping::Constant(0.03)] {
+                let options = IkOptions { damping, ..IkOptions::default() };
+                let reference = damped_solve_svd(&j, &xi, &options).unwrap();
+                match certified_solve(&j, &xi, &options) {
+                    Some((q, rank, s)) => {
+                        taken += 1;
+                        let scale = reference.0.amax().max(1e-300);
+                        let err = (&q - &reference.0).amax() / scale;
+                        assert!(err < 1e-12, "case {case}: {err:e}");
+                        assert_eq!(rank, reference.1, "case {case}");
+                        assert!(reference.2 >= s * (1.0 - 1e-12), "case {case}: σ_min {} below the bound {s}", reference.2);
+                    }
+                    None => {
+                        declined += 1;
+                        assert!(reference.2 < 0.02 * (1.0 + 1e-9), "case {case}: declined at σ_min {}", reference.2);
+                    }
+                }
+            }
+        }
+        assert!(taken > 4000 && declined > 200, "taken {taken}, declined {declined}");
+    }
 }
