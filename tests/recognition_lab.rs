@@ -634,6 +634,23 @@ fn tuning_chooses_the_best_leave_one_out_point_and_eps_auto_uses_it() {
     assert!((r["eps"].as_f64().unwrap() - eps).abs() < 1e-6);
     assert_eq!(r["matching"], label);
     assert_eq!(r["tuned"]["leave_one_out_correct"], choice["correct"]);
+    // eval recognition --eps auto: the tuned point alone, the same leave-one-out count as the tuning's (one series
+    // here, so the pooled choice is warmup's).
+    let auto_out = dir.join("eval_auto");
+    let o = dynid(&[
+        "eval", "recognition", "--db", d, "--queries", m, "--leave-one-out", "--eps", "auto", "--out",
+        auto_out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let auto_table = std::fs::read_to_string(auto_out.join("accuracy.csv")).unwrap();
+    let row: Vec<String> = auto_table.lines().nth(1).unwrap().split(',').map(String::from).collect();
+    assert_eq!(auto_table.lines().count(), 2, "{auto_table}");
+    assert_eq!((row[1].as_str(), row[3].parse::<u64>().unwrap()), (label, choice["correct"].as_u64().unwrap()));
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(auto_out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["tuned"]["leave_one_out_correct"], choice["correct"]);
+    let o = dynid(&["eval", "recognition", "--db", d, "--queries", m, "--eps", "auto,0.05"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("tuned choice alone"));
     let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "auto", "--series", "taisou9"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("series taisou9 was not tuned"));
     let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "often"]);

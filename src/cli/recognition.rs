@@ -270,9 +270,10 @@ pub struct EvalArgs {
     /// The queries are the database's own repetitions: exclude each from its own candidates.
     #[arg(long)]
     leave_one_out: bool,
-    /// ε values, comma-separated.
+    /// ε values, comma-separated; or `auto`: the database's tuned choice for a query of unknown series (ε and
+    /// matching, as `recognize --eps auto` uses them; `dynid db tune`).
     #[arg(long, value_delimiter = ',', default_value = "0.001,0.05,0.1,0.2")]
-    eps: Vec<f32>,
+    eps: Vec<super::EpsArg>,
     /// Elastic band fractions to evaluate besides the plain criterion, comma-separated (0 = plain).
     #[arg(long, value_delimiter = ',')]
     elastic: Vec<f64>,
@@ -755,8 +756,28 @@ pub fn eval_command(cmd: EvalCommand) -> Result<()> {
             matchings.push(Matching::Elastic { band_fraction: f });
         }
     }
+    let auto = args.eps.contains(&super::EpsArg::Auto);
+    let (eps_values, tuned): (Vec<f32>, Option<dynid::recognition::tune::TunedChoice>) = if auto {
+        if args.eps.len() > 1 || !args.elastic.is_empty() {
+            bail!("--eps auto evaluates the database's tuned choice alone: give no other ε and no --elastic");
+        }
+        let (eps, matching, tuned) = super::resolve_eps(&db, super::EpsArg::Auto, None, None)?;
+        matchings = vec![matching];
+        (vec![eps], tuned)
+    } else {
+        (
+            args.eps.iter().map(|e| match e {
+                super::EpsArg::Value(v) => *v,
+                super::EpsArg::Auto => unreachable!("handled above"),
+            }).collect(),
+            None,
+        )
+    };
+    if !args.json {
+        super::print_tuned(eps_values[0], matchings[0], &tuned);
+    }
     let spin = super::spinner(&format!("recognising {} queries", queries.len()));
-    let evaluated = evaluate(&db, &backend, &queries, &args.eps, &matchings, args.weights.as_deref());
+    let evaluated = evaluate(&db, &backend, &queries, &eps_values, &matchings, args.weights.as_deref());
     spin.finish_and_clear();
     let (cells, answers) = evaluated?;
     let elapsed = started.elapsed().as_secs_f64();
@@ -776,6 +797,7 @@ pub fn eval_command(cmd: EvalCommand) -> Result<()> {
         "database": args.db.display().to_string(),
         "queries": args.queries.display().to_string(),
         "leave_one_out": args.leave_one_out,
+        "tuned": super::tuned_json(&tuned),
         "seconds": elapsed,
         "accuracy": cells.iter().map(|c| json!({
             "series": c.series, "matching": matching_label(c.matching), "eps": c.eps,
@@ -809,7 +831,7 @@ pub fn eval_command(cmd: EvalCommand) -> Result<()> {
     }
     println!();
     for &m in &matchings {
-        for &e in &args.eps {
+        for &e in &eps_values {
             print!("{:<16} {:>7}", matching_label(m), e);
             for s in &series {
                 if let Some(c) = cells.iter().find(|c| c.series == *s && c.matching == m && c.eps == e) {
