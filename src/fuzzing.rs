@@ -80,7 +80,9 @@ pub fn trajectory_csv(data: &[u8]) {
 /// A wrench CSV; one that parses is checked as every consumer checks it.
 pub fn wrench_csv(data: &[u8]) {
     for ignore_extra_columns in [false, true] {
-        if let Ok(w) = parse_wrench(&text(data), "fuzz.csv", &WrenchReadOptions { ignore_extra_columns, ..Default::default() }) {
+        if let Ok(w) =
+            parse_wrench(&text(data), "fuzz.csv", &WrenchReadOptions { ignore_extra_columns, ..Default::default() })
+        {
             let _ = w.check();
         }
     }

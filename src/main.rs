@@ -345,7 +345,10 @@ fn read_trial(
         length_unit,
     };
     let t = csv::read_trajectory(traj, model, &opts)?;
-    let w = csv::read_wrench(wrench, &csv::WrenchReadOptions { ignore_extra_columns: read.ignore_extra_columns, length_unit })?;
+    let w = csv::read_wrench(
+        wrench,
+        &csv::WrenchReadOptions { ignore_extra_columns: read.ignore_extra_columns, length_unit },
+    )?;
     Ok((t, w))
 }
 

@@ -507,12 +507,8 @@ fn the_certified_step_gives_the_svd_paths_trajectories() {
             let input = eval::consumer_input(&case, 1000, seed).unwrap();
             let fast = ik(&case.model, &case.chain, &input, &options).unwrap();
             let reference = with_reference_solver(|| ik(&case.model, &case.chain, &input, &options)).unwrap();
-            let err = fast
-                .trajectory
-                .q
-                .iter()
-                .zip(&reference.trajectory.q)
-                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            let err =
+                fast.trajectory.q.iter().zip(&reference.trajectory.q).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             let mut nudged = input.clone();
             nudged.initial_q[case.chain.q_index[0]] += 1e-15;
             let r2 = with_reference_solver(|| ik(&case.model, &case.chain, &nudged, &options)).unwrap();
@@ -521,7 +517,11 @@ fn the_certified_step_gives_the_svd_paths_trajectories() {
             // Per step the two agree to 1e-12 (the unit test in imu::ik); over 1,000 closed-loop steps through
             // near-singular poses and the velocity limit's holds, a last-bit difference grows as a 1e-15 rad nudge
             // of q0 does: the certified path stays within that sensitivity.
-            assert!(err <= 1e-12_f64.max(10.0 * e2), "{} seed {seed}: {err:e} rad (sensitivity {e2:e})", case.chain.name);
+            assert!(
+                err <= 1e-12_f64.max(10.0 * e2),
+                "{} seed {seed}: {err:e} rad (sensitivity {e2:e})",
+                case.chain.name
+            );
             if e2 < 1e-9 {
                 assert_eq!(
                     fast.rank_drops.iter().map(|d| d.sample).collect::<Vec<_>>(),

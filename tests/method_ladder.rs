@@ -179,8 +179,11 @@ fn placement_on_the_plates_undoes_a_known_shift() {
     let dir = read_manifest(&lab.s2.join("rep1.csv"), true).unwrap()[1].path.clone();
     let mut file = csv::read_trajectory(&dir.join("truth.csv"), &model, &Default::default()).unwrap();
     let original = file.trajectory.clone();
-    let wrench =
-        csv::read_wrench(&dir.join("wrench.csv"), &csv::WrenchReadOptions { ignore_extra_columns: true, ..Default::default() }).unwrap();
+    let wrench = csv::read_wrench(
+        &dir.join("wrench.csv"),
+        &csv::WrenchReadOptions { ignore_extra_columns: true, ..Default::default() },
+    )
+    .unwrap();
     let (dx, dy) = (0.05, -0.03);
     for i in 0..file.trajectory.len() {
         file.trajectory.q[i * file.trajectory.nq] += dx;

@@ -283,8 +283,10 @@ fn coordinates_become_a_trajectory_of_the_model() {
     assert_eq!(via.trajectory.q, tr.q);
 }
 
-/// Rows of a segments table: name → (mass, mass centre, inertia matrix about it), OpenSim axes.
-fn segment_rows(text: &str) -> Vec<(String, f64, f64, Vector3<f64>, Matrix3<f64>)> {
+/// One row of a segments table: name, mass, mass σ, mass centre, inertia matrix about it (OpenSim axes).
+type SegmentRow = (String, f64, f64, Vector3<f64>, Matrix3<f64>);
+
+fn segment_rows(text: &str) -> Vec<SegmentRow> {
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     assert_eq!(lines.next().unwrap(), dynid::io::opensim::SEGMENT_COLUMNS.join(","));
     lines
@@ -300,7 +302,7 @@ fn segment_rows(text: &str) -> Vec<(String, f64, f64, Vector3<f64>, Matrix3<f64>
 #[test]
 fn segments_table_rotates_each_segment_to_opensim_axes_and_combines_torso_and_head() {
     use dynid::io::opensim::{dynid_to_opensim_axes, opensim_bodies_for, segments_table};
-    use dynid::model::{Model, UrdfOptions, forward_kinematics, Workspace};
+    use dynid::model::{Model, UrdfOptions, Workspace, forward_kinematics};
     let model = Model::load("builtin:human:mass=72,height=1.78", &UrdfOptions::default()).unwrap();
     let sd = vec![("torso".to_string(), 0.3), ("head".to_string(), 0.4), ("l_thigh".to_string(), 0.2)];
     let text = segments_table(&model, &opensim_bodies_for(&model), &sd).unwrap();

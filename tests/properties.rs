@@ -28,7 +28,8 @@ fn body(u: &[f64]) -> Inertia {
 /// (random axis) or prismatic joint at a random placement.
 fn random_tree(parents: &[usize], kinds: &[bool], u: &[f64]) -> Model {
     let mut b = ModelBuilder::new("random_tree");
-    let mut ids = vec![b.add_body("b0", None, "base", JointKind::FreeFlyer, Isometry3::identity(), None, Some(body(&u[0..10])))];
+    let mut ids =
+        vec![b.add_body("b0", None, "base", JointKind::FreeFlyer, Isometry3::identity(), None, Some(body(&u[0..10])))];
     for (k, (&p, &revolute)) in parents.iter().zip(kinds).enumerate() {
         let w = &u[10 * (k + 1)..10 * (k + 2)];
         let axis = Unit::new_normalize(Vector3::new(w[0] - 0.5, w[1] - 0.5, w[2] - 0.45));
@@ -38,7 +39,15 @@ fn random_tree(parents: &[usize], kinds: &[bool], u: &[f64]) -> Model {
             UnitQuaternion::from_euler_angles(w[6] * 3.0, w[7] * 3.0, w[8] * 3.0),
         );
         let inertia = body(&[w[9], w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8]]);
-        ids.push(b.add_body(format!("b{}", k + 1), Some(ids[p % ids.len()]), format!("j{}", k + 1), kind, placement, None, Some(inertia)));
+        ids.push(b.add_body(
+            format!("b{}", k + 1),
+            Some(ids[p % ids.len()]),
+            format!("j{}", k + 1),
+            kind,
+            placement,
+            None,
+            Some(inertia),
+        ));
     }
     b.build().unwrap()
 }
@@ -97,8 +106,8 @@ fn lab(seed: u64, noise: f64) -> (Model, Vec<TrajectoryFile>, Vec<WrenchSeries>)
         let traj = smooth_trajectory(&truth, 2.5, 100.0, seed * 10 + k, 0.5);
         let mut w = wrench_of(&truth, &traj);
         for x in &mut w.values {
-            for c in 0..6 {
-                x[c] += noise * if c < 3 { 1.0 } else { 0.1 } * rng.normal();
+            for (c, v) in x.iter_mut().enumerate() {
+                *v += noise * if c < 3 { 1.0 } else { 0.1 } * rng.normal();
             }
         }
         files.push(exact(traj));
@@ -107,7 +116,12 @@ fn lab(seed: u64, noise: f64) -> (Model, Vec<TrajectoryFile>, Vec<WrenchSeries>)
     (tables, files, wrenches)
 }
 
-fn identify(model: &Model, files: &[TrajectoryFile], wrenches: &[WrenchSeries], options: &SessionOptions) -> dynid::dynamics::session::SessionResult {
+fn identify(
+    model: &Model,
+    files: &[TrajectoryFile],
+    wrenches: &[WrenchSeries],
+    options: &SessionOptions,
+) -> dynid::dynamics::session::SessionResult {
     let names = ["t0", "t1", "t2"];
     let trials: Vec<SessionTrial> = (0..files.len())
         .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
@@ -139,7 +153,12 @@ fn ols() -> SessionOptions {
 /// The trajectory and wrench seen from another world frame, `x' = R x + t`: the base pose and its (world-axes)
 /// velocities and accelerations turned, joints unchanged; forces turned, moments turned and carried to the new
 /// origin (`M' = R M + t × R F`).
-fn moved(files: &[TrajectoryFile], wrenches: &[WrenchSeries], r: &UnitQuaternion<f64>, t: &Vector3<f64>) -> (Vec<TrajectoryFile>, Vec<WrenchSeries>) {
+fn moved(
+    files: &[TrajectoryFile],
+    wrenches: &[WrenchSeries],
+    r: &UnitQuaternion<f64>,
+    t: &Vector3<f64>,
+) -> (Vec<TrajectoryFile>, Vec<WrenchSeries>) {
     let files = files
         .iter()
         .map(|f| {

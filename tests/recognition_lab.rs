@@ -638,7 +638,16 @@ fn tuning_chooses_the_best_leave_one_out_point_and_eps_auto_uses_it() {
     // here, so the pooled choice is warmup's).
     let auto_out = dir.join("eval_auto");
     let o = dynid(&[
-        "eval", "recognition", "--db", d, "--queries", m, "--leave-one-out", "--eps", "auto", "--out",
+        "eval",
+        "recognition",
+        "--db",
+        d,
+        "--queries",
+        m,
+        "--leave-one-out",
+        "--eps",
+        "auto",
+        "--out",
         auto_out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

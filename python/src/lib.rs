@@ -169,7 +169,8 @@ fn dict_to_csv(dict: &Bound<'_, PyDict>, what: &str) -> PyResult<String> {
     let mut names = Vec::new();
     let mut columns: Vec<Vec<f64>> = Vec::new();
     for (k, v) in dict.iter() {
-        let name: String = k.extract().map_err(|_| PyTypeError::new_err(format!("{what}: column names must be str")))?;
+        let name: String =
+            k.extract().map_err(|_| PyTypeError::new_err(format!("{what}: column names must be str")))?;
         let values: Vec<f64> = match v.extract::<PyReadonlyArray1<f64>>() {
             Ok(a) => a.as_array().to_vec(),
             Err(_) => v.extract().map_err(|_| {
@@ -245,10 +246,7 @@ fn read_wrench_arg(
     let options = WrenchReadOptions { ignore_extra_columns: ignore_extra, length_unit };
     if let Some(p) = as_path(obj)? {
         if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d")) {
-            return obj
-                .py()
-                .detach(|| dynid::io::c3d::C3d::read(&p)?.ground_wrench(&Default::default()))
-                .py();
+            return obj.py().detach(|| dynid::io::c3d::C3d::read(&p)?.ground_wrench(&Default::default())).py();
         }
         return obj.py().detach(|| csv::read_wrench(&p, &options)).py();
     }
@@ -539,8 +537,7 @@ fn identify(
                 Some(p) => p.display().to_string(),
                 None => format!("trials[{k}]"),
             };
-            let t =
-                read_trajectory_arg(&t0, m, &format!("trials[{k}] trajectory"), ignore_extra_columns, length_unit)?;
+            let t = read_trajectory_arg(&t0, m, &format!("trials[{k}] trajectory"), ignore_extra_columns, length_unit)?;
             let w = read_wrench_arg(
                 &tuple.get_item(1)?,
                 &format!("trials[{k}] wrench"),
@@ -575,6 +572,9 @@ fn identify(
     json["gravity"] = serde_json::json!([options.gravity.x, options.gravity.y, options.gravity.z]);
     Ok(Identification { model: m.clone(), layout, options, result, json, recognitions: None })
 }
+
+/// `(time, samples × 6)`.
+type TimedWrench<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
 
 /// A C3D file, read by dynid's reader (`dynid c3d info`'s).
 #[pyclass(module = "dynid._native", frozen)]
@@ -689,7 +689,7 @@ impl C3d {
     }
     /// The total ground-on-body wrench of all plates about the lab origin: `(time, values)` with values
     /// samples × 6 (fx, fy, fz, mx, my, mz) — `dynid c3d plates`'s wrench.
-    fn ground_wrench<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+    fn ground_wrench<'py>(&self, py: Python<'py>) -> PyResult<TimedWrench<'py>> {
         let w = py.detach(|| self.inner.ground_wrench(&Default::default())).py()?;
         Ok((w.time.clone().into_pyarray(py), wrench_array(py, &w)))
     }
@@ -809,7 +809,7 @@ impl Database {
             for r in m.repetitions {
                 let rd = PyDict::new(py);
                 rd.set_item("subject", &r.subject)?;
-                rd.set_item("repetition", &r.repetition)?;
+                rd.set_item("repetition", r.repetition)?;
                 rd.set_item("source", &r.source)?;
                 reps.append(rd)?;
             }
@@ -850,10 +850,13 @@ impl Database {
                 return Err(PyValueError::new_err("sample_rate: only for an array query (a file has its own times)"));
             }
             let file = if p.is_dir() { p.join(lab_file) } else { p.clone() };
-            let rec = py
-                .detach(|| dynid::recognition::build::read_recording_file(&file, Some(db.channels())))
-                .py()?;
-            Query { source: p.display().to_string(), sample_rate_hz: rec.sample_rate().py()?, data: rec.data, exclude: None }
+            let rec = py.detach(|| dynid::recognition::build::read_recording_file(&file, Some(db.channels()))).py()?;
+            Query {
+                source: p.display().to_string(),
+                sample_rate_hz: rec.sample_rate().py()?,
+                data: rec.data,
+                exclude: None,
+            }
         } else {
             let a: PyReadonlyArray2<f64> = query.extract().map_err(|_| {
                 PyTypeError::new_err("query: expected a path or a 2-D float array (channels × samples)")
@@ -906,7 +909,7 @@ impl Database {
             let rep = &db.motion(s.motion).repetitions[s.best_repetition];
             let rd = PyDict::new(py);
             rd.set_item("subject", &rep.subject)?;
-            rd.set_item("repetition", &rep.repetition)?;
+            rd.set_item("repetition", rep.repetition)?;
             rd.set_item("source", &rep.source)?;
             d.set_item("closest_repetition", rd)?;
             d.set_item("query_window_s", (s.query_window_s.0, s.query_window_s.1))?;
@@ -958,8 +961,7 @@ impl Database {
                 }
             },
         };
-        let db_model =
-            EngineModel::load(&spec, &UrdfOptions { floating_base, ..UrdfOptions::default() }).py()?;
+        let db_model = EngineModel::load(&spec, &UrdfOptions { floating_base, ..UrdfOptions::default() }).py()?;
         if let Some(info) = db.model()
             && info.fingerprint != dynid::model::fingerprint(&db_model)
         {
@@ -979,9 +981,9 @@ impl Database {
             }
         };
         let mut recs = Vec::new();
-        let list = recordings.try_iter().map_err(|_| {
-            PyTypeError::new_err("recordings: expected a list of paths or of (path, imu_dir)")
-        })?;
+        let list = recordings
+            .try_iter()
+            .map_err(|_| PyTypeError::new_err("recordings: expected a list of paths or of (path, imu_dir)"))?;
         for (k, item) in list.enumerate() {
             let item = item?;
             let (path, imu_dir) = match as_path(&item)? {
@@ -1001,7 +1003,11 @@ impl Database {
             let mut rec = py.detach(|| Recording::read(&path)).py()?;
             if let Some(sensors) = &sensors {
                 let dir = imu_dir.unwrap_or_else(|| {
-                    if path.is_dir() { path.clone() } else { path.parent().map(|p| p.to_path_buf()).unwrap_or_default() }
+                    if path.is_dir() {
+                        path.clone()
+                    } else {
+                        path.parent().map(|p| p.to_path_buf()).unwrap_or_default()
+                    }
                 });
                 rec = rec.with_imus(&dir, sensors).py()?;
             }
@@ -1146,8 +1152,7 @@ fn imu_orientation<'py>(
     }
     let mag = mag.map(|m| rows(&m, "mag")).transpose()?;
     let method: OrientationMethod = method.parse().py()?;
-    let rec =
-        ImuRecording { time: (0..gyro.len()).map(|i| i as f64 / rate).collect(), gyro, acc: accel, mag };
+    let rec = ImuRecording { time: (0..gyro.len()).map(|i| i as f64 / rate).collect(), gyro, acc: accel, mag };
     let q = py.detach(|| estimate_orientation(&rec, method, &OrientationOptions::default())).py()?;
     let flat: Vec<f64> = q.iter().flatten().copied().collect();
     Ok(Array2::from_shape_vec((q.len(), 4), flat).expect("N × 4").into_pyarray(py))

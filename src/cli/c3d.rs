@@ -232,7 +232,9 @@ pub fn convert_command(args: &ConvertArgs) -> Result<()> {
         if ext(&args.input).as_deref() == Some("csv") && opensim::is_storage_path(&args.output) {
             // A trajectory CSV of the model → OpenSim coordinates.
             if args.coordinate_map.is_some() {
-                anyhow::bail!("--coordinate-map maps a coordinates file's names when reading it; writing uses the joints' names");
+                anyhow::bail!(
+                    "--coordinate-map maps a coordinates file's names when reading it; writing uses the joints' names"
+                );
             }
             let t = dynid::io::csv::read_trajectory(&args.input, &model, &Default::default())?;
             opensim::write_coordinates(&args.output, &model, &t.trajectory, up)?;

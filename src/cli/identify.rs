@@ -21,7 +21,9 @@ use dynid::model::Model;
 use serde_json::json;
 use std::path::PathBuf;
 
-pub use dynid::method::session::{Prediction, identified_model, prediction_parameters, session_json, tempering_warning};
+pub use dynid::method::session::{
+    Prediction, identified_model, prediction_parameters, session_json, tempering_warning,
+};
 use dynid::method::session::{SessionSettings, TrialPaths, parse_cutoff, prior_for, read_trials_manifest, stats_json};
 
 #[derive(Args)]

@@ -766,10 +766,13 @@ pub fn eval_command(cmd: EvalCommand) -> Result<()> {
         (vec![eps], tuned)
     } else {
         (
-            args.eps.iter().map(|e| match e {
-                super::EpsArg::Value(v) => *v,
-                super::EpsArg::Auto => unreachable!("handled above"),
-            }).collect(),
+            args.eps
+                .iter()
+                .map(|e| match e {
+                    super::EpsArg::Value(v) => *v,
+                    super::EpsArg::Auto => unreachable!("handled above"),
+                })
+                .collect(),
             None,
         )
     };
@@ -922,7 +925,10 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
         let best = r.best().context("no candidate motion")?;
         let correct = best.name == q.motion;
         let wrench_path = if e.path.is_dir() { e.path.join(&args.lab_file) } else { e.path.clone() };
-        let wrench = csv::read_wrench(&wrench_path, &csv::WrenchReadOptions { ignore_extra_columns: true, ..Default::default() })?;
+        let wrench = csv::read_wrench(
+            &wrench_path,
+            &csv::WrenchReadOptions { ignore_extra_columns: true, ..Default::default() },
+        )?;
         let aligned = align_for_identification(
             &db,
             best,

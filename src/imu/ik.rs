@@ -1318,7 +1318,11 @@ mod tests {
                         let err = (&q - &reference.0).amax() / scale;
                         assert!(err < 1e-12, "case {case}: {err:e}");
                         assert_eq!(rank, reference.1, "case {case}");
-                        assert!(reference.2 >= s * (1.0 - 1e-12), "case {case}: σ_min {} below the bound {s}", reference.2);
+                        assert!(
+                            reference.2 >= s * (1.0 - 1e-12),
+                            "case {case}: σ_min {} below the bound {s}",
+                            reference.2
+                        );
                     }
                     None => {
                         declined += 1;

@@ -620,7 +620,9 @@ pub fn parse_trajectory(
     if to_m != 1.0 {
         for j in model.joints() {
             let (qs, vs): (Vec<usize>, Vec<usize>) = match j.kind {
-                JointKind::FreeFlyer => ((0..3).map(|i| j.q_index + i).collect(), (0..3).map(|i| j.v_index + i).collect()),
+                JointKind::FreeFlyer => {
+                    ((0..3).map(|i| j.q_index + i).collect(), (0..3).map(|i| j.v_index + i).collect())
+                }
                 JointKind::Prismatic { .. } => (vec![j.q_index], vec![j.v_index]),
                 _ => continue,
             };

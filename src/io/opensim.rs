@@ -617,7 +617,11 @@ pub const SEGMENT_COLUMNS: [&str; 13] = [
 ///
 /// # Errors
 /// A dynid body of `mapping` missing from `model` or without an inertia.
-pub fn segments_table(model: &crate::model::Model, mapping: &[BodyMapping], mass_sd: &[(String, f64)]) -> Result<String> {
+pub fn segments_table(
+    model: &crate::model::Model,
+    mapping: &[BodyMapping],
+    mass_sd: &[(String, f64)],
+) -> Result<String> {
     use crate::model::{Workspace, forward_kinematics};
     use nalgebra::Matrix3;
     use std::fmt::Write;
@@ -630,7 +634,10 @@ pub fn segments_table(model: &crate::model::Model, mapping: &[BodyMapping], mass
         text,
         "# units: kg, m, kg*m^2; each row in the frame of the first of dynid_bodies at the neutral pose, axes x forward, y up, z right (OpenSim's)"
     );
-    let _ = writeln!(text, "# inertia about the mass centre; pelvis: dynid's origin is the mid-point of the hip centres, add the hip offset of your model");
+    let _ = writeln!(
+        text,
+        "# inertia about the mass centre; pelvis: dynid's origin is the mid-point of the hip centres, add the hip offset of your model"
+    );
     text.push_str(&SEGMENT_COLUMNS.join(","));
     text.push('\n');
     let skew = |v: &Vector3<f64>| Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0);
@@ -646,11 +653,18 @@ pub fn segments_table(model: &crate::model::Model, mapping: &[BodyMapping], mass
         for name in &row.bodies {
             let id = model.body_id(name)?;
             let Some(inertia) = model.bodies()[id].inertia else {
-                return Err(Error::invalid(format!("OpenSim body {}", row.opensim), format!("dynid body {name} has no inertia")));
+                return Err(Error::invalid(
+                    format!("OpenSim body {}", row.opensim),
+                    format!("dynid body {name} has no inertia"),
+                ));
             };
             let rel = frame.inverse() * ws.body_poses[id];
             let rot = rel.rotation.to_rotation_matrix().into_inner();
-            parts.push((inertia.mass, rel * nalgebra::Point3::from(inertia.com), rot * inertia.inertia_com * rot.transpose()));
+            parts.push((
+                inertia.mass,
+                rel * nalgebra::Point3::from(inertia.com),
+                rot * inertia.inertia_com * rot.transpose(),
+            ));
             match mass_sd.iter().find(|(b, _)| b == name) {
                 Some((_, sd)) => variance += sd * sd,
                 None => have_sd = false,
@@ -761,11 +775,14 @@ pub fn coordinates_mot_text(
                 if !model.roots().any(|r| r == b) {
                     return Err(Error::Model {
                         model: model.name().to_string(),
-                        message: format!("free-flyer {} is not the root's: OpenSim's pelvis coordinates cannot hold it", joint.name),
+                        message: format!(
+                            "free-flyer {} is not the root's: OpenSim's pelvis coordinates cannot hold it",
+                            joint.name
+                        ),
                     });
                 }
                 let qi = joint.q_index;
-                let mut c = vec![Vec::with_capacity(n); 6];
+                let mut c: Vec<Vec<f64>> = (0..6).map(|_| Vec::with_capacity(n)).collect();
                 for k in 0..n {
                     let q = &trajectory.q[k * nq..(k + 1) * nq];
                     let p = up.from_world(Vector3::new(q[qi], q[qi + 1], q[qi + 2]));

@@ -58,7 +58,11 @@ pub fn parse_batch_manifest(text: &str, path: &Path) -> Result<Vec<BatchRow>> {
         .collect();
     let col = |n: &str| header.iter().position(|h| h == n);
     let (Some(sc), pc, session_c) = (col("subject"), col("path"), col("session")) else {
-        return Err(err(1, "", format!("the subjects manifest needs a `subject` column; the header is {}", header.join(", "))));
+        return Err(err(
+            1,
+            "",
+            format!("the subjects manifest needs a `subject` column; the header is {}", header.join(", ")),
+        ));
     };
     if pc.is_none() && session_c.is_none() {
         return Err(err(

@@ -109,9 +109,8 @@ pub fn parse_cutoff(text: Option<&str>, what: &str) -> Result<Cutoff> {
     match text {
         None | Some("auto") => Ok(Cutoff::Auto),
         Some(s) => {
-            let f: f64 = s
-                .parse()
-                .map_err(|_| Error::invalid(format!("{what} {s:?}"), "expected a frequency in Hz or auto"))?;
+            let f: f64 =
+                s.parse().map_err(|_| Error::invalid(format!("{what} {s:?}"), "expected a frequency in Hz or auto"))?;
             if !(f.is_finite() && f > 0.0) {
                 return Err(Error::invalid(format!("{what} {s:?}"), "must be > 0 Hz"));
             }
