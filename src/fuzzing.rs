@@ -63,7 +63,10 @@ pub fn urdf(data: &[u8]) {
             && let Ok(layout) = crate::dynamics::ParameterLayout::new(&m)
         {
             let _ = layout.model_parameters(&m);
-            if m.nv() <= 64 {
+            // Base parameters cost O(nv³) per sample (0.45 s at nv = 42, release): not the reader's work. A
+            // libFuzzer timeout on a valid 36-joint tree (fuzz/corpus/urdf/slow_tree36_base_parameters.urdf) was
+            // that step; above 24 DOF the reader alone is fuzzed.
+            if m.nv() <= 24 {
                 let _ = crate::dynamics::base_parameters(&m, &layout, &crate::dynamics::GRAVITY, &Default::default());
             }
         }
