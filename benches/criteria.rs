@@ -12,7 +12,7 @@
 //! (numpy's peer: `benches/numpy_criteria.py`).
 //!
 //! The GPU group (`DYNID_BENCH_GPU=1`, see [`bench_criteria_gpu`]) compares the backends through resident
-//! blocks over database sizes up to `DYNID_BENCH_REPS`; `benches/gpu_device.sh` runs it on a real GPU.
+//! blocks over database sizes up to `DYNID_BENCH_REPS`; `benches/gpu_device_all.sh` runs it on a real GPU.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dynid::compute::{Backend, criteria_counts};
@@ -212,7 +212,7 @@ fn random_parallel(n: usize, seed: u32) -> Vec<f32> {
 /// Runs only with `DYNID_BENCH_GPU=1` and an adapter. On llvmpipe (CI's software Vulkan) the "GPU" figures
 /// measure the CPU again, through Mesa's shader compiler, and say nothing about a GPU. `DYNID_BENCH_SUMMARY_ONLY=1`
 /// skips criterion's sampling and prints only the SUMMARY lines (medians of a few calls; what
-/// `benches/gpu_device.sh` uses); `DYNID_BENCH_BACKENDS` (default `cpu,gpu`) picks the backends of this group and
+/// `benches/gpu_device_all.sh` uses); `DYNID_BENCH_BACKENDS` (default `cpu,gpu`) picks the backends of this group and
 /// `DYNID_BENCH_ONLY_GPU=1` skips the CPU-only group.
 fn bench_criteria_gpu(c: &mut Criterion) {
     if !env_flag("DYNID_BENCH_GPU") {
