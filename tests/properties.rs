@@ -304,18 +304,8 @@ fn identification_does_not_depend_on_the_order_of_the_bodies() {
             })
             .collect()
     };
-    let tables_params = |m: &Model| {
-        let l = ParameterLayout::new(m).unwrap();
-        let prior = dynid::dynamics::prior::GaussianPrior::anthropometric(
-            &l.model_parameters(m),
-            &l,
-            &dynid::dynamics::prior::Variability::published(),
-        )
-        .unwrap();
-        SessionOptions { prior: Some(prior), measured_mass: Some((70.0, 0.1)), ..Default::default() }
-    };
-    let a = identify(&original, &as_model(&original), &wrenches, &tables_params(&original));
-    let b = identify(&reordered, &as_model(&reordered), &wrenches, &tables_params(&reordered));
+    let a = identify(&original, &as_model(&original), &wrenches, &bayes(&original));
+    let b = identify(&reordered, &as_model(&reordered), &wrenches, &bayes(&reordered));
     for s in &a.segments {
         let t = b.segments.iter().find(|x| x.body == s.body).unwrap();
         assert!((s.mass - t.mass).abs() < 1e-8 * s.mass, "{}: {} vs {}", s.body, s.mass, t.mass);

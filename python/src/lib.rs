@@ -1030,24 +1030,18 @@ impl Database {
         }
         let started = std::time::Instant::now();
         let r = py.detach(|| identify_without_mocap(db, &db_model, &recs, &options, &mut |_, _| {})).py()?;
-        let mut json = r.session.identification.to_json(&r.model, &r.session.layout);
-        json["prior"] = serde_json::json!(r.subject_spec);
-        json["session"] = msession::session_json(&r.session, &r.session_options);
+        let mut json = r.identification_json();
         json["seconds"] = serde_json::json!(started.elapsed().as_secs_f64());
-        let recognitions = serde_json::json!(r.recordings.iter().map(|rec| {
-            let best = rec.recognition.best().expect("recognised");
-            let rep = &db.motion(best.motion).repetitions[best.best_repetition];
-            serde_json::json!({
-                "query": rec.recognition.query,
-                "recognised": {"series": best.series, "motion": best.name, "criterion_percent": best.criterion},
-                "closest_repetition": {"subject": rep.subject, "repetition": rep.repetition, "source": rep.source},
-                "query_window_s": [rec.aligned.query_window_s.0, rec.aligned.query_window_s.1],
-                "repetition_window_s": [rec.aligned.repetition_window_s.0, rec.aligned.repetition_window_s.1],
-                "base_rerooted_on_feet": rec.rerooted,
-                "placement_shift_m": rec.placement_shift_m,
-                "imu_corrected": rec.imu.is_some(),
-            })
-        }).collect::<Vec<_>>());
+        let recognitions = serde_json::json!(
+            r.recordings
+                .iter()
+                .map(|rec| {
+                    let mut j = rec.summary_json(db);
+                    j["imu_corrected"] = serde_json::json!(rec.imu.is_some());
+                    j
+                })
+                .collect::<Vec<_>>()
+        );
         let layout = r.session.layout.clone();
         Ok(Identification {
             model: r.model,

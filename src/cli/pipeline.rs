@@ -173,17 +173,7 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
 }
 
 fn recognition_json(db: &Database, r: &RecordingResult, with_ranking: bool) -> Value {
-    let best = r.recognition.best().expect("recognised");
-    let rep = &db.motion(best.motion).repetitions[best.best_repetition];
-    let mut j = json!({
-        "query": r.recognition.query,
-        "recognised": {"series": best.series, "motion": best.name, "criterion_percent": best.criterion},
-        "closest_repetition": {"subject": rep.subject, "repetition": rep.repetition, "source": rep.source},
-        "query_window_s": [r.aligned.query_window_s.0, r.aligned.query_window_s.1],
-        "repetition_window_s": [r.aligned.repetition_window_s.0, r.aligned.repetition_window_s.1],
-        "base_rerooted_on_feet": r.rerooted,
-        "placement_shift_m": r.placement_shift_m,
-    });
+    let mut j = r.summary_json(db);
     if with_ranking {
         j["ranking"] = json!(r.recognition.ranking.iter().map(|s| json!({"series": s.series, "motion": s.name, "criterion_percent": s.criterion, "best_repetition": s.best_repetition})).collect::<Vec<_>>());
     }
@@ -230,10 +220,7 @@ fn imu_json_all(args: &PipelineArgs, r: &MethodResult) -> Value {
 }
 
 fn identification_json(r: &MethodResult) -> Value {
-    let mut j = r.session.identification.to_json(&r.model, &r.session.layout);
-    j["prior"] = json!(r.subject_spec);
-    j["session"] = super::identify::session_json(&r.session, &r.session_options);
-    j
+    r.identification_json()
 }
 
 /// Writes OUT: recognition.json, identification.json (recognition alone), with IMUs identification_imu.json and

@@ -224,6 +224,34 @@ impl RecordingResult {
     pub fn trajectory(&self) -> &csv::TrajectoryFile {
         self.imu.as_ref().map_or(&self.aligned.trajectory, |c| &c.trajectory)
     }
+
+    /// What was recognised and borrowed, as `dynid pipeline`'s recognition.json rows (and Python's
+    /// `Identification.recognitions`): the query, the recognised motion, the closest repetition of `db`, the
+    /// aligned windows, the base re-rooting and the placement shift.
+    pub fn summary_json(&self, db: &Database) -> serde_json::Value {
+        let best = self.recognition.best().expect("recognised");
+        let rep = &db.motion(best.motion).repetitions[best.best_repetition];
+        serde_json::json!({
+            "query": self.recognition.query,
+            "recognised": {"series": best.series, "motion": best.name, "criterion_percent": best.criterion},
+            "closest_repetition": {"subject": rep.subject, "repetition": rep.repetition, "source": rep.source},
+            "query_window_s": [self.aligned.query_window_s.0, self.aligned.query_window_s.1],
+            "repetition_window_s": [self.aligned.repetition_window_s.0, self.aligned.repetition_window_s.1],
+            "base_rerooted_on_feet": self.rerooted,
+            "placement_shift_m": self.placement_shift_m,
+        })
+    }
+}
+
+impl MethodResult {
+    /// The identification JSON (`dynid identify`'s format, with the subject's model spec as the prior and the
+    /// session estimator's additions), as `dynid pipeline` writes identification.json.
+    pub fn identification_json(&self) -> serde_json::Value {
+        let mut j = self.session.identification.to_json(&self.model, &self.session.layout);
+        j["prior"] = serde_json::json!(self.subject_spec);
+        j["session"] = session::session_json(&self.session, &self.session_options);
+        j
+    }
 }
 
 /// The method's result: what every report needs.
