@@ -144,6 +144,43 @@ fn leave_one_out_and_crossed_recognition_are_accurate() {
     }
 }
 
+/// The tuning's accuracy (elastic answers without the criteria of repetitions that cannot win) is the full
+/// evaluation's, cell for cell, and each query's recognised motion is the one the full ranking puts first — on
+/// leave-one-out and crossed queries, over ε small enough that few samples match and large enough that most do,
+/// and bands from none to wide.
+#[test]
+fn pruned_elastic_answers_equal_the_full_ranking() {
+    use dynid::recognition::evaluate::accuracy;
+    use dynid::recognition::recognize::recognised_motions_elastic;
+    let db = s1_db();
+    let (s1, s3) = labs();
+    let eps = [0.01f32, 0.05, 0.2, 0.6, 0.03];
+    let matchings = [
+        Matching::Plain,
+        Matching::Elastic { band_fraction: 0.0 },
+        Matching::Elastic { band_fraction: 0.05 },
+        Matching::Elastic { band_fraction: 0.2 },
+    ];
+    for (lab, loo) in [(s1, true), (s3, false)] {
+        let queries =
+            labelled_queries(db, &read_manifest(&lab.join("manifest.csv"), true).unwrap(), "wrench.csv", loo).unwrap();
+        let (full, _) = evaluate(db, &Backend::cpu(), &queries, &eps, &matchings, None).unwrap();
+        assert_eq!(accuracy(db, &Backend::cpu(), &queries, &eps, &matchings).unwrap(), full, "loo {loo}");
+        let batch: Vec<_> = queries.iter().map(|q| q.query.clone()).collect();
+        let prepared = prepare_queries(db, &batch, None).unwrap();
+        for band_fraction in [0.0, 0.05, 0.2] {
+            let pruned = recognised_motions_elastic(db, &prepared, band_fraction, &eps).unwrap();
+            for (e, &eps_e) in eps.iter().enumerate() {
+                let options = RecognizeOptions { eps: eps_e, weights: None, matching: Matching::Elastic { band_fraction } };
+                let ranked = score(db, &Backend::cpu(), &prepared, &options).unwrap();
+                let want: Vec<Option<usize>> = ranked.iter().map(|r| r.best().map(|b| b.motion)).collect();
+                let got: Vec<Option<usize>> = pruned[e].iter().map(|p| p.map(|p| prepared.motions[p])).collect();
+                assert_eq!(got, want, "loo {loo} band {band_fraction} ε {eps_e}");
+            }
+        }
+    }
+}
+
 #[test]
 fn elastic_matching_with_a_zero_band_is_the_plain_criterion_and_grows_with_the_band() {
     let db = s1_db();

@@ -32,16 +32,44 @@ pub fn elastic_counts(
     eps: f32,
     band: usize,
 ) -> Result<Vec<u32>> {
-    crate::compute::check_criteria_inputs(block, n_reps, queries, n_queries, n_channels, len, eps)?;
+    let mut all = elastic_counts_multi(block, n_reps, queries, n_queries, n_channels, len, &[eps], band)?;
+    Ok(all.pop().expect("one ε gives one table"))
+}
+
+/// [`elastic_counts`] at several thresholds in one pass: one table per ε of `eps`, in its order, each equal to
+/// what [`elastic_counts`] gives at that ε. The grid search of [`super::tune`] asks for every ε of its grid at
+/// once: the window's differences `|q_i − r_j|` are then computed once for up to four thresholds, and the
+/// loops around them are shared.
+///
+/// # Errors
+/// As [`elastic_counts`], for every ε; an empty `eps`.
+#[allow(clippy::too_many_arguments)] // the same flat shape as the plain kernel
+pub fn elastic_counts_multi(
+    block: &[f32],
+    n_reps: usize,
+    queries: &[f32],
+    n_queries: usize,
+    n_channels: usize,
+    len: usize,
+    eps: &[f32],
+    band: usize,
+) -> Result<Vec<Vec<u32>>> {
+    if eps.is_empty() {
+        return Err(crate::Error::invalid("elastic criteria", "needs at least one ε"));
+    }
+    for &e in eps {
+        crate::compute::check_criteria_inputs(block, n_reps, queries, n_queries, n_channels, len, e)?;
+    }
+    let ne = eps.len();
     let per = n_channels * len;
-    let mut counts = vec![0u32; n_queries * n_reps * n_channels];
-    if n_queries == 0 {
+    let mut counts = vec![vec![0u32; n_queries * n_reps * n_channels]; ne];
+    if n_queries == 0 || n_reps == 0 {
         return Ok(counts);
     }
     let threads = crate::compute::available_threads().min(n_reps);
     let reps_per_thread = n_reps.div_ceil(threads);
-    // Each thread owns a range of repetitions and writes `[query][rep][channel]` entries of its range only; the
-    // results are gathered afterwards.
+    // Each thread owns a range of repetitions and writes `[query][rep][channel][ε]` entries of its range only;
+    // the results are gathered afterwards.
     let parts: Vec<(usize, Vec<u32>)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..n_reps)
             .step_by(reps_per_thread)
@@ -49,14 +77,14 @@ pub fn elastic_counts(
                 let r1 = (r0 + reps_per_thread).min(n_reps);
                 scope.spawn(move || {
                     let mut words = LcssScratch::default();
-                    let mut out = vec![0u32; n_queries * (r1 - r0) * n_channels];
+                    let mut out = vec![0u32; n_queries * (r1 - r0) * n_channels * ne];
                     for q in 0..n_queries {
                         for r in r0..r1 {
                             for c in 0..n_channels {
                                 let a = &queries[q * per + c * len..q * per + (c + 1) * len];
                                 let b = &block[r * per + c * len..r * per + (c + 1) * len];
-                                out[(q * (r1 - r0) + (r - r0)) * n_channels + c] =
-                                    lcss_bits(a, b, eps, band, &mut words);
+                                let at = ((q * (r1 - r0) + (r - r0)) * n_channels + c) * ne;
+                                lcss_bits_multi(a, b, eps, band, &mut words, &mut out[at..at + ne]);
                             }
                         }
                     }
@@ -67,12 +95,16 @@ pub fn elastic_counts(
         handles.into_iter().map(|h| h.join().expect("elastic criteria thread panicked")).collect()
     });
     for (r0, out) in parts {
-        let width = out.len() / (n_queries * n_channels);
+        let width = out.len() / (n_queries * n_channels * ne);
         for q in 0..n_queries {
             for k in 0..width {
-                let src = &out[(q * width + k) * n_channels..(q * width + k + 1) * n_channels];
-                let dst = (q * n_reps + r0 + k) * n_channels;
-                counts[dst..dst + n_channels].copy_from_slice(src);
+                for c in 0..n_channels {
+                    let src = ((q * width + k) * n_channels + c) * ne;
+                    let dst = (q * n_reps + r0 + k) * n_channels + c;
+                    for (e, table) in counts.iter_mut().enumerate() {
+                        table[dst] = out[src + e];
+                    }
+                }
             }
         }
     }
@@ -91,21 +123,52 @@ pub fn elastic_counts(
 ///
 /// The same counts as [`lcss_dp`] (the banded dynamic programme), tested against the definition.
 pub fn lcss_bits(a: &[f32], b: &[f32], eps: f32, band: usize, scratch: &mut LcssScratch) -> u32 {
+    let mut out = [0u32];
+    lcss_bits_multi(a, b, &[eps], band, scratch, &mut out);
+    out[0]
+}
+
+/// [`lcss_bits`] at every ε of `eps` at once, into `out` (`out.len() == eps.len()`): the differences of the
+/// window's samples are computed once for up to four thresholds (more are taken four at a time).
+///
+/// # Panics
+/// When `out` and `eps` differ in length, or `a` and `b` do.
+pub fn lcss_bits_multi(a: &[f32], b: &[f32], eps: &[f32], band: usize, scratch: &mut LcssScratch, out: &mut [u32]) {
+    assert_eq!(eps.len(), out.len(), "one count per ε");
+    assert_eq!(a.len(), b.len(), "LCSS of equal-length series");
+    for (e, o) in eps.chunks(4).zip(out.chunks_mut(4)) {
+        match e.len() {
+            1 => o.copy_from_slice(&dispatch::<1>(a, b, e.try_into().expect("1"), band, scratch)),
+            2 => o.copy_from_slice(&dispatch::<2>(a, b, e.try_into().expect("2"), band, scratch)),
+            3 => o.copy_from_slice(&dispatch::<3>(a, b, e.try_into().expect("3"), band, scratch)),
+            _ => o.copy_from_slice(&dispatch::<4>(a, b, e.try_into().expect("4"), band, scratch)),
+        }
+    }
+}
+
+#[inline(always)]
+fn dispatch<const K: usize>(a: &[f32], b: &[f32], eps: &[f32; K], band: usize, scratch: &mut LcssScratch) -> [u32; K] {
     #[cfg(target_arch = "x86_64")]
     {
+        // One threshold: a word's 64 differences at once (measured 1.3× the group form); several: the groups,
+        // whose word updates the compiler vectorises across thresholds (measured faster there).
+        if K == 1 && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the CPU has AVX-512F and BW (checked just above).
+            return unsafe { simd::lcss_bits_avx512_words::<K>(a, b, eps, band, scratch) };
+        }
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F (checked just above).
-            return unsafe { simd::lcss_bits_avx512(a, b, eps, band, scratch) };
+            return unsafe { simd::lcss_bits_avx512::<K>(a, b, eps, band, scratch) };
         }
-        simd::lcss_bits_sse2(a, b, eps, band, scratch)
+        simd::lcss_bits_sse2::<K>(a, b, eps, band, scratch)
     }
     #[cfg(not(target_arch = "x86_64"))]
-    lcss_bits_with::<8>(a, b, eps, band, scratch, match_group_scalar::<8>)
+    lcss_bits_with::<8, K>(a, b, eps, band, scratch, match_group_scalar::<8, K>)
 }
 
 /// [`lcss_bits`] without SIMD (every architecture): the reference of the SIMD paths, tested equal to them.
 pub fn lcss_bits_portable(a: &[f32], b: &[f32], eps: f32, band: usize, scratch: &mut LcssScratch) -> u32 {
-    lcss_bits_with::<8>(a, b, eps, band, scratch, match_group_scalar::<8>)
+    lcss_bits_with::<8, 1>(a, b, &[eps], band, scratch, match_group_scalar::<8, 1>)[0]
 }
 
 /// Scratch of [`lcss_bits`]: the column's words and the padded query (allocated once per thread).
@@ -115,35 +178,40 @@ pub struct LcssScratch {
     padded: Vec<f32>,
 }
 
-/// Bit `k` (k < G) set where `|rows[k] − x| < eps`: the plain kernel's f32 expression; NaN matches nothing.
+/// Per ε, bit `k` (k < G) set where `|rows[k] − x| < eps`: the plain kernel's f32 expression; NaN matches
+/// nothing.
 #[inline(always)]
-fn match_group_scalar<const G: usize>(rows: &[f32], x: f32, eps: f32) -> u64 {
-    let mut m = 0u64;
+fn match_group_scalar<const G: usize, const K: usize>(rows: &[f32], x: f32, eps: &[f32; K]) -> [u64; K] {
+    let mut m = [0u64; K];
     for (k, &r) in rows[..G].iter().enumerate() {
-        m |= u64::from((r - x).abs() < eps) << k;
+        let d = (r - x).abs();
+        for (mk, &e) in m.iter_mut().zip(eps) {
+            *mk |= u64::from(d < e) << k;
+        }
     }
     m
 }
 
-/// The bit-parallel recurrence, the match bits of the window's rows computed `G` at a time by `group`.
+/// The bit-parallel recurrence at `K` thresholds, the match bits of the window's rows computed `G` at a time
+/// by `group` (one mask per threshold). The words are laid out `[word][threshold]`.
 #[inline(always)]
-fn lcss_bits_with<const G: usize>(
+fn lcss_bits_with<const G: usize, const K: usize>(
     a: &[f32],
     b: &[f32],
-    eps: f32,
+    eps: &[f32; K],
     band: usize,
     scratch: &mut LcssScratch,
-    group: impl Fn(&[f32], f32, f32) -> u64,
-) -> u32 {
+    group: impl Fn(&[f32], f32, &[f32; K]) -> [u64; K],
+) -> [u32; K] {
     let n = a.len();
     debug_assert_eq!(n, b.len());
     if n == 0 {
-        return 0;
+        return [0; K];
     }
     let nw = n.div_ceil(64);
     let LcssScratch { words, padded } = scratch;
     words.clear();
-    words.resize(nw, u64::MAX);
+    words.resize(nw * K, u64::MAX);
     // The query padded to whole words with NaN, which matches nothing, so that groups never run past it.
     padded.clear();
     padded.extend_from_slice(a);
@@ -152,29 +220,41 @@ fn lcss_bits_with<const G: usize>(
         let lo = j.saturating_sub(band);
         let hi = (j + band).min(n - 1);
         let (w0, w1) = (lo / 64, hi / 64);
-        let mut carry = 0u64;
+        let mut carry = [0u64; K];
         for w in w0..=w1 {
             let base = w * 64;
             let (r0, r1) = (lo.max(base) - base, hi.min(base + 63) - base);
-            let mut m = 0u64;
+            let rows: &[f32; 64] = padded[base..base + 64].try_into().expect("whole words");
+            let mut m = [0u64; K];
             let mut g = r0 / G * G;
             while g <= r1 {
-                m |= group(&padded[base + g..base + g + G], bj, eps) << g;
+                let bits = group(&rows[g..g + G], bj, eps);
+                for (mk, bk) in m.iter_mut().zip(bits) {
+                    *mk |= bk << g;
+                }
                 g += G;
             }
             // Only the rows inside the window may match.
-            m &= (u64::MAX << r0) & (u64::MAX >> (63 - r1));
-            let v = words[w];
-            let u = v & m;
-            let (s1, c1) = v.overflowing_add(u);
-            let (s2, c2) = s1.overflowing_add(carry);
-            carry = u64::from(c1 | c2);
-            words[w] = s2 | (v & !m);
+            let window = (u64::MAX << r0) & (u64::MAX >> (63 - r1));
+            let ws: &mut [u64; K] = (&mut words[w * K..w * K + K]).try_into().expect("K words");
+            for k in 0..K {
+                let mk = m[k] & window;
+                let v = ws[k];
+                let u = v & mk;
+                let (s1, c1) = v.overflowing_add(u);
+                let (s2, c2) = s1.overflowing_add(carry[k]);
+                carry[k] = u64::from(c1 | c2);
+                ws[k] = s2 | (v & !mk);
+            }
         }
     }
-    let tail = nw * 64 - n;
-    let set: u32 = words.iter().map(|w| w.count_ones()).sum::<u32>() - tail as u32;
-    n as u32 - set
+    let tail = (nw * 64 - n) as u32;
+    let mut out = [0u32; K];
+    for (k, o) in out.iter_mut().enumerate() {
+        let set: u32 = words.iter().skip(k).step_by(K).map(|w| w.count_ones()).sum::<u32>() - tail;
+        *o = n as u32 - set;
+    }
+    out
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -183,31 +263,154 @@ mod simd {
     use std::arch::x86_64::*;
 
     /// Four rows at once (SSE2, every x86-64 CPU).
-    pub(super) fn lcss_bits_sse2(a: &[f32], b: &[f32], eps: f32, band: usize, scratch: &mut LcssScratch) -> u32 {
-        lcss_bits_with::<4>(a, b, eps, band, scratch, |rows, x, eps| {
+    pub(super) fn lcss_bits_sse2<const K: usize>(
+        a: &[f32],
+        b: &[f32],
+        eps: &[f32; K],
+        band: usize,
+        scratch: &mut LcssScratch,
+    ) -> [u32; K] {
+        let group = |rows: &[f32], x: f32, eps: &[f32; K]| {
             assert!(rows.len() >= 4);
             // SAFETY: SSE2 is part of x86-64; the load reads 4 f32 of `rows` (checked).
             unsafe {
                 let v = _mm_loadu_ps(rows.as_ptr());
                 let d = _mm_andnot_ps(_mm_set1_ps(-0.0), _mm_sub_ps(v, _mm_set1_ps(x)));
-                _mm_movemask_ps(_mm_cmplt_ps(d, _mm_set1_ps(eps))) as u64
+                let mut m = [0u64; K];
+                for (mk, &e) in m.iter_mut().zip(eps) {
+                    *mk = _mm_movemask_ps(_mm_cmplt_ps(d, _mm_set1_ps(e))) as u64;
+                }
+                m
             }
+        };
+        lcss_bits_with::<4, K>(a, b, eps, band, scratch, group)
+    }
+
+    /// A whole word of rows at once (AVX-512F/BW): the 64 differences of a word are computed once per column and
+    /// compared with each threshold in four 16-lane comparisons, whose masks are joined into the word's 64 bits;
+    /// rows outside the window are cleared afterwards. The same recurrence as [`lcss_bits_with`].
+    #[target_feature(enable = "avx512f,avx512bw")]
+    pub(super) fn lcss_bits_avx512_words<const K: usize>(
+        a: &[f32],
+        b: &[f32],
+        eps: &[f32; K],
+        band: usize,
+        scratch: &mut LcssScratch,
+    ) -> [u32; K] {
+        let n = a.len();
+        assert_eq!(n, b.len());
+        if n == 0 {
+            return [0; K];
+        }
+        let nw = n.div_ceil(64);
+        let LcssScratch { words, padded } = scratch;
+        words.clear();
+        words.resize(nw * K, u64::MAX);
+        padded.clear();
+        padded.extend_from_slice(a);
+        padded.resize(nw * 64, f32::NAN);
+        let e: [__m512; K] = std::array::from_fn(|k| _mm512_set1_ps(eps[k]));
+        let lt = |d: __m512, e: __m512| _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d, e);
+        for (j, &bj) in b.iter().enumerate() {
+            let lo = j.saturating_sub(band);
+            let hi = (j + band).min(n - 1);
+            let (w0, w1) = (lo / 64, hi / 64);
+            let x = _mm512_set1_ps(bj);
+            let mut carry = [false; K];
+            for w in w0..=w1 {
+                let base = w * 64;
+                let (r0, r1) = (lo.max(base) - base, hi.min(base + 63) - base);
+                let window = (u64::MAX << r0) & (u64::MAX >> (63 - r1));
+                let rows: &[f32; 64] = padded[base..base + 64].try_into().expect("whole words");
+                // SAFETY: AVX-512F/BW are enabled for this function; each load reads 16 f32 of the 64 of `rows`.
+                let d = unsafe {
+                    let p = rows.as_ptr();
+                    [0, 16, 32, 48].map(|o| _mm512_abs_ps(_mm512_sub_ps(_mm512_loadu_ps(p.add(o)), x)))
+                };
+                let ws: &mut [u64; K] = (&mut words[w * K..w * K + K]).try_into().expect("K words");
+                for k in 0..K {
+                    let low = _mm512_kunpackw(u32::from(lt(d[1], e[k])), u32::from(lt(d[0], e[k])));
+                    let high = _mm512_kunpackw(u32::from(lt(d[3], e[k])), u32::from(lt(d[2], e[k])));
+                    let m = _mm512_kunpackd(u64::from(high), u64::from(low));
+                    let mk = m & window;
+                    let v = ws[k];
+                    let (s1, c1) = v.overflowing_add(v & mk);
+                    let (s2, c2) = s1.overflowing_add(u64::from(carry[k]));
+                    carry[k] = c1 | c2;
+                    ws[k] = s2 | (v & !mk);
+                }
+            }
+        }
+        let tail = (nw * 64 - n) as u32;
+        std::array::from_fn(|k| {
+            let set: u32 = words.iter().skip(k).step_by(K).map(|w| w.count_ones()).sum::<u32>() - tail;
+            n as u32 - set
         })
     }
 
     /// Sixteen rows at once (AVX-512F).
     #[target_feature(enable = "avx512f")]
-    pub(super) fn lcss_bits_avx512(a: &[f32], b: &[f32], eps: f32, band: usize, scratch: &mut LcssScratch) -> u32 {
-        lcss_bits_with::<16>(a, b, eps, band, scratch, |rows, x, eps| {
+    pub(super) fn lcss_bits_avx512<const K: usize>(
+        a: &[f32],
+        b: &[f32],
+        eps: &[f32; K],
+        band: usize,
+        scratch: &mut LcssScratch,
+    ) -> [u32; K] {
+        let group = |rows: &[f32], x: f32, eps: &[f32; K]| {
             assert!(rows.len() >= 16);
             // SAFETY: called only inside this AVX-512F function; the load reads 16 f32 of `rows` (checked).
             unsafe {
                 let v = _mm512_loadu_ps(rows.as_ptr());
                 let d = _mm512_abs_ps(_mm512_sub_ps(v, _mm512_set1_ps(x)));
-                _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d, _mm512_set1_ps(eps)) as u64
+                let mut m = [0u64; K];
+                for (mk, &e) in m.iter_mut().zip(eps) {
+                    *mk = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(d, _mm512_set1_ps(e)) as u64;
+                }
+                m
             }
-        })
+        };
+        lcss_bits_with::<16, K>(a, b, eps, band, scratch, group)
     }
+}
+
+/// The window's envelope of a repetition's channel: `(lower, upper)` with `lower[i] = min b[j]` and
+/// `upper[i] = max b[j]` over `|i − j| ≤ band` (a monotone queue, O(len)). With [`lcss_row_bound`] it bounds the
+/// LCSS count of any query from above (Vlachos et al.'s bounding envelope, made exact for the f32 test).
+pub fn window_envelope(b: &[f32], band: usize) -> (Vec<f32>, Vec<f32>) {
+    let running = |better: fn(f32, f32) -> bool| -> Vec<f32> {
+        let n = b.len();
+        let mut out = Vec::with_capacity(n);
+        let mut queue = std::collections::VecDeque::<usize>::new();
+        let mut next = 0;
+        for i in 0..n {
+            // Admit every sample up to i + band, dropping the ones it dominates; expire those before i − band.
+            while next < n && next <= i + band {
+                while queue.back().is_some_and(|&k| !better(b[k], b[next])) {
+                    queue.pop_back();
+                }
+                queue.push_back(next);
+                next += 1;
+            }
+            while queue.front().is_some_and(|&k| k + band < i) {
+                queue.pop_front();
+            }
+            out.push(b[*queue.front().expect("the window holds sample i")]);
+        }
+        out
+    };
+    (running(|kept, new| kept < new), running(|kept, new| kept > new))
+}
+
+/// Number of query rows that could match some repetition sample of their window, from the repetition's
+/// [`window_envelope`]: an upper bound of [`lcss_bits`] (each match uses its own row). Exact for the f32 test
+/// `|a_i − b_j| < ε`: if some `b_j` in `[lower_i, upper_i]` matches `a_i`, then `a_i` lies inside the envelope
+/// or, rounding being monotone, within ε of its nearer edge.
+pub fn lcss_row_bound(a: &[f32], lower: &[f32], upper: &[f32], eps: f32) -> u32 {
+    a.iter()
+        .zip(lower.iter().zip(upper))
+        .map(|(&x, (&lo, &hi))| u32::from((x >= lo && x <= hi) | ((x - lo).abs() < eps) | ((x - hi).abs() < eps)))
+        .sum()
 }
 
 /// LCSS length of two equal-length series within the window `band`, by the banded dynamic programme (the
@@ -289,7 +492,7 @@ mod tests {
                         assert_eq!(lcss_bits(&a, &b, eps, band, &mut words), want, "bits: n {n} δ {band}");
                         assert_eq!(lcss_bits_portable(&a, &b, eps, band, &mut words), want, "portable: n {n} δ {band}");
                         #[cfg(target_arch = "x86_64")]
-                        assert_eq!(simd::lcss_bits_sse2(&a, &b, eps, band, &mut words), want, "sse2: n {n} δ {band}");
+                        assert_eq!(simd::lcss_bits_sse2::<1>(&a, &b, &[eps], band, &mut words)[0], want, "sse2: n {n} δ {band}");
                     }
                 }
             }
@@ -318,7 +521,99 @@ mod tests {
                     assert_eq!(lcss_bits(&a, &b, eps, band, &mut words), want, "n {n} δ {band} ε {eps}");
                     assert_eq!(lcss_bits_portable(&a, &b, eps, band, &mut words), want, "portable");
                     #[cfg(target_arch = "x86_64")]
-                    assert_eq!(simd::lcss_bits_sse2(&a, &b, eps, band, &mut words), want, "sse2");
+                    assert_eq!(simd::lcss_bits_sse2::<1>(&a, &b, &[eps], band, &mut words)[0], want, "sse2");
+                }
+            }
+        }
+    }
+
+    /// Several thresholds in one pass (chunked four at a time) give each threshold's own count, on every path,
+    /// and the batch kernel gives each threshold's table.
+    #[test]
+    fn several_thresholds_at_once_equal_one_at_a_time() {
+        let mut state = 0x51_7cc1_b727_220au64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let grid = [0.2f32, 0.01, 0.05, 0.1, 0.02, 0.5];
+        for n in [1usize, 63, 64, 65, 300, 700] {
+            for band in [0usize, 3, 35, 70] {
+                let a: Vec<f32> = (0..n).map(|i| (i as f32 * 0.04).sin() + 0.05 * next()).collect();
+                let b: Vec<f32> = (0..n).map(|i| ((i as f32 - 4.0) * 0.041).sin() + 0.05 * next()).collect();
+                let mut rows = (vec![0; n + 1], vec![0; n + 1]);
+                let mut words = LcssScratch::default();
+                for k in 1..=grid.len() {
+                    let want: Vec<u32> = grid[..k].iter().map(|&e| lcss_dp(&a, &b, e, band, &mut rows)).collect();
+                    let mut got = vec![0u32; k];
+                    lcss_bits_multi(&a, &b, &grid[..k], band, &mut words, &mut got);
+                    assert_eq!(got, want, "n {n} δ {band} {k} thresholds");
+                }
+                #[cfg(target_arch = "x86_64")]
+                {
+                    let e3: [f32; 3] = grid[..3].try_into().unwrap();
+                    let want: Vec<u32> = e3.iter().map(|&e| lcss_dp(&a, &b, e, band, &mut rows)).collect();
+                    assert_eq!(simd::lcss_bits_sse2::<3>(&a, &b, &e3, band, &mut words).to_vec(), want, "sse2 ×3");
+                    let p3 = lcss_bits_with::<8, 3>(&a, &b, &e3, band, &mut words, match_group_scalar::<8, 3>);
+                    assert_eq!(p3.to_vec(), want, "portable ×3");
+                    if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+                        // SAFETY: the CPU has AVX-512F and BW (checked just above).
+                        let (w3, g1) = unsafe {
+                            (
+                                simd::lcss_bits_avx512_words::<3>(&a, &b, &e3, band, &mut words),
+                                simd::lcss_bits_avx512::<1>(&a, &b, &[e3[1]], band, &mut words),
+                            )
+                        };
+                        assert_eq!(w3.to_vec(), want, "avx-512 words ×3");
+                        assert_eq!(g1[0], want[1], "avx-512 groups ×1");
+                    }
+                }
+            }
+        }
+        let (nr, nq, nch, len) = (5usize, 3usize, 2usize, 150usize);
+        let block: Vec<f32> = (0..nr * nch * len).map(|i| (i as f32 * 0.03).sin() + 0.1 * next()).collect();
+        let queries: Vec<f32> = (0..nq * nch * len).map(|i| (i as f32 * 0.031).cos() + 0.1 * next()).collect();
+        let all = elastic_counts_multi(&block, nr, &queries, nq, nch, len, &grid, 8).unwrap();
+        for (e, table) in grid.iter().zip(&all) {
+            assert_eq!(table, &elastic_counts(&block, nr, &queries, nq, nch, len, *e, 8).unwrap(), "ε {e}");
+        }
+        assert!(elastic_counts_multi(&block, nr, &queries, nq, nch, len, &[], 8).is_err());
+        assert!(elastic_counts_multi(&block, nr, &queries, nq, nch, len, &[0.1, -1.0], 8).is_err());
+    }
+
+    /// The envelope is the window's minimum and maximum, and the row bound is above the LCSS count and above
+    /// the number of rows with a match in their window (which it equals when every gap is narrower than ε).
+    #[test]
+    fn the_envelope_bound_is_above_the_count() {
+        let mut state = 0x2b99_2ddf_a232_49d6u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut words = LcssScratch::default();
+        for n in [1usize, 2, 5, 64, 200, 513] {
+            for band in [0usize, 1, 4, 30, 600] {
+                let a: Vec<f32> = (0..n).map(|i| (i as f32 * 0.07).sin() + 0.3 * next()).collect();
+                let b: Vec<f32> = (0..n).map(|i| (i as f32 * 0.071).cos() + 0.3 * next()).collect();
+                let (lo, hi) = window_envelope(&b, band);
+                for i in 0..n {
+                    let w = &b[i.saturating_sub(band)..(i + band + 1).min(n)];
+                    assert_eq!(lo[i], w.iter().copied().fold(f32::INFINITY, f32::min), "min n {n} δ {band} i {i}");
+                    assert_eq!(hi[i], w.iter().copied().fold(f32::NEG_INFINITY, f32::max), "max");
+                }
+                for eps in [0.01f32, 0.05, 0.3] {
+                    let rows_with_a_match = (0..n)
+                        .filter(|&i| {
+                            b[i.saturating_sub(band)..(i + band + 1).min(n)].iter().any(|&y| (a[i] - y).abs() < eps)
+                        })
+                        .count() as u32;
+                    let bound = lcss_row_bound(&a, &lo, &hi, eps);
+                    assert!(bound >= rows_with_a_match, "n {n} δ {band} ε {eps}");
+                    assert!(rows_with_a_match >= lcss_bits(&a, &b, eps, band, &mut words));
                 }
             }
         }

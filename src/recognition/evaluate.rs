@@ -11,7 +11,10 @@
 
 use super::build::{ManifestEntry, read_entry};
 use super::database::Database;
-use super::recognize::{Matching, Query, Recognition, RecognizeOptions, database_blocks, prepare_queries, score_with};
+use super::recognize::{
+    Matching, Query, Recognition, RecognizeOptions, database_blocks, prepare_queries, recognised_motions_elastic,
+    score_elastic_grid, score_with,
+};
 use crate::compute::Backend;
 use crate::{Error, Result};
 
@@ -120,6 +123,9 @@ pub fn evaluate(
     if queries.is_empty() {
         return Err(Error::invalid("recognition evaluation", "no queries"));
     }
+    if eps.is_empty() {
+        return Err(Error::invalid("recognition evaluation", "no ε"));
+    }
     let mut series: Vec<&str> = Vec::new();
     for q in queries {
         if !series.contains(&q.series.as_str()) {
@@ -135,9 +141,16 @@ pub fn evaluate(
         let batch: Vec<Query> = idx.iter().map(|&i| queries[i].query.clone()).collect();
         let prepared = prepare_queries(db, &batch, Some(s))?;
         for &matching in matchings {
-            for &e in eps {
-                let options = RecognizeOptions { eps: e, weights: weights.map(<[f64]>::to_vec), matching };
-                let recognitions = score_with(db, &blocks, &prepared, &options)?;
+            let options = RecognizeOptions { eps: eps[0], weights: weights.map(<[f64]>::to_vec), matching };
+            // Elastic: every ε of the grid in one pass per motion (the same answers as one ε at a time).
+            let per_eps: Vec<Vec<Recognition>> = match matching {
+                Matching::Elastic { .. } => score_elastic_grid(db, &blocks, &prepared, &options, eps)?,
+                Matching::Plain => eps
+                    .iter()
+                    .map(|&e| score_with(db, &blocks, &prepared, &RecognizeOptions { eps: e, ..options.clone() }))
+                    .collect::<Result<_>>()?,
+            };
+            for (&e, recognitions) in eps.iter().zip(per_eps) {
                 let mut correct = 0;
                 for (&i, recognition) in idx.iter().zip(recognitions) {
                     let ok = recognition
@@ -151,6 +164,67 @@ pub fn evaluate(
         }
     }
     Ok((cells, answers))
+}
+
+/// The accuracy cells of [`evaluate`] (the same cells in the same order, tested) without the answers: the
+/// elastic matchings go through [`recognised_motions_elastic`], which skips the repetitions that cannot win.
+/// What the leave-one-out tuning needs.
+///
+/// # Errors
+/// As [`evaluate`].
+pub fn accuracy(
+    db: &Database,
+    backend: &Backend,
+    queries: &[LabelledQuery],
+    eps: &[f32],
+    matchings: &[Matching],
+) -> Result<Vec<AccuracyCell>> {
+    if queries.is_empty() {
+        return Err(Error::invalid("recognition evaluation", "no queries"));
+    }
+    if eps.is_empty() {
+        return Err(Error::invalid("recognition evaluation", "no ε"));
+    }
+    let mut series: Vec<&str> = Vec::new();
+    for q in queries {
+        if !series.contains(&q.series.as_str()) {
+            series.push(&q.series);
+        }
+    }
+    let blocks = database_blocks(db, backend)?;
+    let mut cells = Vec::new();
+    for s in series {
+        let idx: Vec<usize> = (0..queries.len()).filter(|&i| queries[i].series == s).collect();
+        let batch: Vec<Query> = idx.iter().map(|&i| queries[i].query.clone()).collect();
+        let prepared = prepare_queries(db, &batch, Some(s))?;
+        let is_right = |i: usize, motion: Option<usize>| {
+            motion.is_some_and(|k| db.motion(k).series == queries[i].series && db.motion(k).motion == queries[i].motion)
+        };
+        for &matching in matchings {
+            // Per ε: the recognised motion (database index) of every query of the series.
+            let answers: Vec<Vec<Option<usize>>> = match matching {
+                Matching::Elastic { band_fraction } => recognised_motions_elastic(db, &prepared, band_fraction, eps)?
+                    .into_iter()
+                    .map(|w| w.into_iter().map(|p| p.map(|p| prepared.motions[p])).collect())
+                    .collect(),
+                Matching::Plain => eps
+                    .iter()
+                    .map(|&e| {
+                        let options = RecognizeOptions { eps: e, weights: None, matching };
+                        Ok(score_with(db, &blocks, &prepared, &options)?
+                            .iter()
+                            .map(|r| r.best().map(|b| b.motion))
+                            .collect())
+                    })
+                    .collect::<Result<_>>()?,
+            };
+            for (&e, motions) in eps.iter().zip(answers) {
+                let correct = idx.iter().zip(motions).filter(|&(&i, m)| is_right(i, m)).count();
+                cells.push(AccuracyCell { series: s.to_string(), matching, eps: e, correct, total: idx.len() });
+            }
+        }
+    }
+    Ok(cells)
 }
 
 /// A short label of a matching: `plain` or `elastic(0.05)`.

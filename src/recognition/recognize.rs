@@ -28,7 +28,7 @@
 //! per batch.
 
 use super::database::Database;
-use super::elastic::elastic_counts;
+use super::elastic::{elastic_counts, elastic_counts_multi};
 use super::preprocess::{Prepared, PreprocessOptions, convert_rate, prepare_query};
 use crate::compute::{self, Backend};
 use crate::{Error, Result};
@@ -270,6 +270,207 @@ pub fn score_with(
     prepared: &PreparedQueries,
     options: &RecognizeOptions,
 ) -> Result<Vec<Recognition>> {
+    score_counted(db, blocks, prepared, options, None)
+}
+
+/// The band δ in samples of an elastic matching on a motion of `length` samples.
+fn elastic_band(band_fraction: f64, length: usize) -> Result<usize> {
+    if !(0.0..=1.0).contains(&band_fraction) {
+        return Err(Error::invalid(
+            "recognition: elastic band",
+            format!("{band_fraction} must lie in [0, 1] (a fraction of the motion's length)"),
+        ));
+    }
+    Ok((band_fraction * length as f64).round() as usize)
+}
+
+/// [`score_with`] for an elastic matching at every ε of `eps` (one answer list per ε, in its order), each equal
+/// to [`score_with`] at that ε: the counts of all thresholds are computed in one pass per motion
+/// ([`super::elastic::elastic_counts_multi`]), which is what makes a grid search over ε affordable.
+///
+/// # Errors
+/// As [`score_with`]; `options.matching` must be elastic.
+pub fn score_elastic_grid(
+    db: &Database,
+    blocks: &compute::CriteriaBlocks,
+    prepared: &PreparedQueries,
+    options: &RecognizeOptions,
+    eps: &[f32],
+) -> Result<Vec<Vec<Recognition>>> {
+    let Matching::Elastic { band_fraction } = options.matching else {
+        return Err(Error::invalid("recognition: elastic grid", "needs an elastic matching"));
+    };
+    let nch = db.channels().len();
+    let nq = prepared.sources.len();
+    // [motion][ε] → counts `[query][rep][channel]`.
+    let mut per_motion: Vec<Vec<Vec<u32>>> = Vec::with_capacity(prepared.motions.len());
+    for (i, &k) in prepared.motions.iter().enumerate() {
+        let m = db.motion(k);
+        let band = elastic_band(band_fraction, m.length)?;
+        per_motion.push(elastic_counts_multi(m.data, m.n_repetitions, &prepared.blocks[i], nq, nch, m.length, eps, band)?);
+    }
+    let mut out = Vec::with_capacity(eps.len());
+    for (e, &eps_e) in eps.iter().enumerate() {
+        let counts: Vec<&[u32]> = per_motion.iter().map(|tables| tables[e].as_slice()).collect();
+        let at = RecognizeOptions { eps: eps_e, ..options.clone() };
+        out.push(score_counted(db, blocks, prepared, &at, Some(&counts))?);
+    }
+    Ok(out)
+}
+
+/// The motion each query is recognised as under an elastic matching, at every ε of `eps`, without computing
+/// the criteria of repetitions that cannot win: `[ε][query]` → the position in `prepared.motions` of the motion
+/// that [`score_with`] ranks first at that ε (ties: the lower position), `None` when no candidate is left.
+/// Exactly [`score_with`]'s answer (tested against it); what the leave-one-out tuning ([`super::tune`]) needs.
+///
+/// A repetition's elastic total lies between its plain total (the diagonal is one of the matchings inside the
+/// band) and the sum over channels of [`super::elastic::lcss_row_bound`]. The best plain total starts the bar;
+/// repetitions are visited by decreasing plain total, channel by channel, and one is dropped at a threshold as
+/// soon as what it has counted plus the bounds of its remaining channels falls below the best criterion found
+/// (then it can neither win nor tie). On the 702-repetition lab database this skips about half of the channel
+/// pairs (docs/recognition.md).
+///
+/// # Errors
+/// As [`score_with`] for ε, the band and the prepared queries.
+pub fn recognised_motions_elastic(
+    db: &Database,
+    prepared: &PreparedQueries,
+    band_fraction: f64,
+    eps: &[f32],
+) -> Result<Vec<Vec<Option<usize>>>> {
+    use super::elastic::{LcssScratch, lcss_bits_multi, lcss_row_bound, window_envelope};
+    if eps.is_empty() {
+        return Err(Error::invalid("recognition: elastic", "needs at least one ε"));
+    }
+    let nch = db.channels().len();
+    let nq = prepared.sources.len();
+    let ne = eps.len();
+    // Per candidate motion: its band and the envelopes of every repetition's channels, `[rep · nch + c]`.
+    struct Candidate<'a> {
+        position: usize,
+        len: usize,
+        band: usize,
+        reps: usize,
+        data: &'a [f32],
+        queries: &'a [f32],
+        envelopes: Vec<(Vec<f32>, Vec<f32>)>,
+        motion: usize,
+    }
+    let mut candidates = Vec::with_capacity(prepared.motions.len());
+    for (i, &k) in prepared.motions.iter().enumerate() {
+        let m = db.motion(k);
+        let band = elastic_band(band_fraction, m.length)?;
+        for &e in eps {
+            compute::check_criteria_inputs(m.data, m.n_repetitions, &prepared.blocks[i], nq, nch, m.length, e)?;
+        }
+        let envelopes = (0..m.n_repetitions * nch)
+            .map(|rc| window_envelope(&m.data[rc * m.length..(rc + 1) * m.length], band))
+            .collect();
+        candidates.push(Candidate {
+            position: i,
+            len: m.length,
+            band,
+            reps: m.n_repetitions,
+            data: m.data,
+            queries: &prepared.blocks[i],
+            envelopes,
+            motion: k,
+        });
+    }
+    let answer = |q: usize, scratch: &mut LcssScratch| -> Vec<Option<usize>> {
+        // Every candidate repetition: (candidate, rep, plain totals per ε, bounds `[c · ne + e]`).
+        let mut reps: Vec<(usize, usize, Vec<u32>, Vec<u32>)> = Vec::new();
+        for (ci, cand) in candidates.iter().enumerate() {
+            let exclude = prepared.excludes[q].and_then(|(ek, er)| (ek == cand.motion).then_some(er));
+            for r in (0..cand.reps).filter(|&r| Some(r) != exclude) {
+                let mut plain = vec![0u32; ne];
+                let mut bounds = vec![0u32; nch * ne];
+                for c in 0..nch {
+                    let a = &cand.queries[(q * nch + c) * cand.len..(q * nch + c + 1) * cand.len];
+                    let b = &cand.data[(r * nch + c) * cand.len..(r * nch + c + 1) * cand.len];
+                    let (lo, hi) = &cand.envelopes[r * nch + c];
+                    for (e, &eps_e) in eps.iter().enumerate() {
+                        plain[e] += a.iter().zip(b).filter(|(x, y)| (*x - *y).abs() < eps_e).count() as u32;
+                        bounds[c * ne + e] = lcss_row_bound(a, lo, hi, eps_e);
+                    }
+                }
+                reps.push((ci, r, plain, bounds));
+            }
+        }
+        let percent = |total: u32, len: usize| 100.0 * f64::from(total) / (nch * len) as f64;
+        // The bar: the best plain criterion (never above the winner's elastic one).
+        let mut bar: Vec<f64> = (0..ne)
+            .map(|e| reps.iter().map(|(ci, _, p, _)| percent(p[e], candidates[*ci].len)).fold(f64::NEG_INFINITY, f64::max))
+            .collect();
+        let mut winner: Vec<Option<usize>> = vec![None; ne];
+        let order_key = |p: &[u32], len: usize| p.iter().map(|&t| percent(t, len)).sum::<f64>();
+        reps.sort_by(|x, y| {
+            order_key(&y.2, candidates[y.0].len).total_cmp(&order_key(&x.2, candidates[x.0].len))
+        });
+        let mut totals = vec![0u32; ne];
+        let mut alive: Vec<usize> = Vec::with_capacity(ne);
+        let mut alive_eps: Vec<f32> = Vec::with_capacity(ne);
+        let mut counts = vec![0u32; ne];
+        for (ci, r, _, bounds) in &reps {
+            let cand = &candidates[*ci];
+            totals.fill(0);
+            alive.clear();
+            alive.extend(0..ne);
+            for c in 0..nch {
+                // What each threshold could still reach: its count so far and its remaining channels' bounds.
+                alive.retain(|&e| {
+                    let reach: u32 = totals[e] + (c..nch).map(|cc| bounds[cc * ne + e]).sum::<u32>();
+                    percent(reach, cand.len) >= bar[e]
+                });
+                if alive.is_empty() {
+                    break;
+                }
+                alive_eps.clear();
+                alive_eps.extend(alive.iter().map(|&e| eps[e]));
+                let a = &cand.queries[(q * nch + c) * cand.len..(q * nch + c + 1) * cand.len];
+                let b = &cand.data[(r * nch + c) * cand.len..(r * nch + c + 1) * cand.len];
+                lcss_bits_multi(a, b, &alive_eps, cand.band, scratch, &mut counts[..alive.len()]);
+                for (&e, &n) in alive.iter().zip(&counts) {
+                    totals[e] += n;
+                }
+            }
+            for &e in &alive {
+                let p = percent(totals[e], cand.len);
+                if p > bar[e] || (p == bar[e] && winner[e].is_none_or(|w| cand.position < w)) {
+                    bar[e] = p;
+                    winner[e] = Some(cand.position);
+                }
+            }
+        }
+        winner
+    };
+    let threads = compute::available_threads().min(nq.max(1));
+    let chunk = nq.div_ceil(threads).max(1);
+    let per_query: Vec<Vec<Option<usize>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..nq)
+            .step_by(chunk)
+            .map(|q0| {
+                let answer = &answer;
+                scope.spawn(move || {
+                    let mut scratch = LcssScratch::default();
+                    (q0..(q0 + chunk).min(nq)).map(|q| answer(q, &mut scratch)).collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().expect("elastic recognition thread panicked")).collect()
+    });
+    Ok((0..ne).map(|e| per_query.iter().map(|w| w[e]).collect()).collect())
+}
+
+/// [`score_with`], the elastic counts of each candidate motion given (`elastic[i]` for `prepared.motions[i]` at
+/// `options.eps`) or computed here.
+fn score_counted(
+    db: &Database,
+    blocks: &compute::CriteriaBlocks,
+    prepared: &PreparedQueries,
+    options: &RecognizeOptions,
+    elastic_given: Option<&[&[u32]]>,
+) -> Result<Vec<Recognition>> {
     let nch = db.channels().len();
     let nq = prepared.sources.len();
     let mut rankings: Vec<Vec<MotionScore>> = vec![Vec::with_capacity(prepared.motions.len()); nq];
@@ -283,13 +484,10 @@ pub fn score_with(
             return Err(Error::shape("recognition: prepared blocks", db.n_motions(), blocks.len()));
         }
         let elastic = |band_fraction: f64| -> Result<Vec<u32>> {
-            if !(0.0..=1.0).contains(&band_fraction) {
-                return Err(Error::invalid(
-                    "recognition: elastic band",
-                    format!("{band_fraction} must lie in [0, 1] (a fraction of the motion's length)"),
-                ));
+            if let Some(given) = elastic_given {
+                return Ok(given[i].to_vec());
             }
-            let band = (band_fraction * m.length as f64).round() as usize;
+            let band = elastic_band(band_fraction, m.length)?;
             elastic_counts(m.data, m.n_repetitions, queries, nq, nch, m.length, options.eps, band)
         };
         // Per query: (best repetition and its criterion, every repetition's criterion), or None when every

@@ -18,7 +18,7 @@
 //! answer that uses it.
 
 use super::database::Database;
-use super::evaluate::{AccuracyCell, LabelledQuery, evaluate, matching_label};
+use super::evaluate::{AccuracyCell, LabelledQuery, accuracy, matching_label};
 use super::recognize::Matching;
 use crate::compute::Backend;
 use crate::{Error, Result};
@@ -223,7 +223,7 @@ pub fn tune(db: &Database, backend: &Backend, queries: &[LabelledQuery], grid: &
         .iter()
         .map(|&b| if b == 0.0 { Matching::Plain } else { Matching::Elastic { band_fraction: b } })
         .collect();
-    let (cells, _) = evaluate(db, backend, queries, &grid.eps, &matchings, None)?;
+    let cells = accuracy(db, backend, queries, &grid.eps, &matchings)?;
     let mut names: Vec<String> = Vec::new();
     for m in db.motions() {
         if !names.contains(&m.series.to_string()) && cells.iter().any(|c| c.series == m.series) {
