@@ -293,9 +293,12 @@ fn bench_criteria_gpu(c: &mut Criterion) {
 /// The elastic criterion (LCSS within a window δ) on one pair of 512-sample channels: the banded dynamic
 /// programme (`lcss_dp`, the kernel before) against the bit-parallel one (`lcss_bits`, the kernel now), for the
 /// windows of `--elastic 0.05` and `0.1`; throughput in window cells (512 × (2δ + 1)). Then the whole elastic
-/// kernel (`elastic_counts`) for 52 queries against one motion's 27 repetitions on all threads.
+/// kernel (`elastic_counts`) for 52 queries against one motion's 27 repetitions on all threads. `bits_4eps_*`: the
+/// tuning's four ε at once (`lcss_bits_multi`), four counts per iteration.
 fn bench_elastic(c: &mut Criterion) {
-    use dynid::recognition::elastic::{LcssScratch, elastic_counts, lcss_bits, lcss_bits_portable, lcss_dp};
+    use dynid::recognition::elastic::{
+        LcssScratch, elastic_counts, lcss_bits, lcss_bits_multi, lcss_bits_portable, lcss_dp,
+    };
     let a: Vec<f32> = (0..LEN).map(|i| (i as f32 * 0.05).sin()).collect();
     let b: Vec<f32> = (0..LEN).map(|i| ((i as f32 - 5.0) * 0.051).sin()).collect();
     let mut group = c.benchmark_group(format!("elastic_pair_{LEN}"));
@@ -311,6 +314,12 @@ fn bench_elastic(c: &mut Criterion) {
         });
         group.bench_function(format!("bits_portable_band_{band}"), |x| {
             x.iter(|| lcss_bits_portable(black_box(&a), black_box(&b), EPS, band, &mut words))
+        });
+        // The tuning's default ε grid in one pass (four counts per iteration).
+        let grid = [0.02f32, 0.05, 0.1, 0.2];
+        let mut out = [0u32; 4];
+        group.bench_function(format!("bits_4eps_band_{band}"), |x| {
+            x.iter(|| lcss_bits_multi(black_box(&a), black_box(&b), &grid, band, &mut words, &mut out))
         });
     }
     group.finish();

@@ -171,7 +171,8 @@ fn pruned_elastic_answers_equal_the_full_ranking() {
         for band_fraction in [0.0, 0.05, 0.2] {
             let pruned = recognised_motions_elastic(db, &prepared, band_fraction, &eps).unwrap();
             for (e, &eps_e) in eps.iter().enumerate() {
-                let options = RecognizeOptions { eps: eps_e, weights: None, matching: Matching::Elastic { band_fraction } };
+                let options =
+                    RecognizeOptions { eps: eps_e, weights: None, matching: Matching::Elastic { band_fraction } };
                 let ranked = score(db, &Backend::cpu(), &prepared, &options).unwrap();
                 let want: Vec<Option<usize>> = ranked.iter().map(|r| r.best().map(|b| b.motion)).collect();
                 let got: Vec<Option<usize>> = pruned[e].iter().map(|p| p.map(|p| prepared.motions[p])).collect();
@@ -727,4 +728,87 @@ fn a_database_built_without_the_recut_keeps_recordings_whole() {
     assert_eq!(w[0].as_f64().unwrap(), 0.0, "a query is not cut: {w:?}");
     let o = dynid(&["db", "build", "--manifest", m.to_str().unwrap(), "--out", db.to_str().unwrap(), "--recut", "dtw"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("--recut dtw"));
+}
+
+/// `db tune --recut-grid xcorr,none` tries both re-cuts: each one's best pooled point is recorded, the file
+/// holds the winner's tensors (a rebuild when it is not the database's own, the same bytes as `db build --recut`
+/// with it) and tuning, and the winner's count is what `eval recognition --leave-one-out` measures on the result.
+/// An unknown re-cut is refused by name and leaves the file as it was.
+#[test]
+fn the_tuning_chooses_the_recut_too() {
+    let lab = &labs().0;
+    let dir = lab.join("tune_recut");
+    std::fs::create_dir_all(&dir).unwrap();
+    let m = lab.join("manifest.csv");
+    let m = m.to_str().unwrap();
+    // Whichever re-cut wins, one of the two databases is rebuilt.
+    let mut switched = false;
+    for own in ["none", "xcorr"] {
+        let db = dir.join(format!("{own}.db"));
+        let d = db.to_str().unwrap();
+        let o = dynid(&["db", "build", "--manifest", m, "--out", d, "--recut", own]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let before = std::fs::read(&db).unwrap();
+        let o = dynid(&["db", "tune", d, "--manifest", m, "--recut-grid", "xcorr,sometimes"]);
+        assert!(String::from_utf8_lossy(&o.stderr).contains("`sometimes`: expected xcorr or none"));
+        assert_eq!(std::fs::read(&db).unwrap(), before);
+        let grid = ["--eps-grid", "0.02,0.2", "--elastic-grid", "0,0.05", "--recut-grid", "xcorr,none"];
+        let o = dynid(&[&["db", "tune", d, "--manifest", m, "--json"][..], &grid[..]].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let t: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let trials = t["recut_trials"].as_array().unwrap();
+        assert_eq!(trials.len(), 2, "{t}");
+        assert_eq!(trials[0]["recut"], own, "the database's own re-cut is tried first");
+        let count = |v: &serde_json::Value| v["pooled"]["correct"].as_u64().unwrap();
+        let chosen = t["recut"].as_str().unwrap();
+        switched |= chosen != own;
+        let winner = trials.iter().find(|x| x["recut"] == chosen).unwrap();
+        assert!(trials.iter().all(|x| count(x) <= count(winner)), "{t}");
+        if chosen != own {
+            assert!(count(winner) > count(&trials[0]), "ties keep the database's own: {t}");
+        }
+        assert_eq!(t["pooled"], winner["pooled"]);
+        let tuned = Database::open(&db).unwrap();
+        assert_eq!(tuned.preprocessing()["recut"], chosen);
+        // The tensors are a build with the chosen re-cut, byte for byte.
+        let reference = dir.join(format!("{own}_as_{chosen}.db"));
+        let o = dynid(&["db", "build", "--manifest", m, "--out", reference.to_str().unwrap(), "--recut", chosen]);
+        assert!(o.status.success());
+        let header = |b: &[u8]| u64::from_le_bytes(b[..8].try_into().unwrap()) as usize + 8;
+        let r = std::fs::read(&reference).unwrap();
+        assert_eq!(tuned.file_bytes()[header(tuned.file_bytes())..], r[header(&r)..]);
+        // The independent count at the chosen point.
+        let point = &t["pooled"];
+        let out = dir.join(format!("eval_{own}"));
+        let mut args = vec![
+            "eval".to_string(),
+            "recognition".into(),
+            "--db".into(),
+            d.into(),
+            "--queries".into(),
+            m.into(),
+            "--leave-one-out".into(),
+            "--eps".into(),
+            point["eps"].as_f64().unwrap().to_string(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+        ];
+        let band = point["band_fraction"].as_f64().unwrap();
+        if band > 0.0 {
+            args.extend(["--elastic".to_string(), band.to_string()]);
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_dynid")).args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let table = std::fs::read_to_string(out.join("accuracy.csv")).unwrap();
+        let label = point["matching"].as_str().unwrap();
+        let measured: u64 = table
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(1) == Some(label))
+            .map(|l| l.split(',').nth(3).unwrap().parse::<u64>().unwrap())
+            .sum();
+        assert_eq!(measured, count(winner), "{table}");
+        assert!(!dir.read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().ends_with(".tmp")));
+    }
+    assert!(switched);
 }

@@ -38,13 +38,16 @@ dynid sim lab --subject S1 --c3d --out lab && dynid db build --manifest lab/mani
         #[arg(long)]
         no_verify: bool,
     },
-    /// Choose ε and the elastic band per series by leave-one-out recognition of the database's own repetitions,
-    /// and store the choice in its metadata (used by `--eps auto`).
+    /// Choose ε and the elastic band per series (and the re-cut, with --recut-grid) by leave-one-out recognition
+    /// of the database's own repetitions, and store the choice in its metadata (used by `--eps auto`).
     #[command(after_help = "Every repetition of the build manifest is recognised against the rest, within its \
 series, at every ε × band of the grid; each series gets its most accurate point (ties: plain before elastic, the \
 narrower band, the ε nearest 0.05), and queries of unknown series the best point pooled over the series. The \
-database is rewritten atomically with its tensors unchanged.\n\n\
+database is rewritten atomically with its tensors unchanged. With --recut-grid xcorr,none the database is also \
+rebuilt with the other re-cut and tuned again; the re-cut of the better pooled point wins (ties: the database's \
+own), and the file then holds its tensors.\n\n\
 Examples:\n  dynid db tune s1.db --manifest lab/manifest.csv\n  \
+dynid db tune s1.db --manifest lab/manifest.csv --recut-grid xcorr,none\n  \
 dynid db tune s1.db --manifest lab/manifest.csv --eps-grid 0.02,0.05,0.1,0.2 --elastic-grid 0,0.02,0.05,0.1 --json")]
     Tune(TuneArgs),
 }
@@ -62,6 +65,10 @@ pub struct TuneArgs {
     /// Elastic band fractions of the grid, comma-separated (0 = the plain criterion).
     #[arg(long, value_delimiter = ',', default_value = "0,0.05")]
     elastic_grid: Vec<f64>,
+    /// Re-cuts to choose from, comma-separated (xcorr, none); default: the database's own. Another re-cut that
+    /// recognises better rebuilds the database's tensors with it (the time doubles).
+    #[arg(long, value_delimiter = ',')]
+    recut_grid: Vec<String>,
     /// The file read in a synthetic-lab directory entry.
     #[arg(long, default_value = "wrench.csv")]
     lab_file: String,
@@ -310,7 +317,7 @@ pub fn db_command(cmd: DbCommand) -> Result<()> {
                 band_fractions: args.elastic_grid.clone(),
             };
             let backend = backend(&args.backend)?;
-            let tuning = db_tune(&args.db, &args.manifest, &grid, &args.lab_file, &backend)?;
+            let tuning = db_tune(&args.db, &args.manifest, &grid, &args.lab_file, &backend, &args.recut_grid)?;
             if args.json {
                 super::print_json(&tuning.to_json())?;
             } else {
@@ -375,7 +382,7 @@ fn db_build(args: &BuildArgs) -> Result<()> {
     }
     builder.write(&args.out)?;
     let tuning = if args.tune {
-        let tuning = db_tune(&args.out, &args.manifest, &Default::default(), &args.lab_file, &Backend::cpu())?;
+        let tuning = db_tune(&args.out, &args.manifest, &Default::default(), &args.lab_file, &Backend::cpu(), &[])?;
         if !args.json {
             print_tuning(&tuning);
         }
@@ -411,33 +418,32 @@ fn db_tune(
     grid: &dynid::recognition::tune::TuneGrid,
     lab_file: &str,
     backend: &Backend,
+    recuts: &[String],
 ) -> Result<dynid::recognition::tune::Tuning> {
-    let db = Database::open(path)?;
     let entries = read_manifest(manifest, true)?;
-    let queries = labelled_queries(&db, &entries, lab_file, true).with_context(|| {
-        format!("--manifest {}: tuning needs the database's own build manifest", manifest.display())
-    })?;
     let spin = super::spinner(&format!(
-        "tuning: {} leave-one-out queries × {} ε × {} bands",
-        queries.len(),
+        "tuning: {} leave-one-out queries × {} ε × {} bands{}",
+        entries.len(),
         grid.eps.len(),
-        grid.band_fractions.len()
+        grid.band_fractions.len(),
+        if recuts.len() > 1 { format!(" × {} re-cuts", recuts.len()) } else { String::new() }
     ));
     let started = std::time::Instant::now();
-    let tuning = dynid::recognition::tune::tune(&db, backend, &queries, grid);
+    let tuning = dynid::recognition::tune::tune_database(path, &entries, lab_file, backend, grid, recuts);
     spin.finish_and_clear();
-    let tuning = tuning?;
-    db.write_with_metadata("tuning", tuning.to_json(), path)?;
+    let tuning = tuning.with_context(|| {
+        format!("--manifest {}: tuning needs the database's own build manifest", manifest.display())
+    })?;
     log::info!("tuned {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
     Ok(tuning)
 }
 
 fn print_tuning(t: &dynid::recognition::tune::Tuning) {
     println!("tuning (leave-one-out over the database's own repetitions):");
-    println!("  {:<12} {:>8} {:<16} {:>14}", "series", "ε", "matching", "accuracy");
+    println!("  {:<15} {:>8} {:<16} {:>14}", "series", "ε", "matching", "accuracy");
     let row = |name: &str, c: &dynid::recognition::tune::TunedChoice| {
         println!(
-            "  {:<12} {:>8} {:<16} {:>6}/{:<4} {:>5.1} %",
+            "  {:<15} {:>8} {:<16} {:>6}/{:<4} {:>5.1} %",
             name,
             c.eps,
             matching_label(c.matching),
@@ -450,6 +456,12 @@ fn print_tuning(t: &dynid::recognition::tune::Tuning) {
         row(s, c);
     }
     row("(pooled)", &t.pooled);
+    for (r, c) in &t.recut_trials {
+        row(&format!("(re-cut {r})"), c);
+    }
+    if let Some(r) = &t.recut {
+        println!("  re-cut chosen: {r} (the database holds its tensors)");
+    }
 }
 
 fn db_summary(db: &Database) -> Value {

@@ -492,7 +492,11 @@ mod tests {
                         assert_eq!(lcss_bits(&a, &b, eps, band, &mut words), want, "bits: n {n} δ {band}");
                         assert_eq!(lcss_bits_portable(&a, &b, eps, band, &mut words), want, "portable: n {n} δ {band}");
                         #[cfg(target_arch = "x86_64")]
-                        assert_eq!(simd::lcss_bits_sse2::<1>(&a, &b, &[eps], band, &mut words)[0], want, "sse2: n {n} δ {band}");
+                        assert_eq!(
+                            simd::lcss_bits_sse2::<1>(&a, &b, &[eps], band, &mut words)[0],
+                            want,
+                            "sse2: n {n} δ {band}"
+                        );
                     }
                 }
             }
@@ -558,7 +562,8 @@ mod tests {
                     assert_eq!(simd::lcss_bits_sse2::<3>(&a, &b, &e3, band, &mut words).to_vec(), want, "sse2 ×3");
                     let p3 = lcss_bits_with::<8, 3>(&a, &b, &e3, band, &mut words, match_group_scalar::<8, 3>);
                     assert_eq!(p3.to_vec(), want, "portable ×3");
-                    if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+                    if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw")
+                    {
                         // SAFETY: the CPU has AVX-512F and BW (checked just above).
                         let (w3, g1) = unsafe {
                             (

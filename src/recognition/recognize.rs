@@ -307,7 +307,16 @@ pub fn score_elastic_grid(
     for (i, &k) in prepared.motions.iter().enumerate() {
         let m = db.motion(k);
         let band = elastic_band(band_fraction, m.length)?;
-        per_motion.push(elastic_counts_multi(m.data, m.n_repetitions, &prepared.blocks[i], nq, nch, m.length, eps, band)?);
+        per_motion.push(elastic_counts_multi(
+            m.data,
+            m.n_repetitions,
+            &prepared.blocks[i],
+            nq,
+            nch,
+            m.length,
+            eps,
+            band,
+        )?);
     }
     let mut out = Vec::with_capacity(eps.len());
     for (e, &eps_e) in eps.iter().enumerate() {
@@ -400,13 +409,13 @@ pub fn recognised_motions_elastic(
         let percent = |total: u32, len: usize| 100.0 * f64::from(total) / (nch * len) as f64;
         // The bar: the best plain criterion (never above the winner's elastic one).
         let mut bar: Vec<f64> = (0..ne)
-            .map(|e| reps.iter().map(|(ci, _, p, _)| percent(p[e], candidates[*ci].len)).fold(f64::NEG_INFINITY, f64::max))
+            .map(|e| {
+                reps.iter().map(|(ci, _, p, _)| percent(p[e], candidates[*ci].len)).fold(f64::NEG_INFINITY, f64::max)
+            })
             .collect();
         let mut winner: Vec<Option<usize>> = vec![None; ne];
         let order_key = |p: &[u32], len: usize| p.iter().map(|&t| percent(t, len)).sum::<f64>();
-        reps.sort_by(|x, y| {
-            order_key(&y.2, candidates[y.0].len).total_cmp(&order_key(&x.2, candidates[x.0].len))
-        });
+        reps.sort_by(|x, y| order_key(&y.2, candidates[y.0].len).total_cmp(&order_key(&x.2, candidates[x.0].len)));
         let mut totals = vec![0u32; ne];
         let mut alive: Vec<usize> = Vec::with_capacity(ne);
         let mut alive_eps: Vec<f32> = Vec::with_capacity(ne);

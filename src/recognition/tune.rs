@@ -11,18 +11,30 @@
 //! pooled over the series (each query still recognised within its own series: the pooled figure is the share
 //! of correct answers over the whole database at one setting).
 //!
+//! ## The re-cut
+//! The re-cut by cross-correlation (Algorithm 3) is a property of the whole database: its repetitions are
+//! stored cut, and queries are prepared the same way. [`tune_database`] can try the re-cut too
+//! (`db tune --recut-grid xcorr,none`): the database is rebuilt from its manifest with the other setting (the
+//! same channels, rate and normalisation), tuned over the same grid, and the re-cut whose best pooled
+//! leave-one-out accuracy is higher wins (ties: the database's own, which needs no rebuild); the file is then
+//! rewritten with that re-cut's tensors and its tuning, and every re-cut tried is recorded (`recut_trials`). A
+//! re-cut per series would need preprocessing per motion, which the format does not hold.
+//!
 //! ## Assumptions
 //! The database's own repetitions stand for the recordings it will be asked about: a database of one subject
 //! tunes for that subject's way of moving, and cross-subject accuracy is usually lower (docs/recognition.md: S2/S3 against
 //! S1). The choice is stored in the database's metadata (`tuning`, [`Tuning::to_json`]) and reported with every
 //! answer that uses it.
 
+use super::build::{BuildOptions, ManifestEntry, build_database};
 use super::database::Database;
-use super::evaluate::{AccuracyCell, LabelledQuery, accuracy, matching_label};
-use super::recognize::Matching;
+use super::evaluate::{AccuracyCell, LabelledQuery, accuracy, labelled_queries, matching_label};
+use super::preprocess::PreprocessOptions;
+use super::recognize::{Matching, database_preprocessing};
 use crate::compute::Backend;
 use crate::{Error, Result};
 use serde_json::{Value, json};
+use std::path::Path;
 
 /// The grid searched: every ε with every band fraction (0 = the plain criterion).
 #[derive(Clone, Debug, PartialEq)]
@@ -95,6 +107,11 @@ pub struct Tuning {
     pub pooled: TunedChoice,
     /// Every cell of the search, per series.
     pub cells: Vec<AccuracyCell>,
+    /// The re-cuts tried by [`tune_database`] with their best pooled point, when more than one was (empty
+    /// otherwise); the database holds the winner's.
+    pub recut_trials: Vec<(String, TunedChoice)>,
+    /// The re-cut chosen among `recut_trials` (the one the database now holds); `None` when only one was tried.
+    pub recut: Option<String>,
 }
 
 impl Tuning {
@@ -128,6 +145,9 @@ impl Tuning {
                 "series": c.series, "eps": c.eps, "band_fraction": band(c.matching),
                 "correct": c.correct, "total": c.total,
             })).collect::<Vec<_>>(),
+            "recut": self.recut,
+            "recut_trials": self.recut_trials.iter().map(|(r, c)| json!({ "recut": r, "pooled": c.to_json() }))
+                .collect::<Vec<_>>(),
         })
     }
 
@@ -169,7 +189,20 @@ impl Tuning {
                     .collect()
             })
             .unwrap_or_default();
-        Ok(Some(Tuning { grid, series, pooled, cells }))
+        let recut_trials = match t["recut_trials"].as_array() {
+            None => Vec::new(),
+            Some(a) => a
+                .iter()
+                .map(|v| {
+                    let r = v["recut"].as_str().ok_or_else(|| {
+                        Error::invalid("database metadata: tuning recut_trials", "an entry without its `recut`")
+                    })?;
+                    Ok((r.to_string(), TunedChoice::from_json(&v["pooled"], &format!("recut trial {r}"))?))
+                })
+                .collect::<Result<Vec<_>>>()?,
+        };
+        let recut = t["recut"].as_str().map(str::to_string);
+        Ok(Some(Tuning { grid, series, pooled, cells, recut_trials, recut }))
     }
 }
 
@@ -251,7 +284,93 @@ pub fn tune(db: &Database, backend: &Backend, queries: &[LabelledQuery], grid: &
         })
     }))
     .expect("the grid is not empty");
-    Ok(Tuning { grid: grid.clone(), series, pooled, cells })
+    Ok(Tuning { grid: grid.clone(), series, pooled, cells, recut_trials: Vec::new(), recut: None })
+}
+
+/// Tunes the database at `path` on the recordings of its build manifest `entries` (leave-one-out, [`tune`])
+/// and stores the tuning in its metadata, rewriting the file atomically. `recuts` lists the re-cuts to try
+/// (`"xcorr"`, `"none"`; empty: the database's own only — tensors untouched); when another re-cut wins (see the
+/// module docs) the file is rewritten with the tensors of a rebuild with that re-cut. `lab_file` is the file read
+/// in a synthetic-lab directory entry.
+///
+/// # Errors
+/// An unknown re-cut name; those of [`tune`], of reading the manifest's recordings and of the rebuild; the
+/// write's.
+pub fn tune_database(
+    path: &Path,
+    entries: &[ManifestEntry],
+    lab_file: &str,
+    backend: &Backend,
+    grid: &TuneGrid,
+    recuts: &[String],
+) -> Result<Tuning> {
+    let db = Database::open(path)?;
+    let own_options = database_preprocessing(&db)?;
+    let name = |recut: bool| if recut { "xcorr" } else { "none" }.to_string();
+    let own = name(own_options.recut);
+    let mut tried: Vec<String> = Vec::new();
+    for r in recuts {
+        if r != "xcorr" && r != "none" {
+            return Err(Error::invalid("tuning: re-cut", format!("`{r}`: expected xcorr or none")));
+        }
+        if !tried.contains(r) {
+            tried.push(r.clone());
+        }
+    }
+    if tried.is_empty() {
+        tried.push(own.clone());
+    }
+    // The database's own re-cut first, so that ties keep it.
+    tried.sort_by_key(|r| *r != own);
+    let tune_one = |db: &Database| -> Result<Tuning> {
+        let queries = labelled_queries(db, entries, lab_file, true)?;
+        tune(db, backend, &queries, grid)
+    };
+    // A rebuilt database lives beside the file until it is chosen or dropped.
+    struct Scratch(std::path::PathBuf);
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+        }
+    }
+    let mut best: Option<(String, Tuning, Option<Database>, Scratch)> = None;
+    let mut trials = Vec::new();
+    for r in &tried {
+        let (tuning, rebuilt, scratch) = if *r == own {
+            (tune_one(&db)?, None, Scratch(std::path::PathBuf::new()))
+        } else {
+            let options = BuildOptions {
+                channels: Some(db.channels().to_vec()),
+                lab_file: lab_file.to_string(),
+                sample_rate_hz: Some(db.sample_rate_hz()),
+                preprocess: PreprocessOptions { recut: r == "xcorr", ..own_options.clone() },
+            };
+            let mut builder = build_database(entries, path, &options, &|_, _| {})?;
+            if let Some(m) = db.model() {
+                builder.model(m.name.clone(), m.fingerprint.clone());
+            }
+            let mut scratch_name = path.as_os_str().to_owned();
+            scratch_name.push(format!(".recut-{r}.tmp"));
+            let scratch = Scratch(scratch_name.into());
+            builder.write(&scratch.0)?;
+            let rebuilt = Database::open(&scratch.0)?;
+            (tune_one(&rebuilt)?, Some(rebuilt), scratch)
+        };
+        trials.push((r.clone(), tuning.pooled.clone()));
+        let better = best.as_ref().is_none_or(|(_, b, _, _)| {
+            tuning.pooled.correct * b.pooled.total.max(1) > b.pooled.correct * tuning.pooled.total.max(1)
+        });
+        if better {
+            best = Some((r.clone(), tuning, rebuilt, scratch));
+        }
+    }
+    let (chosen, mut tuning, rebuilt, _scratch) = best.expect("at least one re-cut was tried");
+    if trials.len() > 1 {
+        tuning.recut_trials = trials;
+        tuning.recut = Some(chosen);
+    }
+    rebuilt.as_ref().unwrap_or(&db).write_with_metadata("tuning", tuning.to_json(), path)?;
+    Ok(tuning)
 }
 
 #[cfg(test)]
