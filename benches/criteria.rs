@@ -296,7 +296,7 @@ fn bench_criteria_gpu(c: &mut Criterion) {
 /// kernel (`elastic_counts`) for 52 queries against one motion's 27 repetitions on all threads. `bits_4eps_*`: the
 /// tuning's four ε at once (`lcss_bits_multi`), four counts per iteration.
 fn bench_elastic(c: &mut Criterion) {
-    use dynid::recognition::elastic::{
+    use dynid::compute::elastic::{
         LcssScratch, elastic_counts, lcss_bits, lcss_bits_multi, lcss_bits_portable, lcss_dp,
     };
     let a: Vec<f32> = (0..LEN).map(|i| (i as f32 * 0.05).sin()).collect();
@@ -323,18 +323,28 @@ fn bench_elastic(c: &mut Criterion) {
         });
     }
     group.finish();
-    let (nq, nr) = (52usize, REPS_PER_MOTION);
-    let block = random(nr * REP_LEN, 7);
-    let queries = random(nq * REP_LEN, 11);
-    let mut group = c.benchmark_group(format!("elastic_counts_{nq}x{nr}x{CHANNELS}x{LEN}"));
-    group.sample_size(10);
-    for band in [26usize, 51] {
-        group.throughput(Throughput::Elements((nq * nr * CHANNELS * LEN * (2 * band + 1)) as u64));
-        group.bench_function(format!("band_{band}"), |x| {
-            x.iter(|| elastic_counts(&block, nr, &queries, nq, CHANNELS, LEN, EPS, band).unwrap())
-        });
+    // The batch kernel on the CPU, and with DYNID_BENCH_ELASTIC_GPU=1 on the GPU too (the block uploaded at every call, as
+    // `elastic_counts` does): one motion's 27 repetitions against 52 queries, and a leave-one-out-sized call of
+    // 64 queries against 702 repetitions.
+    let gpu = env_flag("DYNID_BENCH_ELASTIC_GPU")
+        .then(Backend::gpu)
+        .and_then(|g| g.map_err(|e| eprintln!("elastic gpu: {e}")).ok());
+    for (nq, nr) in [(52usize, REPS_PER_MOTION), (64, 702)] {
+        let block = random(nr * REP_LEN, 7);
+        let queries = random(nq * REP_LEN, 11);
+        let mut group = c.benchmark_group(format!("elastic_counts_{nq}x{nr}x{CHANNELS}x{LEN}"));
+        group.sample_size(10);
+        for band in [26usize, 51] {
+            group.throughput(Throughput::Elements((nq * nr * CHANNELS * LEN * (2 * band + 1)) as u64));
+            let backends = std::iter::once(("band", Backend::Cpu)).chain(gpu.clone().map(|g| ("gpu_band", g)));
+            for (label, backend) in backends {
+                group.bench_function(format!("{label}_{band}"), |x| {
+                    x.iter(|| elastic_counts(&backend, &block, nr, &queries, nq, CHANNELS, LEN, &[EPS], band).unwrap())
+                });
+            }
+        }
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group!(benches, bench_criteria, bench_criteria_gpu, bench_elastic);

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One prepared GPU run for the day a device is lent (15 minutes per session in all, the machine bare, no network):
 # the adapter, the CPU–GPU equality tests (criteria kernel, row reduction, IK kernel), the criteria benchmark over
-# large databases, the elastic criterion (CPU kernel: it has no GPU twin yet) and the batch IK on the GPU against
+# large databases, the elastic criterion (LCSS) on the GPU against its CPU twin and the batch IK on the GPU against
 # the CPU — in under 8 minutes (BUDGET_S, default 450), every figure into $OUT/figures.txt.
 #
 # Here (toolchain, crates):   bash benches/gpu_device_all.sh --prepare
@@ -92,8 +92,8 @@ say "== criteria, GPU (median of timed calls; database sizes $reps)"
 DYNID_BENCH_GPU=1 DYNID_BENCH_ONLY_GPU=1 DYNID_BENCH_SUMMARY_ONLY=1 DYNID_BENCH_BACKENDS=gpu DYNID_BENCH_REPS=$reps \
     timeout "$(left)" "$bin/bench_criteria" --bench 2>&1 | grep -E "SUMMARY|rror|panick" | tee -a "$figures"
 
-say "== elastic criterion (LCSS, CPU kernel: no GPU twin yet), one pair of 512 samples"
-timeout "$(left)" "$bin/bench_criteria" --bench elastic --warm-up-time 1 --measurement-time "$elastic_time" 2>&1 |
+say "== elastic criterion (LCSS): one pair of 512 samples (CPU), then batches on the CPU and on the GPU (gpu_band_*)"
+DYNID_BENCH_ELASTIC_GPU=1 timeout "$(left)" "$bin/bench_criteria" --bench elastic --warm-up-time 1 --measurement-time "$elastic_time" 2>&1 |
     grep -E "^elastic|time:" | tee -a "$figures"
 
 for b in "${ik_batches[@]}"; do

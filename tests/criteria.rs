@@ -517,3 +517,66 @@ fn best_repetitions_of_a_large_block_reduce_over_many_slices() {
         assert_eq!(as_tuples(&got), plain, "{name}");
     }
 }
+
+/// The elastic criterion (LCSS within a window) on the GPU equals the CPU twin bit for bit: shapes across the
+/// ring's word boundaries and the workgroup size, windows from none to wider than the series, NaN and infinities
+/// in the block, exact ties at ε; chunked bindings; shapes the GPU kernel leaves to the CPU (a window wider than
+/// it holds; on a software adapter, loops beyond its budget) give the same counts; with no window the counts
+/// are the plain criterion's.
+#[test]
+fn gpu_elastic_counts_equal_the_cpu_twin_bit_for_bit() {
+    use dynid::compute::elastic::{GPU_MAX_BAND, elastic_counts};
+    let Some(gpu) = gpu_backend_or_skip("gpu_elastic_counts_equal_the_cpu_twin_bit_for_bit") else { return };
+    let chunked = gpu_with_chunk("gpu_elastic (chunked)", 4096).expect("the GPU was found just above");
+    let mut rng = Rng::new(17);
+    let eps = [0.25f32, 1e-3, 2.0, f32::MIN_POSITIVE, 0.05];
+    let shapes = [
+        (1, 1, 1, 1, 0),
+        (3, 9, 2, 63, 5),
+        (5, 17, 6, 65, 40),
+        (40, 3, 6, 300, 15),
+        (4, 2, 2, 300, 100),
+        (2, 3, 1, 1031, 12),
+        (3, 2, 2, 33, 1000),
+        (2, 2, 1, 3000, 300),
+        (1, 2, 1, 4000, 50),
+        (2, 1, 1, 1200, GPU_MAX_BAND + 1),
+    ];
+    for (n_reps, n_queries, nc, len, band) in shapes {
+        // Smooth series with noise, so that the window's matches are many and not only on the diagonal.
+        let series = |rng: &mut Rng, n: usize, phase: f32| -> Vec<f32> {
+            (0..n).map(|i| ((i % len) as f32 * 0.05 + phase).sin() + 0.2 * rng.range(-1.0, 1.0) as f32).collect()
+        };
+        let mut block = series(&mut rng, n_reps * nc * len, 0.0);
+        let mut queries = series(&mut rng, n_queries * nc * len, 0.3);
+        block[0] = f32::NAN;
+        if block.len() > 3 {
+            block[1] = f32::INFINITY;
+            block[2] = f32::NEG_INFINITY;
+            queries[3] = block[3] + 0.25;
+        }
+        let on_cpu = elastic_counts(&cpu(), &block, n_reps, &queries, n_queries, nc, len, &eps, band).unwrap();
+        let on_gpu = elastic_counts(&gpu, &block, n_reps, &queries, n_queries, nc, len, &eps, band).unwrap();
+        assert_eq!(on_gpu, on_cpu, "{n_reps}×{n_queries}×{nc}×{len} δ {band}");
+        if n_reps * nc * len * 4 <= 4096 || len <= 100 {
+            let on_chunks = elastic_counts(&chunked, &block, n_reps, &queries, n_queries, nc, len, &eps, band);
+            assert_eq!(on_chunks.unwrap(), on_cpu, "chunked {n_reps}×{n_queries}×{nc}×{len} δ {band}");
+        }
+        if band == 0 {
+            for (table, &e) in on_gpu.iter().zip(&eps) {
+                assert_eq!(*table, naive(&block, n_reps, &queries, n_queries, nc, len, e), "δ 0 is the plain count");
+            }
+        }
+        // More matches with a wider window, never fewer.
+        let wider = elastic_counts(&gpu, &block, n_reps, &queries, n_queries, nc, len, &eps, band + 3).unwrap();
+        assert!(wider.iter().flatten().zip(on_gpu.iter().flatten()).all(|(w, n)| w >= n));
+    }
+    // Inputs are checked first, every ε included.
+    let (block, queries) = (random(&mut rng, 2 * 10), random(&mut rng, 10));
+    assert!(matches!(
+        elastic_counts(&gpu, &block, 2, &queries, 1, 1, 10, &[0.1, -1.0], 2),
+        Err(Error::InvalidInput { .. })
+    ));
+    assert!(matches!(elastic_counts(&gpu, &block, 2, &queries, 1, 1, 10, &[], 2), Err(Error::InvalidInput { .. })));
+    assert!(matches!(elastic_counts(&gpu, &block, 3, &queries, 1, 1, 10, &[0.1], 2), Err(Error::Shape { .. })));
+}

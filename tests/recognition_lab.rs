@@ -505,9 +505,9 @@ fn the_pipeline_recognises_and_identifies_one_new_subject() {
 
 #[test]
 fn the_gpu_backend_recognises_exactly_as_the_cpu() {
-    // Leave-one-out queries (every query excludes its own repetition), plain and weighted means, the GPU with its
-    // own limits and with bindings of one longest repetition (each motion's repetitions span chunks): the same rankings,
-    // criteria and per-repetition values, bit for bit.
+    // Leave-one-out queries (every query excludes its own repetition), plain and weighted means, plain and elastic
+    // matching, the GPU with its own limits and with bindings of one longest repetition (each motion's repetitions
+    // span chunks): the same rankings, criteria and per-repetition values, bit for bit.
     let Some(gpu) = gpu_backend_or_skip("the_gpu_backend_recognises_exactly_as_the_cpu") else { return };
     let Backend::Gpu(ctx) = &gpu else { unreachable!() };
     let db = s1_db();
@@ -518,8 +518,12 @@ fn the_gpu_backend_recognises_exactly_as_the_cpu() {
         labelled_queries(db, &entries, "wrench.csv", true).unwrap().into_iter().map(|q| q.query).collect();
     let prepared = prepare_queries(db, &queries, None).unwrap();
     let weights = [1.0, 0.5, 2.0, 0.0, 1.0, 1.0];
-    for weights in [None, Some(weights[..db.channels().len()].to_vec())] {
-        let options = RecognizeOptions { eps: 0.05, weights, matching: Matching::Plain };
+    let matchings = [Matching::Plain, Matching::Elastic { band_fraction: 0.05 }];
+    for (weights, matching) in [None, Some(weights[..db.channels().len()].to_vec())]
+        .into_iter()
+        .flat_map(|w| matchings.map(|m| (w.clone(), m)))
+    {
+        let options = RecognizeOptions { eps: 0.05, weights, matching };
         let on_cpu = score(db, &Backend::cpu(), &prepared, &options).unwrap();
         for backend in [&gpu, &chunked] {
             let on_gpu = score(db, backend, &prepared, &options).unwrap();

@@ -259,7 +259,7 @@ pub fn criteria_from_counts(
 }
 
 /// Shapes, ε and the queries' values; returns the shape for the CPU twin. Shared by every kernel with this layout
-/// (the elastic variant in `recognition::elastic` too).
+/// (the elastic variant in `compute::elastic` too).
 pub(crate) fn check_inputs(
     block: &[f32],
     n_reps: usize,
@@ -409,6 +409,41 @@ impl<'a> CriteriaBlocks<'a> {
                 let _ = shape;
                 ctx.unreachable()
             }
+        }
+    }
+
+    /// The elastic counts of `queries` against block `k` at every ε of `eps` ([`super::elastic::elastic_counts`],
+    /// one table per ε), on the resident block when the backend is a GPU (and the kernel runs the shape there).
+    /// Panics when `k >= len()`.
+    ///
+    /// # Errors
+    /// Those of [`super::elastic::elastic_counts`].
+    pub fn elastic_counts(
+        &self,
+        k: usize,
+        queries: &[f32],
+        n_queries: usize,
+        eps: &[f32],
+        band: usize,
+    ) -> Result<Vec<Vec<u32>>> {
+        let (data, n_reps, len) = self.blocks[k];
+        match &self.backend {
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(ctx) if n_queries > 0 && super::gpu::elastic::runs(ctx, len, band) => {
+                let shape = super::elastic::check(data, n_reps, queries, n_queries, self.n_channels, len, eps)?;
+                super::gpu::elastic::counts_resident(ctx, &self.resident[k], queries, shape, eps, band)
+            }
+            _ => super::elastic::elastic_counts(
+                &Backend::Cpu,
+                data,
+                n_reps,
+                queries,
+                n_queries,
+                self.n_channels,
+                len,
+                eps,
+                band,
+            ),
         }
     }
 

@@ -13,6 +13,7 @@
 
 mod cpu;
 mod criteria;
+pub mod elastic;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 #[cfg(not(feature = "gpu"))]

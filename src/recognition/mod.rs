@@ -4,7 +4,8 @@
 
 pub mod build;
 pub mod database;
-pub mod elastic;
+/// The elastic criterion lives with the kernels (`crate::compute::elastic`); its old path still works.
+pub use crate::compute::elastic;
 pub mod evaluate;
 pub mod identify;
 pub mod preprocess;

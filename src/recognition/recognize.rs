@@ -28,7 +28,6 @@
 //! per batch.
 
 use super::database::Database;
-use super::elastic::{elastic_counts, elastic_counts_multi};
 use super::preprocess::{Prepared, PreprocessOptions, convert_rate, prepare_query};
 use crate::compute::{self, Backend};
 use crate::{Error, Result};
@@ -55,7 +54,7 @@ pub enum Matching {
     Plain,
     /// The same ε-matching with time warping inside a band of `±band_fraction · length` samples (the
     /// longest common subsequence of Vlachos et al. 2002); `band_fraction = 0` is [`Matching::Plain`]. Runs on
-    /// the CPU whatever the backend.
+    /// the backend ([`compute::elastic::elastic_counts`]: on a GPU, `shaders/elastic.wgsl`).
     Elastic { band_fraction: f64 },
 }
 
@@ -255,15 +254,12 @@ pub fn score(
     prepared: &PreparedQueries,
     options: &RecognizeOptions,
 ) -> Result<Vec<Recognition>> {
-    let blocks = match options.matching {
-        Matching::Plain => database_blocks(db, backend)?,
-        Matching::Elastic { .. } => compute::CriteriaBlocks::new(&Backend::Cpu, db.channels().len(), Vec::new())?,
-    };
+    let blocks = database_blocks(db, backend)?;
     score_with(db, &blocks, prepared, options)
 }
 
-/// [`score`] with the database's blocks already prepared by [`database_blocks`] (they are not used by the
-/// elastic matching, which runs on the CPU).
+/// [`score`] with the database's blocks already prepared by [`database_blocks`] (both matchings run on their
+/// backend).
 pub fn score_with(
     db: &Database,
     blocks: &compute::CriteriaBlocks,
@@ -286,7 +282,7 @@ fn elastic_band(band_fraction: f64, length: usize) -> Result<usize> {
 
 /// [`score_with`] for an elastic matching at every ε of `eps` (one answer list per ε, in its order), each equal
 /// to [`score_with`] at that ε: the counts of all thresholds are computed in one pass per motion
-/// ([`super::elastic::elastic_counts_multi`]), which is what makes a grid search over ε affordable.
+/// ([`compute::elastic::elastic_counts`]), which is what makes a grid search over ε affordable.
 ///
 /// # Errors
 /// As [`score_with`]; `options.matching` must be elastic.
@@ -300,23 +296,16 @@ pub fn score_elastic_grid(
     let Matching::Elastic { band_fraction } = options.matching else {
         return Err(Error::invalid("recognition: elastic grid", "needs an elastic matching"));
     };
-    let nch = db.channels().len();
+    if blocks.len() != db.n_motions() {
+        return Err(Error::shape("recognition: prepared blocks", db.n_motions(), blocks.len()));
+    }
     let nq = prepared.sources.len();
     // [motion][ε] → counts `[query][rep][channel]`.
     let mut per_motion: Vec<Vec<Vec<u32>>> = Vec::with_capacity(prepared.motions.len());
     for (i, &k) in prepared.motions.iter().enumerate() {
         let m = db.motion(k);
         let band = elastic_band(band_fraction, m.length)?;
-        per_motion.push(elastic_counts_multi(
-            m.data,
-            m.n_repetitions,
-            &prepared.blocks[i],
-            nq,
-            nch,
-            m.length,
-            eps,
-            band,
-        )?);
+        per_motion.push(blocks.elastic_counts(k, &prepared.blocks[i], nq, eps, band)?);
     }
     let mut out = Vec::with_capacity(eps.len());
     for (e, &eps_e) in eps.iter().enumerate() {
@@ -333,7 +322,7 @@ pub fn score_elastic_grid(
 /// Exactly [`score_with`]'s answer (tested against it); what the leave-one-out tuning ([`super::tune`]) needs.
 ///
 /// A repetition's elastic total lies between its plain total (the diagonal is one of the matchings inside the
-/// band) and the sum over channels of [`super::elastic::lcss_row_bound`]. The best plain total starts the bar;
+/// band) and the sum over channels of [`compute::elastic::lcss_row_bound`]. The best plain total starts the bar;
 /// repetitions are visited by decreasing plain total, channel by channel, and one is dropped at a threshold as
 /// soon as what it has counted plus the bounds of its remaining channels falls below the best criterion found
 /// (then it can neither win nor tie). On the 702-repetition lab database this skips about half of the channel
@@ -347,7 +336,7 @@ pub fn recognised_motions_elastic(
     band_fraction: f64,
     eps: &[f32],
 ) -> Result<Vec<Vec<Option<usize>>>> {
-    use super::elastic::{LcssScratch, lcss_bits_multi, lcss_row_bound, window_envelope};
+    use crate::compute::elastic::{LcssScratch, lcss_bits_multi, lcss_row_bound, window_envelope};
     if eps.is_empty() {
         return Err(Error::invalid("recognition: elastic", "needs at least one ε"));
     }
@@ -489,7 +478,7 @@ fn score_counted(
         let excludes: Vec<Option<usize>> =
             prepared.excludes.iter().map(|e| e.and_then(|(ek, er)| (ek == k).then_some(er))).collect();
         let queries = &prepared.blocks[i];
-        if matches!(options.matching, Matching::Plain) && blocks.len() != db.n_motions() {
+        if blocks.len() != db.n_motions() {
             return Err(Error::shape("recognition: prepared blocks", db.n_motions(), blocks.len()));
         }
         let elastic = |band_fraction: f64| -> Result<Vec<u32>> {
@@ -497,7 +486,7 @@ fn score_counted(
                 return Ok(given[i].to_vec());
             }
             let band = elastic_band(band_fraction, m.length)?;
-            elastic_counts(m.data, m.n_repetitions, queries, nq, nch, m.length, options.eps, band)
+            Ok(blocks.elastic_counts(k, queries, nq, &[options.eps], band)?.swap_remove(0))
         };
         // Per query: (best repetition and its criterion, every repetition's criterion), or None when every
         // repetition is excluded.

@@ -4,6 +4,7 @@
 //! scoped thread (`std::thread::scope`), each writing its own disjoint slice of the outputs.
 
 pub(crate) mod criteria;
+pub(crate) mod elastic;
 pub(crate) mod row_reduce;
 
 /// Below this many elements per thread, spawning costs more than it saves.

@@ -91,8 +91,13 @@ impl ResidentBlock {
         (self.n_reps * self.rep_len * 4) as u64
     }
 
+    /// The chunks: the repetitions each holds and its buffer (`[rep][channel][sample]`).
+    pub(super) fn chunks(&self) -> &[(Range<usize>, wgpu::Buffer)] {
+        &self.chunks
+    }
+
     /// Repetitions in the largest chunk.
-    fn max_chunk_reps(&self) -> usize {
+    pub(super) fn max_chunk_reps(&self) -> usize {
         self.chunks.iter().map(|(r, _)| r.len()).max().unwrap_or(1)
     }
 }
@@ -147,7 +152,7 @@ pub(crate) fn criteria_counts(
 
 /// The largest batch of queries whose every per-query buffer fits one binding: `(buffer name, bytes per
 /// query)`. Errors name the buffer and both sizes.
-fn batch_size(ctx: &GpuContext, n_queries: usize, per_query: &[(&str, u64)]) -> Result<usize> {
+pub(super) fn batch_size(ctx: &GpuContext, n_queries: usize, per_query: &[(&str, u64)]) -> Result<usize> {
     let limit = ctx.max_chunk_bytes();
     let mut batch = n_queries.max(1);
     for &(name, bytes) in per_query {

@@ -20,6 +20,7 @@
 
 pub(crate) mod chunks;
 pub(crate) mod criteria;
+pub(crate) mod elastic;
 pub mod ik;
 pub(crate) mod row_reduce;
 

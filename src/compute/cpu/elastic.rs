@@ -9,42 +9,20 @@
 //! differ by small, non-uniform time warps that resampling to a common length does not remove; the window
 //! absorbs them without letting a motion match an unrelated one by large shifts.
 //!
+//! CPU twin of `shaders/elastic.wgsl` (host side `src/compute/gpu/elastic.rs`); the public entry point is
+//! [`crate::compute::elastic::elastic_counts`].
+//!
 //! The count is computed bit-parallel ([`lcss_bits`]: one column of the match matrix per repetition sample, 64
 //! rows a word, only the words around the band `|i − j| ≤ δ`); the banded dynamic programme ([`lcss_dp`],
 //! `O(len · (2δ + 1))` cells) is kept as its reference. Measured in `benches/criteria.rs` (`elastic/*`).
 
-use crate::Result;
-
-/// LCSS counts of a batch of queries against one motion's repetitions, in the layouts of
+/// LCSS counts of a batch of queries against one motion's repetitions at every ε of `eps`, in the layouts of
 /// [`crate::compute::criteria_counts`]: `block` `[rep][channel][sample]`, `queries` `[query][channel][sample]`,
-/// result `[query][rep][channel]`. `band` is δ in samples. CPU only, threaded over repetitions.
-///
-/// # Errors
-/// As [`crate::compute::criteria_counts`] for shapes, ε and non-finite queries.
+/// one table `[query][rep][channel]` per ε. `band` is δ in samples. Threaded over repetitions; inputs checked by
+/// the caller ([`crate::compute::elastic::elastic_counts`]). The window's differences are computed once for up
+/// to four thresholds, and the loops around them are shared.
 #[allow(clippy::too_many_arguments)] // the same flat shape as the plain kernel
-pub fn elastic_counts(
-    block: &[f32],
-    n_reps: usize,
-    queries: &[f32],
-    n_queries: usize,
-    n_channels: usize,
-    len: usize,
-    eps: f32,
-    band: usize,
-) -> Result<Vec<u32>> {
-    let mut all = elastic_counts_multi(block, n_reps, queries, n_queries, n_channels, len, &[eps], band)?;
-    Ok(all.pop().expect("one ε gives one table"))
-}
-
-/// [`elastic_counts`] at several thresholds in one pass: one table per ε of `eps`, in its order, each equal to
-/// what [`elastic_counts`] gives at that ε. The grid search of [`super::tune`] asks for every ε of its grid at
-/// once: the window's differences `|q_i − r_j|` are then computed once for up to four thresholds, and the
-/// loops around them are shared.
-///
-/// # Errors
-/// As [`elastic_counts`], for every ε; an empty `eps`.
-#[allow(clippy::too_many_arguments)] // the same flat shape as the plain kernel
-pub fn elastic_counts_multi(
+pub(crate) fn counts(
     block: &[f32],
     n_reps: usize,
     queries: &[f32],
@@ -53,18 +31,12 @@ pub fn elastic_counts_multi(
     len: usize,
     eps: &[f32],
     band: usize,
-) -> Result<Vec<Vec<u32>>> {
-    if eps.is_empty() {
-        return Err(crate::Error::invalid("elastic criteria", "needs at least one ε"));
-    }
-    for &e in eps {
-        crate::compute::check_criteria_inputs(block, n_reps, queries, n_queries, n_channels, len, e)?;
-    }
+) -> Vec<Vec<u32>> {
     let ne = eps.len();
     let per = n_channels * len;
     let mut counts = vec![vec![0u32; n_queries * n_reps * n_channels]; ne];
     if n_queries == 0 || n_reps == 0 {
-        return Ok(counts);
+        return counts;
     }
     let threads = crate::compute::available_threads().min(n_reps);
     let reps_per_thread = n_reps.div_ceil(threads);
@@ -108,7 +80,7 @@ pub fn elastic_counts_multi(
             }
         }
     }
-    Ok(counts)
+    counts
 }
 
 /// LCSS length of two equal-length series within the window `band`, bit-parallel (Allison & Dix 1986, in
@@ -580,12 +552,20 @@ mod tests {
         let (nr, nq, nch, len) = (5usize, 3usize, 2usize, 150usize);
         let block: Vec<f32> = (0..nr * nch * len).map(|i| (i as f32 * 0.03).sin() + 0.1 * next()).collect();
         let queries: Vec<f32> = (0..nq * nch * len).map(|i| (i as f32 * 0.031).cos() + 0.1 * next()).collect();
-        let all = elastic_counts_multi(&block, nr, &queries, nq, nch, len, &grid, 8).unwrap();
+        let all = counts(&block, nr, &queries, nq, nch, len, &grid, 8);
+        let mut words = LcssScratch::default();
         for (e, table) in grid.iter().zip(&all) {
-            assert_eq!(table, &elastic_counts(&block, nr, &queries, nq, nch, len, *e, 8).unwrap(), "ε {e}");
+            assert_eq!(table, &counts(&block, nr, &queries, nq, nch, len, &[*e], 8)[0], "ε {e}");
+            for q in 0..nq {
+                for r in 0..nr {
+                    for c in 0..nch {
+                        let a = &queries[(q * nch + c) * len..(q * nch + c + 1) * len];
+                        let b = &block[(r * nch + c) * len..(r * nch + c + 1) * len];
+                        assert_eq!(table[(q * nr + r) * nch + c], lcss_bits(a, b, *e, 8, &mut words));
+                    }
+                }
+            }
         }
-        assert!(elastic_counts_multi(&block, nr, &queries, nq, nch, len, &[], 8).is_err());
-        assert!(elastic_counts_multi(&block, nr, &queries, nq, nch, len, &[0.1, -1.0], 8).is_err());
     }
 
     /// The envelope is the window's minimum and maximum, and the row bound is above the LCSS count and above
