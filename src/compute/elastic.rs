@@ -42,6 +42,8 @@ pub fn elastic_counts(
     band: usize,
 ) -> Result<Vec<Vec<u32>>> {
     let shape = check(block, n_reps, queries, n_queries, n_channels, len, eps)?;
+    #[cfg(not(feature = "gpu"))]
+    let _ = shape;
     match backend {
         #[cfg(feature = "gpu")]
         Backend::Gpu(ctx) if n_queries > 0 && super::gpu::elastic::runs(ctx, len, band) => {
