@@ -852,3 +852,16 @@ fn export_fuzz_seeds() {
     }
     dynid::io::c3d::write_c3d(dir.join("writer_70000_empty_frames.c3d"), &C3dWrite::new(70_000)).unwrap();
 }
+
+/// A libFuzzer timeout (fuzz/corpus/c3d_parse/regression_zero_byte_frames_timeout.c3d): no points, no analog
+/// channels, and `TRIAL:ACTUAL_END_FIELD` claiming 4,294,967,152 frames. Frames of zero bytes are not decoded one
+/// by one any more (4 s per parse before): the file reads as what it is, empty.
+#[test]
+fn a_file_of_billions_of_empty_frames_reads_as_empty() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/c3d_parse/regression_zero_byte_frames_timeout.c3d");
+    let c = C3d::parse(&std::fs::read(path).unwrap(), "regression.c3d").unwrap();
+    assert_eq!(c.points().frames(), 4_294_967_152);
+    assert_eq!(c.points().count(), 0);
+    assert_eq!(c.analog().samples(), 0);
+    assert!(c.force_plates().unwrap().is_empty());
+}

@@ -443,7 +443,9 @@ impl C3d {
         let body = data.get(doff..doff + frames * per_frame).unwrap_or(&[]);
         let rd_f = |o: usize| processor.f32([body[o], body[o + 1], body[o + 2], body[o + 3]]);
         let rd_i = |o: usize| processor.i16([body[o], body[o + 1]]);
-        for f in 0..frames {
+        // Frames of zero bytes (no points, no analog) have nothing to decode, however many the header claims: a
+        // 4,294,967,152-frame file of that kind took 4 s per parse in this loop (a libFuzzer timeout).
+        for f in (0..frames).take_while(|_| per_frame > 0) {
             let base = f * per_frame;
             for p in 0..npts {
                 let o = base + p * 4 * w;
