@@ -622,6 +622,9 @@ fn tuning_chooses_the_best_leave_one_out_point_and_eps_auto_uses_it() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("has not been tuned") && err.contains("db tune"), "{err}");
+    let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "0.1", "--elastic", "auto"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--elastic auto") && err.contains("has not been tuned"), "{err}");
 
     let grid = ["--eps-grid", "0.02,0.05,0.2", "--elastic-grid", "0,0.05"];
     let o = dynid(&[&["db", "tune", d, "--manifest", m, "--json"][..], &grid[..]].concat());
@@ -676,6 +679,19 @@ fn tuning_chooses_the_best_leave_one_out_point_and_eps_auto_uses_it() {
     assert!((r["eps"].as_f64().unwrap() - eps).abs() < 1e-6);
     assert_eq!(r["matching"], label);
     assert_eq!(r["tuned"]["leave_one_out_correct"], choice["correct"]);
+    // --elastic auto: the tuned matching with the ε given; an explicit band overrides the tuned one.
+    let o =
+        dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "0.3", "--elastic", "auto", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((r["eps"].as_f64().unwrap() - 0.3).abs() < 1e-6);
+    assert_eq!(r["matching"], label);
+    let o =
+        dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--eps", "auto", "--elastic", "0.1", "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((r["matching"].as_str().unwrap(), r["eps"].as_f64().unwrap() as f32), ("elastic(0.1)", eps as f32));
+    let o = dynid(&["recognize", "--db", d, "--query", q.to_str().unwrap(), "--elastic", "wide"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("in [0, 1] or `auto`"));
     // eval recognition --eps auto: the tuned point alone, the same leave-one-out count as the tuning's (one series
     // here, so the pooled choice is warmup's).
     let auto_out = dir.join("eval_auto");

@@ -115,36 +115,64 @@ impl std::fmt::Display for EpsArg {
     }
 }
 
-/// ε and the matching for a recognition against `db`: the given ε (and `elastic` band, plain without), or with
-/// `auto` the database's tuned choice for `series` (the pooled one without a series; an explicit `elastic`
-/// still overrides the tuned matching). Returns the tuned choice too, to report it.
+/// `--elastic`: a band (a fraction of the motion's length, 0 = plain), or `auto` for the database's tuned matching.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ElasticArg {
+    Band(f64),
+    Auto,
+}
+
+impl std::str::FromStr for ElasticArg {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s.eq_ignore_ascii_case("auto") {
+            return Ok(ElasticArg::Auto);
+        }
+        match s.parse::<f64>() {
+            Ok(v) if (0.0..=1.0).contains(&v) => Ok(ElasticArg::Band(v)),
+            _ => Err(format!("expected a fraction of the motion's length in [0, 1] or `auto`, found {s:?}")),
+        }
+    }
+}
+
+/// ε and the matching for a recognition against `db`: the given ε and `elastic` band (plain without), or, for
+/// whichever of the two is `auto`, the database's tuned choice for `series` (the pooled one without a series).
+/// An explicit band overrides the tuned matching of `--eps auto`; `--elastic auto` with an explicit ε takes the
+/// tuned matching only. Returns the tuned choice too, to report it.
 pub fn resolve_eps(
     db: &dynid::recognition::database::Database,
     eps: EpsArg,
-    elastic: Option<f64>,
+    elastic: Option<ElasticArg>,
     series: Option<&str>,
 ) -> anyhow::Result<(f32, dynid::recognition::recognize::Matching, Option<dynid::recognition::tune::TunedChoice>)> {
     use dynid::recognition::recognize::Matching;
-    let explicit = match elastic {
-        None => None,
-        Some(f) if (0.0..=1.0).contains(&f) => {
-            Some(if f == 0.0 { Matching::Plain } else { Matching::Elastic { band_fraction: f } })
-        }
-        Some(f) => anyhow::bail!("--elastic {f}: the band is a fraction of the motion's length, in [0, 1]"),
+    let band = |f: f64| if f == 0.0 { Matching::Plain } else { Matching::Elastic { band_fraction: f } };
+    let tuned = || -> anyhow::Result<dynid::recognition::tune::TunedChoice> {
+        let Some(t) = dynid::recognition::tune::Tuning::from_database(db)? else {
+            anyhow::bail!(
+                "--{} auto: the database {} has not been tuned; run `dynid db tune {} --manifest <its build \
+                 manifest>` (or build it with --tune)",
+                if eps == EpsArg::Auto { "eps" } else { "elastic" },
+                db.path().display(),
+                db.path().display()
+            );
+        };
+        Ok(t.choice(series)?.clone())
     };
-    match eps {
-        EpsArg::Value(v) => Ok((v, explicit.unwrap_or(Matching::Plain), None)),
-        EpsArg::Auto => {
-            let Some(t) = dynid::recognition::tune::Tuning::from_database(db)? else {
-                anyhow::bail!(
-                    "--eps auto: the database {} has not been tuned; run `dynid db tune {} --manifest <its build \
-                     manifest>` (or build it with --tune)",
-                    db.path().display(),
-                    db.path().display()
-                );
-            };
-            let c = t.choice(series)?.clone();
-            Ok((c.eps, explicit.unwrap_or(c.matching), Some(c)))
+    match (eps, elastic) {
+        (EpsArg::Value(v), None) => Ok((v, Matching::Plain, None)),
+        (EpsArg::Value(v), Some(ElasticArg::Band(f))) => Ok((v, band(f), None)),
+        (EpsArg::Value(v), Some(ElasticArg::Auto)) => {
+            let c = tuned()?;
+            Ok((v, c.matching, Some(c)))
+        }
+        (EpsArg::Auto, Some(ElasticArg::Band(f))) => {
+            let c = tuned()?;
+            Ok((c.eps, band(f), Some(c)))
+        }
+        (EpsArg::Auto, None | Some(ElasticArg::Auto)) => {
+            let c = tuned()?;
+            Ok((c.eps, c.matching, Some(c)))
         }
     }
 }

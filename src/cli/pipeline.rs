@@ -55,9 +55,10 @@ pub struct PipelineArgs {
     /// `dynid db tune`.
     #[arg(long, default_value = "0.05")]
     eps: super::EpsArg,
-    /// Elastic matching with this band (fraction of a motion's length).
+    /// Elastic matching with this band (fraction of a motion's length; 0: plain), or `auto` for the database's
+    /// tuned matching.
     #[arg(long)]
-    elastic: Option<f64>,
+    elastic: Option<super::ElasticArg>,
     /// The subject's IMUs: their placements (`imu::body` placement CSV: `name, frame, qw, qx, qy, qz, x, y, z`),
     /// each sensor's recording `imu_<name>.csv` in --imu-dir, on the plates' clock. The joints that pairs of
     /// sensors determine replace the closest repetition's, and the subject is identified again (report 3.1.3).

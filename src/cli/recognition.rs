@@ -182,9 +182,10 @@ pub struct ScoringArgs {
     /// Channel weights of the mean criterion, comma-separated (default: equal).
     #[arg(long, value_delimiter = ',')]
     weights: Option<Vec<f64>>,
-    /// Elastic matching with a time-warp band of this fraction of the motion's length (e.g. 0.05).
+    /// Elastic matching with a time-warp band of this fraction of the motion's length (e.g. 0.05; 0: plain), or
+    /// `auto` for the database's tuned matching.
     #[arg(long)]
-    elastic: Option<f64>,
+    elastic: Option<super::ElasticArg>,
     /// auto, cpu or gpu (default: $DYNID_BACKEND, else auto).
     #[arg(long)]
     backend: Option<String>,
