@@ -21,6 +21,8 @@ executables() { # cargo's JSON messages → "name path" of each executable of th
 
 if [[ "${1:-}" == "--prepare" ]]; then
     set -e
+    # A fresh folder: left-overs of an earlier --prepare would be gzipped again (x.gz.gz) or carried stale.
+    rm -rf gpu-bench
     mkdir -p gpu-bench
     cargo build --release --bin dynid
     cp target/release/dynid gpu-bench/dynid
@@ -28,6 +30,9 @@ if [[ "${1:-}" == "--prepare" ]]; then
         while read -r name path; do cp "$path" "gpu-bench/bench_$name"; done
     cargo test --release --no-run --test compute --test criteria --test imu_ik_gpu --message-format=json 2>/dev/null |
         executables test | while read -r name path; do cp "$path" "gpu-bench/test_$name"; done
+    for f in dynid bench_criteria bench_ik test_compute test_criteria test_imu_ik_gpu; do
+        [[ -f gpu-bench/$f ]] || { echo "gpu_device_all.sh --prepare: gpu-bench/$f was not built" >&2; exit 1; }
+    done
     strip gpu-bench/* 2>/dev/null || true
     # Compressed for the trip (about 20 MB instead of 47; the tree travels within 64 MiB).
     gzip -9 -f gpu-bench/dynid gpu-bench/bench_* gpu-bench/test_*
@@ -85,15 +90,15 @@ for t in compute criteria imu_ik_gpu; do
     [[ ${PIPESTATUS[0]} -ne 0 ]] && status=1
 done
 
-if [[ $quick == 1 ]]; then reps=702,5000; ik_batches=(50); elastic_time=1; else
-    reps=${DYNID_BENCH_REPS:-702,100000,1000000}; ik_batches=(1000 10000); elastic_time=3; fi
+if [[ $quick == 1 ]]; then reps=702,5000; ik_batches=(50); elastic_time=1; elastic='elastic_(pair|counts_52)'; else
+    reps=${DYNID_BENCH_REPS:-702,100000,1000000}; ik_batches=(1000 10000); elastic_time=3; elastic=elastic; fi
 
 say "== criteria, GPU (median of timed calls; database sizes $reps)"
 DYNID_BENCH_GPU=1 DYNID_BENCH_ONLY_GPU=1 DYNID_BENCH_SUMMARY_ONLY=1 DYNID_BENCH_BACKENDS=gpu DYNID_BENCH_REPS=$reps \
     timeout "$(left)" "$bin/bench_criteria" --bench 2>&1 | grep -E "SUMMARY|rror|panick" | tee -a "$figures"
 
 say "== elastic criterion (LCSS): one pair of 512 samples (CPU), then batches on the CPU and on the GPU (gpu_band_*)"
-DYNID_BENCH_ELASTIC_GPU=1 timeout "$(left)" "$bin/bench_criteria" --bench elastic --warm-up-time 1 --measurement-time "$elastic_time" 2>&1 |
+DYNID_BENCH_ELASTIC_GPU=1 timeout "$(left)" "$bin/bench_criteria" --bench "$elastic" --warm-up-time 1 --measurement-time "$elastic_time" 2>&1 |
     grep -E "^elastic|time:" | tee -a "$figures"
 
 for b in "${ik_batches[@]}"; do
