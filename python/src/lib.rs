@@ -781,6 +781,41 @@ impl Database {
         Ok(Database { inner })
     }
 
+    /// Tunes the database on its build `manifest` (leave-one-out, as `dynid db tune`) and stores the tuning in its
+    /// file, which is rewritten atomically (and rebuilt with the other re-cut when `recut_grid` lists both and it
+    /// wins). `eps_grid`, `elastic_grid` (0: plain), `recut_grid` (`"xcorr"`, `"none"`; default: the database's
+    /// own) default to the CLI's. Returns the database opened on the rewritten file (`metadata["tuning"]` holds
+    /// the tuning); this object keeps reading the file as it was: `db = db.tune(manifest)`.
+    #[pyo3(signature = (manifest, eps_grid = None, elastic_grid = None, recut_grid = None, lab_file = "wrench.csv"))]
+    fn tune(
+        &self,
+        py: Python<'_>,
+        manifest: &Bound<'_, PyAny>,
+        eps_grid: Option<Vec<f32>>,
+        elastic_grid: Option<Vec<f64>>,
+        recut_grid: Option<Vec<String>>,
+        lab_file: &str,
+    ) -> PyResult<Database> {
+        use dynid::recognition::tune::{TuneGrid, tune_database};
+        let manifest =
+            as_path(manifest)?.ok_or_else(|| PyTypeError::new_err("Database.tune: manifest must be a path"))?;
+        let defaults = TuneGrid::default();
+        let grid = TuneGrid {
+            eps: eps_grid.unwrap_or(defaults.eps),
+            band_fractions: elastic_grid.unwrap_or(defaults.band_fractions),
+        };
+        let path = self.inner.path().to_path_buf();
+        let inner = py
+            .detach(|| -> dynid::Result<_> {
+                let entries = dynid::recognition::build::read_manifest(&manifest, true)?;
+                let backend = dynid::compute::Backend::cpu();
+                tune_database(&path, &entries, lab_file, &backend, &grid, &recut_grid.unwrap_or_default())?;
+                EngineDatabase::open(&path)
+            })
+            .py()?;
+        Ok(Database { inner })
+    }
+
     #[getter]
     fn n_motions(&self) -> usize {
         self.inner.n_motions()

@@ -241,6 +241,27 @@ def test_database_build_and_recognize_match_cli(cli, db_lab, lab, tmp_path):
         db.recognize(arr)
 
 
+def test_database_tune_matches_cli(cli, db_lab, tmp_path):
+    manifest = db_lab / "s1" / "manifest.csv"
+    cli.run("db", "build", "--manifest", manifest, "--out", tmp_path / "a.db")
+    cli.run("db", "build", "--manifest", manifest, "--out", tmp_path / "b.db")
+    grid = dict(eps_grid=[0.02, 0.2], elastic_grid=[0.0, 0.05])
+    untuned = dynid.Database.open(tmp_path / "a.db")
+    db = untuned.tune(manifest, **grid, recut_grid=["xcorr", "none"])
+    got = db.metadata["tuning"]
+    ref = cli.json("db", "tune", tmp_path / "b.db", "--manifest", manifest, "--eps-grid", "0.02,0.2",
+                   "--elastic-grid", "0,0.05", "--recut-grid", "xcorr,none")
+    assert got == ref
+    assert untuned.metadata.get("tuning") is None  # the old object reads the file as it was
+    assert db.metadata["preprocessing"]["recut"] == got["recut"]
+    query = sorted((db_lab / "s1" / "S1" / "warmup" / "rep01").iterdir())[0]
+    assert db.recognize(query, eps="auto")[0]["motion"] == query.name
+    with pytest.raises(ValueError, match="expected xcorr or none"):
+        db.tune(manifest, recut_grid=["sometimes"])
+    with pytest.raises(OSError):
+        db.tune(tmp_path / "missing.csv")
+
+
 def test_database_errors():
     with pytest.raises(OSError):
         dynid.Database.open("/nonexistent/x.db")
