@@ -227,6 +227,22 @@ pub fn convert_command(args: &ConvertArgs) -> Result<()> {
         other => anyhow::bail!("--up {other}: expected y or z"),
     };
     let ext = |p: &std::path::Path| p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    // What was written, one way for every direction: `samples` of `what` (with the model, when one was used).
+    let report = |samples: usize, what: &str| -> Result<()> {
+        if args.json {
+            let mut doc = serde_json::json!({
+                "input": args.input.display().to_string(), "output": args.output.display().to_string(),
+                "samples": samples, "up": args.up,
+            });
+            if let Some(spec) = &args.model {
+                doc["model"] = serde_json::json!(spec);
+            }
+            super::print_json(&doc)
+        } else {
+            super::status(format_args!("wrote {} ({samples} samples of {what})", args.output.display()));
+            Ok(())
+        }
+    };
     if let Some(spec) = &args.model {
         let model = dynid::model::Model::load(spec, &Default::default())?;
         if ext(&args.input).as_deref() == Some("csv") && opensim::is_storage_path(&args.output) {
@@ -238,19 +254,7 @@ pub fn convert_command(args: &ConvertArgs) -> Result<()> {
             }
             let t = dynid::io::csv::read_trajectory(&args.input, &model, &Default::default())?;
             opensim::write_coordinates(&args.output, &model, &t.trajectory, up)?;
-            if args.json {
-                super::print_json(&serde_json::json!({
-                    "input": args.input.display().to_string(), "output": args.output.display().to_string(),
-                    "samples": t.trajectory.len(), "model": spec, "up": args.up,
-                }))?;
-            } else {
-                super::status(format_args!(
-                    "wrote {} ({} samples of {spec}'s coordinates, degrees)",
-                    args.output.display(),
-                    t.trajectory.len()
-                ));
-            }
-            return Ok(());
+            return report(t.trajectory.len(), &format!("{spec}'s coordinates, degrees"));
         }
         // Coordinates → a trajectory CSV of the model.
         if !opensim::is_storage_path(&args.input) || ext(&args.output).as_deref() != Some("csv") {
@@ -264,19 +268,7 @@ pub fn convert_command(args: &ConvertArgs) -> Result<()> {
         };
         let t = opensim::read_coordinates(&args.input, &model, map.as_deref(), up, &Default::default())?;
         dynid::io::csv::write_trajectory(&args.output, &model, &t.trajectory)?;
-        if args.json {
-            super::print_json(&serde_json::json!({
-                "input": args.input.display().to_string(), "output": args.output.display().to_string(),
-                "samples": t.trajectory.len(), "model": spec, "up": args.up,
-            }))?;
-        } else {
-            super::status(format_args!(
-                "wrote {} ({} samples of {spec}'s trajectory)",
-                args.output.display(),
-                t.trajectory.len()
-            ));
-        }
-        return Ok(());
+        return report(t.trajectory.len(), &format!("{spec}'s trajectory"));
     }
     let wrench = match ext(&args.input).as_deref() {
         Some("c3d") => C3d::read(&args.input)?.ground_wrench(&WrenchOptions::default())?,
@@ -289,17 +281,5 @@ pub fn convert_command(args: &ConvertArgs) -> Result<()> {
         Some("csv") => dynid::io::csv::write_wrench(&args.output, &wrench)?,
         _ => anyhow::bail!("{}: unknown output format (expected .csv, .mot or .sto)", args.output.display()),
     }
-    if args.json {
-        super::print_json(&serde_json::json!({
-            "input": args.input.display().to_string(), "output": args.output.display().to_string(),
-            "samples": wrench.len(), "up": args.up,
-        }))?;
-    } else {
-        super::status(format_args!(
-            "wrote {} ({} samples of the ground-on-body wrench)",
-            args.output.display(),
-            wrench.len()
-        ));
-    }
-    Ok(())
+    report(wrench.len(), "the ground-on-body wrench")
 }
