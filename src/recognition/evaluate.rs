@@ -12,8 +12,8 @@
 use super::build::{ManifestEntry, read_entry};
 use super::database::Database;
 use super::recognize::{
-    Matching, Query, Recognition, RecognizeOptions, database_blocks, prepare_queries, recognised_motions_elastic,
-    score_elastic_grid, score_with,
+    Matching, PreparedQueries, Query, Recognition, RecognizeOptions, database_blocks, prepare_queries,
+    recognised_motions_elastic, score_elastic_grid, score_with,
 };
 use crate::compute::Backend;
 use crate::{Error, Result};
@@ -111,15 +111,14 @@ pub struct EvaluatedQuery {
     pub correct: bool,
 }
 
-/// Accuracy per series for every ε and matching; queries are prepared once per series.
-pub fn evaluate(
-    db: &Database,
-    backend: &Backend,
-    queries: &[LabelledQuery],
+/// The queries grouped by series, in first-seen order, each group prepared against its series' motions when the
+/// iteration reaches it (one series' prepared blocks in memory at a time): (series, indices into `queries`, the
+/// prepared group). Shared by [`evaluate`] and [`accuracy`], with their input checks.
+fn by_series<'q>(
+    db: &'q Database,
+    queries: &'q [LabelledQuery],
     eps: &[f32],
-    matchings: &[Matching],
-    weights: Option<&[f64]>,
-) -> Result<(Vec<AccuracyCell>, Vec<EvaluatedQuery>)> {
+) -> Result<impl Iterator<Item = Result<(&'q str, Vec<usize>, PreparedQueries)>> + 'q> {
     if queries.is_empty() {
         return Err(Error::invalid("recognition evaluation", "no queries"));
     }
@@ -132,14 +131,29 @@ pub fn evaluate(
             series.push(&q.series);
         }
     }
+    Ok(series.into_iter().map(move |s| {
+        let idx: Vec<usize> = (0..queries.len()).filter(|&i| queries[i].series == s).collect();
+        let batch: Vec<Query> = idx.iter().map(|&i| queries[i].query.clone()).collect();
+        let prepared = prepare_queries(db, &batch, Some(s))?;
+        Ok((s, idx, prepared))
+    }))
+}
+
+/// Accuracy per series for every ε and matching; queries are prepared once per series.
+pub fn evaluate(
+    db: &Database,
+    backend: &Backend,
+    queries: &[LabelledQuery],
+    eps: &[f32],
+    matchings: &[Matching],
+    weights: Option<&[f64]>,
+) -> Result<(Vec<AccuracyCell>, Vec<EvaluatedQuery>)> {
     // Uploaded once (GPU) for every series, ε and matching.
     let blocks = database_blocks(db, backend)?;
     let mut cells = Vec::new();
     let mut answers = Vec::new();
-    for s in series {
-        let idx: Vec<usize> = (0..queries.len()).filter(|&i| queries[i].series == s).collect();
-        let batch: Vec<Query> = idx.iter().map(|&i| queries[i].query.clone()).collect();
-        let prepared = prepare_queries(db, &batch, Some(s))?;
+    for group in by_series(db, queries, eps)? {
+        let (s, idx, prepared) = group?;
         for &matching in matchings {
             let options = RecognizeOptions { eps: eps[0], weights: weights.map(<[f64]>::to_vec), matching };
             // Elastic: every ε of the grid in one pass per motion (the same answers as one ε at a time).
@@ -179,24 +193,10 @@ pub fn accuracy(
     eps: &[f32],
     matchings: &[Matching],
 ) -> Result<Vec<AccuracyCell>> {
-    if queries.is_empty() {
-        return Err(Error::invalid("recognition evaluation", "no queries"));
-    }
-    if eps.is_empty() {
-        return Err(Error::invalid("recognition evaluation", "no ε"));
-    }
-    let mut series: Vec<&str> = Vec::new();
-    for q in queries {
-        if !series.contains(&q.series.as_str()) {
-            series.push(&q.series);
-        }
-    }
     let blocks = database_blocks(db, backend)?;
     let mut cells = Vec::new();
-    for s in series {
-        let idx: Vec<usize> = (0..queries.len()).filter(|&i| queries[i].series == s).collect();
-        let batch: Vec<Query> = idx.iter().map(|&i| queries[i].query.clone()).collect();
-        let prepared = prepare_queries(db, &batch, Some(s))?;
+    for group in by_series(db, queries, eps)? {
+        let (s, idx, prepared) = group?;
         let is_right = |i: usize, motion: Option<usize>| {
             motion.is_some_and(|k| db.motion(k).series == queries[i].series && db.motion(k).motion == queries[i].motion)
         };
