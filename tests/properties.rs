@@ -177,7 +177,7 @@ fn moved(
                     }
                 }
             }
-            exact(tr)
+            TrajectoryFile { trajectory: tr, ..f.clone() }
         })
         .collect();
     let wrenches = wrenches
@@ -246,8 +246,47 @@ proptest! {
         let moved_r = identify(&tables, &f3, &w3, &SessionOptions { gravity: r * GRAVITY, ..ols() });
         let (a, b) = (predicted(&exact_base), predicted(&moved_r));
         prop_assert!(rel_err(&b, &a) < 1e-7, "rotation + translation: {:e}", rel_err(&b, &a));
-        // Not asserted: the Bayesian estimate models the plate noise per world-frame channel (each of fx … mz its
-        // own σ), so it is not invariant to turning the frame (docs/validation.md, "Property tests").
+    }
+
+    #[test]
+    fn the_bayesian_session_estimate_does_not_depend_on_the_world_frame(
+        seed in 1u64..1000,
+        angles in prop::array::uniform3(-3.0f64..3.0),
+        t in prop::array::uniform3(-5.0f64..5.0),
+        differentiated in any::<bool>(),
+    ) {
+        // Per-channel noise, offsets, residual analyses and the prior's cutoff choice all work in the session frame
+        // (gravity up, the root's mean heading, the floor under it), which a rigid change of the world carries
+        // along: the estimate and its σ are the same. Noisy plates; with `differentiated` the kinematics are
+        // positions only, smoothed and differentiated by the estimator (the prior-consistent cutoff choice).
+        let r = UnitQuaternion::from_euler_angles(angles[0], angles[1], angles[2]);
+        let t = Vector3::from(t);
+        let (tables, mut files, wrenches) = lab(seed, 2.0);
+        if differentiated {
+            for f in &mut files {
+                f.velocities = DerivativeSource::Differentiated;
+                f.accelerations = DerivativeSource::Differentiated;
+            }
+        }
+        let options = bayes(&tables);
+        let a = identify(&tables, &files, &wrenches, &options);
+        let (f2, w2) = moved(&files, &wrenches, &r, &t);
+        let b = identify(&tables, &f2, &w2, &SessionOptions { gravity: r * GRAVITY, ..bayes(&tables) });
+        let (pa, pb) = (a.identification.standard.clone().unwrap(), b.identification.standard.clone().unwrap());
+        prop_assert!(rel_err(&pb, &pa) < 1e-7, "standard parameters: {:e}", rel_err(&pb, &pa));
+        for (sa, sb) in a.segments.iter().zip(&b.segments) {
+            prop_assert!((sa.mass_sd - sb.mass_sd).abs() <= 1e-6 * sa.mass_sd, "{}: σ {} vs {}", sa.body, sa.mass_sd, sb.mass_sd);
+        }
+        prop_assert!((a.data_tempering - b.data_tempering).abs() <= 1e-7 * a.data_tempering);
+        // The frame itself moved with the world, and the offsets are reported in each one's world frame.
+        let moved_frame = nalgebra::Isometry3::from_parts(nalgebra::Translation3::from(t), r) * a.frame.world_from_session;
+        prop_assert!((moved_frame.to_homogeneous() - b.frame.world_from_session.to_homogeneous()).abs().max() < 1e-9);
+        for (ta, tb) in a.trials.iter().zip(&b.trials) {
+            let f = r * Vector3::new(ta.offset[0], ta.offset[1], ta.offset[2]);
+            let m = r * Vector3::new(ta.offset[3], ta.offset[4], ta.offset[5]) + t.cross(&f);
+            let expect = [f.x, f.y, f.z, m.x, m.y, m.z];
+            prop_assert!(rel_err(&tb.offset, &expect) < 1e-6, "offsets {:?} vs {:?}", tb.offset, expect);
+        }
     }
 }
 

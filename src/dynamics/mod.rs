@@ -17,6 +17,7 @@ pub mod prior;
 pub mod regressor;
 pub mod rnea;
 pub mod session;
+pub mod session_frame;
 pub mod trial;
 
 pub use base::{BaseOptions, BaseParameters, base_parameters};

@@ -43,6 +43,12 @@
 //! unconstrained posterior (it does not shrink for the constraint). Without a prior ([`Estimator::Ols`]) the
 //! base parameters are fitted by least squares with flat offsets: the report's pseudo-inverse.
 //!
+//! ## The frame
+//! Channels are per-axis quantities and moments are about a point, so the estimator works in the session frame
+//! of [`super::session_frame`] (z up, x the root's mean heading, the origin on the floor under the feet): the
+//! estimate does not depend on the lab's choice of world frame (`tests/properties.rs`). Per-channel results
+//! (noise σ, correlation, residual statistics) are in that frame; offsets and drifts are reported in world axes.
+//!
 //! ## Exact parallel filtering and decimation (Gautier)
 //! Positions measured without their derivatives are low-passed at `fc_kin` (zero-phase Butterworth) and
 //! differentiated ([`super::trial::smooth_kinematics`]); derivatives read from the file are used as they are.
@@ -70,6 +76,7 @@ use super::identify::{CHANNELS, ChannelStats, Class, Identification, Method};
 use super::params::{ParameterLayout, StandardParams};
 use super::prior::GaussianPrior;
 use super::regressor::{DynamicsWorkspace, GRAVITY, default_threads, stack_base_regressor};
+use super::session_frame::SessionFrame;
 use super::trial::{ParallelFilter, smooth_kinematics};
 use crate::io::csv::{DerivativeSource, TrajectoryFile, WrenchSeries, check_same_times};
 use crate::model::{JointKind, Model, Trajectory};
@@ -216,7 +223,7 @@ impl Default for SessionOptions {
 }
 
 /// Default a-priori offset size per trial, summed over two plates: 3 N on forces and 1 N·m on moments about the
-/// world origin. A zeroed plate keeps a residual offset of about 1 N and drifts by up to about 2 N over a minute
+/// session origin (the floor under the feet, [`super::session_frame`]; session axes). A zeroed plate keeps a residual offset of about 1 N and drifts by up to about 2 N over a minute
 /// (the figures documented on `sim::plates::PlateNoise`: amplifier zeroing residues, thermal zero shift); two
 /// plates add in quadrature (≈ 2.4 N); the moment about the world origin adds the force offset times the plate's
 /// distance from the origin (a few tenths of a metre) to the plates' own 0.25–0.5 N·m. A lab with other plates
@@ -297,6 +304,11 @@ pub struct SessionResult {
     pub conflict_tempering: f64,
     /// The trials' overdispersion D (module docs; 1 when not estimated or not above the noise model's).
     pub overdispersion: f64,
+    /// The frame the estimator worked in ([`super::session_frame`]): the per-channel figures — [`Self::noise_sd`],
+    /// [`Self::residual_correlation`], the trials' `noise_sd` and `residual_correlation`, the identification's
+    /// residual statistics — are in its axes, moments about its origin. The trials' offsets and drifts are
+    /// reported back in world axes about the world origin.
+    pub frame: SessionFrame,
 }
 
 /// Channel data folded so far.
@@ -710,6 +722,37 @@ pub fn identify_session_with_progress(
     if trials.is_empty() {
         return Err(Error::invalid("session", "no trial was given"));
     }
+    // Each trial is checked before its frame is derived from it: a bad file's error names the file.
+    for t in trials {
+        t.trajectory.trajectory.check(model).map_err(|e| Error::invalid(format!("trial {}", t.name), e.to_string()))?;
+    }
+    let files: Vec<&TrajectoryFile> = trials.iter().map(|t| t.trajectory).collect();
+    let frame = SessionFrame::of_session(model, &files, &options.gravity)?;
+    let moved: Vec<(TrajectoryFile, WrenchSeries)> =
+        trials.iter().map(|t| (frame.trajectory(model, t.trajectory), frame.wrench(t.wrench))).collect();
+    let in_frame: Vec<SessionTrial> = trials
+        .iter()
+        .zip(&moved)
+        .map(|(t, (traj, wrench))| SessionTrial { name: t.name, trajectory: traj, wrench, weight: t.weight })
+        .collect();
+    let options_in_frame = SessionOptions { gravity: frame.gravity(&options.gravity), ..options.clone() };
+    drop(files);
+    let mut result = identify_in_frame(model, &in_frame, &options_in_frame, progress)?;
+    for t in &mut result.trials {
+        t.offset = frame.to_world(&t.offset);
+        t.drift = t.drift.map(|d| frame.to_world(&d));
+    }
+    result.frame = frame;
+    Ok(result)
+}
+
+/// [`identify_session_with_progress`] with the trials already in the session frame.
+fn identify_in_frame(
+    model: &Model,
+    trials: &[SessionTrial],
+    options: &SessionOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<SessionResult> {
     let layout = ParameterLayout::new(model)?;
     let base = base_parameters(model, &layout, &options.gravity, &options.base)?;
     let p = layout.len();
@@ -1440,6 +1483,7 @@ fn solve_bayes(
         data_tempering: temper,
         conflict_tempering,
         overdispersion,
+        frame: SessionFrame::world(),
     })
 }
 
@@ -1518,6 +1562,7 @@ fn solve_ols(
         data_tempering: 1.0,
         conflict_tempering: 1.0,
         overdispersion: 1.0,
+        frame: SessionFrame::world(),
     })
 }
 

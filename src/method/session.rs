@@ -386,6 +386,10 @@ pub fn stats_json(s: &[ChannelStats]) -> serde_json::Value {
 /// The session result's JSON additions: segments, noise, trials (cutoffs, offsets), estimator assumptions.
 pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_json::Value {
     let v3 = |v: &Vector3<f64>| json!([v.x, v.y, v.z]);
+    let frame_quaternion = {
+        let q = result.frame.world_from_session.rotation;
+        [q.w, q.i, q.j, q.k]
+    };
     json!({
         "estimator": {
             "name": match result.estimator { Estimator::Bayes => "bayes", Estimator::Ols => "ols" },
@@ -403,6 +407,14 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
             "overdispersion": result.overdispersion,
             "shared_kinematic_error": options.shared_kinematic_error,
             "consistency_constraint_active": result.constraint_active,
+        },
+        "session_frame": {
+            "derived": result.frame.derived,
+            "origin_m": v3(&result.frame.world_from_session.translation.vector),
+            "quaternion_wxyz": frame_quaternion,
+            "note": "world_from_session; noise_sd, residual_lag1_correlation and the residual statistics are per \
+                     session-frame channel (z up, x the root's mean heading, moments about the origin); offsets \
+                     and drifts are in world axes about the world origin",
         },
         "noise_sd": result.noise_sd,
         "residual_lag1_correlation": result.residual_correlation,
