@@ -60,7 +60,7 @@ impl SessionFrame {
                 j.kind == JointKind::FreeFlyer && j.placement == Isometry3::identity()
             });
         let g = gravity.norm();
-        if !floating || !(g > 0.0 && g.is_finite()) {
+        if !(floating && g > 0.0 && g.is_finite()) {
             return Ok(Self::world());
         }
         let up = -gravity / g;
@@ -171,10 +171,10 @@ impl SessionFrame {
         if !self.derived {
             return series.clone();
         }
-        WrenchSeries { time: series.time.clone(), values: series.values.iter().map(|w| self.from_world(w)).collect() }
+        WrenchSeries { time: series.time.clone(), values: series.values.iter().map(|w| self.world_to_session(w)).collect() }
     }
 
-    fn from_world(&self, w: &[f64; 6]) -> [f64; 6] {
+    fn world_to_session(&self, w: &[f64; 6]) -> [f64; 6] {
         let c = self.world_from_session.translation.vector;
         let r_inv = self.world_from_session.rotation.inverse();
         let f = Vector3::new(w[0], w[1], w[2]);
