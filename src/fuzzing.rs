@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 pub type Entry = fn(&[u8]);
 
 /// Every target: its name (the fuzz target's and the corpus directory's) and its entry point.
-pub const TARGETS: [(&str, Entry); 14] = [
+pub const TARGETS: [(&str, Entry); 16] = [
     ("c3d_parse", c3d),
     ("urdf", urdf),
     ("trajectory_csv", trajectory_csv),
@@ -32,7 +32,33 @@ pub const TARGETS: [(&str, Entry); 14] = [
     ("opensim_storage", opensim_storage),
     ("coordinate_map", coordinate_map),
     ("database_file", database_file),
+    ("urdf_structured", urdf_structured),
+    ("csv_structured", csv_structured),
 ];
+
+mod structured;
+
+/// A URDF document generated from the bytes ([`structured`]: trees with bad values, cycles, missing parents)
+/// through [`urdf`].
+pub fn urdf_structured(data: &[u8]) {
+    urdf(structured::urdf_document(data).as_bytes());
+}
+
+/// A trajectory (builtin:human's columns) or wrench CSV generated from the bytes ([`structured`]: headers the
+/// readers expect, bad values and times) through [`trajectory_csv`] or [`wrench_csv`].
+pub fn csv_structured(data: &[u8]) {
+    let (trajectory, document) = structured::csv_document(data);
+    if trajectory { trajectory_csv(document.as_bytes()) } else { wrench_csv(document.as_bytes()) }
+}
+
+/// The generated document of a structured target, for reading what an input means (`None` for a plain target).
+pub fn structured_document(target: &str, data: &[u8]) -> Option<String> {
+    match target {
+        "urdf_structured" => Some(structured::urdf_document(data)),
+        "csv_structured" => Some(structured::csv_document(data).1),
+        _ => None,
+    }
+}
 
 fn text(data: &[u8]) -> std::borrow::Cow<'_, str> {
     String::from_utf8_lossy(data)

@@ -171,7 +171,10 @@ impl SessionFrame {
         if !self.derived {
             return series.clone();
         }
-        WrenchSeries { time: series.time.clone(), values: series.values.iter().map(|w| self.world_to_session(w)).collect() }
+        WrenchSeries {
+            time: series.time.clone(),
+            values: series.values.iter().map(|w| self.world_to_session(w)).collect(),
+        }
     }
 
     fn world_to_session(&self, w: &[f64; 6]) -> [f64; 6] {
