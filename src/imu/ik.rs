@@ -88,6 +88,7 @@
 //! runs in `shaders/ik.wgsl`, f32, one invocation per trajectory (`src/compute/gpu/ik.rs`: tolerance, what is
 //! supported).
 
+use super::ik_step;
 use super::orientation::{
     ImuRecording, OrientationMethod, OrientationOptions, SAMPLE_STEP_TOLERANCE, estimate_orientation,
 };
@@ -99,7 +100,7 @@ use crate::model::{
 };
 use crate::signal::{self, EdgeOrder};
 use crate::{Error, Result};
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use std::fmt;
 use std::str::FromStr;
 
@@ -411,21 +412,33 @@ struct ParentTargets {
 /// Per-thread scratch of the IK.
 struct IkScratch {
     ws: Workspace,
-    /// 6 × nv, the frame Jacobian.
+    /// 6 × nv, the frame Jacobian (reference path).
     jac: DMatrix<f64>,
-    /// 3 × dof, angular rows (sensor or world axes).
+    /// 3 × dof, angular rows (sensor or world axes; reference path).
     angular: DMatrix<f64>,
-    /// 3 × dof, linear rows (world axes).
+    /// 3 × dof, linear rows (world axes; reference path).
     linear: DMatrix<f64>,
+    /// The bodies whose poses the chain's joints move, parents first: the ancestors of the `to` frame's body from
+    /// the chain's first joint down. Every other body keeps the pose [`prepare`]'s forward kinematics at the
+    /// initial configuration gave it, which is what a full forward kinematics would recompute, as the joints
+    /// outside the chain are held there. `None` when one of them is a free-flyer (not expected: [`Chain::new`]
+    /// refuses them), and the full forward kinematics runs.
+    moving: Option<Vec<usize>>,
 }
 
 impl IkScratch {
     fn new(model: &Model, chain: &Chain) -> Self {
+        let mut path: Vec<usize> = model.ancestors(model.frames()[chain.to].body).collect();
+        path.reverse();
+        let first = path.iter().position(|&b| b == chain.joints[0]).unwrap_or(0);
+        let moving = path.split_off(first);
+        let moving = (!moving.iter().any(|&b| model.joints()[b].kind == JointKind::FreeFlyer)).then_some(moving);
         IkScratch {
             ws: Workspace::new(model),
             jac: DMatrix::zeros(6, model.nv()),
             angular: DMatrix::zeros(3, chain.dof()),
             linear: DMatrix::zeros(3, chain.dof()),
+            moving,
         }
     }
 }
@@ -753,7 +766,6 @@ struct Carry {
 }
 
 struct Solve {
-    qdot: DVector<f64>,
     rank: usize,
     smallest: f64,
     /// The sensor point's velocity J_lin q̇ (world axes, m/s) and the measured acceleration R_m f + g at this q.
@@ -761,7 +773,14 @@ struct Solve {
     acc_measured: Vector3<f64>,
 }
 
-/// Solves q̇ of the chain at configuration `q` for sample `k`; `h` is the step from the previous sample.
+/// Solves q̇ of the chain at configuration `q` for sample `k` into `qdot` (length dof); `h` is the step from the
+/// previous sample.
+///
+/// Chains of at most [`ik_step::MAX`] joints take the fast path: forward kinematics of the moving bodies only,
+/// the sensor Jacobian's columns and the damped least squares on the stack ([`ik_step`]), no allocation. Its
+/// kinematics are the reference's operations in the same order (so the same bits); its solve is the certified
+/// Cholesky step where that applies and otherwise the reference's SVD arithmetic on the stack. Longer chains,
+/// and every step under [`with_reference_solver`], take the reference path ([`solve_reference`]).
 #[allow(clippy::too_many_arguments)] // the fixed inputs of one step
 fn solve(
     model: &Model,
@@ -774,6 +793,148 @@ fn solve(
     k: usize,
     h: f64,
     carry: &Carry,
+    qdot: &mut [f64],
+) -> Result<Solve> {
+    let m = chain.dof();
+    if m > ik_step::MAX || REFERENCE_SOLVER.with(|f| f.get()) {
+        return solve_reference(model, chain, input, options, targets, scratch, q, k, h, carry, qdot);
+    }
+    chain_kinematics(model, scratch, q)?;
+    let report = options.mode == IkMode::Report;
+    let mut angular = [Vector3::zeros(); ik_step::MAX];
+    let mut lin = [Vector3::zeros(); ik_step::MAX];
+    let world_from_sensor =
+        sensor_columns(model, &scratch.ws, chain, &input.sensor, report, &mut angular[..m], &mut lin[..m]);
+    let linear = targets.use_linear;
+    let (rows, base) = if linear { (6, 3) } else { (3, 0) };
+    let mut j = ik_step::Small::zeros(rows, m);
+    for c in 0..m {
+        for r in 0..3 {
+            j.a[c][base + r] = angular[c][r];
+            if linear {
+                j.a[c][r] = lin[c][r];
+            }
+        }
+    }
+    let (w_target, acc_measured) =
+        angular_target(model, chain, input, options, targets, &scratch.ws, &world_from_sensor, k, carry)?;
+    let mut xi = [0.0; ik_step::MAX];
+    xi[base..base + 3].copy_from_slice(w_target.as_slice());
+    if linear {
+        xi[..3].copy_from_slice(linear_target(options, targets, k, h, carry, &acc_measured).as_slice());
+    }
+    let (rank, smallest) = match ik_step::damped_solve(&j, &xi, options.damping, options.singular_threshold) {
+        Some(step) => {
+            qdot.copy_from_slice(&step.qdot[..m]);
+            (step.rank, step.smallest)
+        }
+        None => {
+            // Outside the stack solver's domain (non-finite J, invalid damping, no convergence): the reference
+            // reports the error or takes its fallback.
+            let jd = DMatrix::from_fn(rows, m, |r, c| j.a[c][r]);
+            let xd = DVector::from_column_slice(&xi[..rows]);
+            let (q, rank, smallest) = damped_solve_svd(&jd, &xd, options)?;
+            qdot.copy_from_slice(q.as_slice());
+            (rank, smallest)
+        }
+    };
+    // nalgebra's 3 × dof by dof product (the reference path's `linear * qdot`): column by column, in this order.
+    let mut velocity = lin[0] * qdot[0];
+    for c in 1..m {
+        velocity = lin[c] * qdot[c] + velocity;
+    }
+    Ok(Solve { rank, smallest, velocity, acc_measured })
+}
+
+/// [`forward_kinematics`] of the bodies the chain moves ([`IkScratch::moving`]), with the same operations, so
+/// that `scratch.ws` then holds what a full forward kinematics at `q` would (the other joints being held at the
+/// configuration of [`prepare`]'s forward kinematics on the same workspace).
+fn chain_kinematics(model: &Model, scratch: &mut IkScratch, q: &[f64]) -> Result<()> {
+    let Some(moving) = &scratch.moving else {
+        return forward_kinematics(model, &mut scratch.ws, q);
+    };
+    if q.len() != model.nq() || q.iter().any(|x| !x.is_finite()) {
+        // Its error, word for word.
+        return forward_kinematics(model, &mut scratch.ws, q);
+    }
+    let poses = &mut scratch.ws.body_poses;
+    for &b in moving {
+        let joint = &model.joints()[b];
+        let motion = match &joint.kind {
+            JointKind::Revolute { axis } => {
+                Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(axis, q[joint.q_index]))
+            }
+            JointKind::Prismatic { axis } => Isometry3::from_parts(
+                Translation3::from(axis.into_inner() * q[joint.q_index]),
+                UnitQuaternion::identity(),
+            ),
+            // Free-flyers are not in `moving` (IkScratch::new).
+            JointKind::Fixed | JointKind::FreeFlyer => Isometry3::identity(),
+        };
+        let parent_pose = match joint.parent {
+            Some(p) => poses[p],
+            None => Isometry3::identity(),
+        };
+        poses[b] = parent_pose * joint.placement * motion;
+    }
+    Ok(())
+}
+
+/// [`sensor_jacobian_into`]'s columns (`angular`, `linear`: one per chain joint) from the poses in `ws`, with
+/// `frame_jacobian`'s and its operations in the same order, for the chain's columns only and without the 6 × nv
+/// matrix. Returns the model's world-from-sensor rotation.
+fn sensor_columns(
+    model: &Model,
+    ws: &Workspace,
+    chain: &Chain,
+    sensor: &Isometry3<f64>,
+    world_axes: bool,
+    angular: &mut [Vector3<f64>],
+    linear: &mut [Vector3<f64>],
+) -> UnitQuaternion<f64> {
+    let frame = &model.frames()[chain.to];
+    let world_from_frame = ws.body_poses[frame.body] * frame.placement;
+    let p = world_from_frame.translation.vector;
+    let rt = world_from_frame.rotation.inverse().to_rotation_matrix();
+    let rt = rt.matrix();
+    let r_fs_t = sensor.rotation.inverse().to_rotation_matrix();
+    let r_wf = world_from_frame.rotation.to_rotation_matrix();
+    let offset = sensor.translation.vector;
+    for (c, &b) in chain.joints.iter().enumerate() {
+        let joint_pose = &ws.body_poses[b];
+        // The frame Jacobian's column in world axes, then in the frame's (ReferenceFrame::Local).
+        let (v_world, w_world) = match &model.joints()[b].kind {
+            JointKind::Revolute { axis } => {
+                let a = joint_pose.rotation * axis.into_inner();
+                (a.cross(&(p - joint_pose.translation.vector)), a)
+            }
+            JointKind::Prismatic { axis } => (joint_pose.rotation * axis.into_inner(), Vector3::zeros()),
+            // A chain has 1-DOF joints only (Chain::new).
+            JointKind::Fixed | JointKind::FreeFlyer => (Vector3::zeros(), Vector3::zeros()),
+        };
+        let v_local = rt * v_world;
+        let w_local = rt * w_world;
+        angular[c] = if world_axes { r_wf * w_local } else { r_fs_t * w_local };
+        linear[c] = r_wf * (v_local + w_local.cross(&offset));
+    }
+    world_from_frame.rotation * sensor.rotation
+}
+
+/// [`solve`] by the reference path: full [`forward_kinematics`], the 6 × nv frame Jacobian, heap matrices and
+/// the SVD ([`damped_solve_svd`]) at every step.
+#[allow(clippy::too_many_arguments)] // the fixed inputs of one step
+fn solve_reference(
+    model: &Model,
+    chain: &Chain,
+    input: &IkInput,
+    options: &IkOptions,
+    targets: &Targets,
+    scratch: &mut IkScratch,
+    q: &[f64],
+    k: usize,
+    h: f64,
+    carry: &Carry,
+    qdot: &mut [f64],
 ) -> Result<Solve> {
     forward_kinematics(model, &mut scratch.ws, q)?;
     let report = options.mode == IkMode::Report;
@@ -792,11 +953,45 @@ fn solve(
             }
         }
     }
+    let (w_target, acc_measured) =
+        angular_target(model, chain, input, options, targets, &scratch.ws, &world_from_sensor, k, carry)?;
+    for r in 0..3 {
+        xi[base + r] = w_target[r];
+    }
+    if linear {
+        let v = linear_target(options, targets, k, h, carry, &acc_measured);
+        for r in 0..3 {
+            xi[r] = v[r];
+        }
+    }
+    let (q, rank, smallest) = damped_solve_svd(&j, &xi, options)?;
+    let velocity = &scratch.linear * &q;
+    qdot.copy_from_slice(q.as_slice());
+    Ok(Solve { velocity: Vector3::new(velocity[0], velocity[1], velocity[2]), rank, smallest, acc_measured })
+}
+
+/// The target angular velocity of sample `k` (the angular rows of ξ: sensor axes, or world axes in report mode)
+/// with the drift correction, and the measured acceleration of the sensor point `R_m f + g` (world axes, m/s²;
+/// zero in report mode), from the model's `world_from_sensor` and the poses in `ws`.
+#[allow(clippy::too_many_arguments)] // the fixed inputs of one step
+fn angular_target(
+    model: &Model,
+    chain: &Chain,
+    input: &IkInput,
+    options: &IkOptions,
+    targets: &Targets,
+    ws: &Workspace,
+    world_from_sensor: &UnitQuaternion<f64>,
+    k: usize,
+    carry: &Carry,
+) -> Result<(Vector3<f64>, Vector3<f64>)> {
+    let world_from_sensor = *world_from_sensor;
+    let report = options.mode == IkMode::Report;
     let mut w_target = targets.angular[k];
     // With a parent sensor: the model's parent sensor, and the child's angular velocity relative to it.
     let world_from_parent = match (&input.parent, &targets.parent, chain.from) {
         (Some(p), Some(pt), Some(from)) => {
-            let r = (frame_pose(model, &scratch.ws, from)? * p.sensor).rotation;
+            let r = (frame_pose(model, ws, from)? * p.sensor).rotation;
             w_target -= world_from_sensor.inverse() * r * pt.angular[k];
             Some(r)
         }
@@ -853,46 +1048,33 @@ fn solve(
             }
         }
     }
-    for r in 0..3 {
-        xi[base + r] = w_target[r];
-    }
-    if linear {
-        let v = match &targets.linear {
-            Some(l) => l[k],
-            // Trapezoid from the model's own velocity at the previous sample, leaking toward zero.
-            None if k == 0 => Vector3::zeros(),
-            None => carry.velocity * (1.0 - options.velocity_leak * h) + 0.5 * h * (carry.acc_measured + acc_measured),
-        };
-        for r in 0..3 {
-            xi[r] = v[r];
-        }
-    }
-    let (qdot, rank, smallest) = damped_solve(&j, &xi, options)?;
-    let velocity = &scratch.linear * &qdot;
-    Ok(Solve { velocity: Vector3::new(velocity[0], velocity[1], velocity[2]), qdot, rank, smallest, acc_measured })
+    Ok((w_target, acc_measured))
 }
 
-/// `J⁺ ξ` by damped least squares, the rank (singular values above the threshold) and σ_min.
-///
-/// Should `linalg::svd` (one-sided Jacobi) fail to converge (it did, on a 6 × 6 arm Jacobian, before its
-/// tolerance became dgesvj's √m·ε; the case is a test), the SVD of Jᵀ is tried next (the damped inverse of Jᵀ
-/// is the transpose of J's), then the damped normal equations by Cholesky, whose rank is then unknown
-/// (reported as 0, σ_min as NaN).
-fn damped_solve(j: &DMatrix<f64>, xi: &DVector<f64>, options: &IkOptions) -> Result<(DVector<f64>, usize, f64)> {
-    if !REFERENCE_SOLVER.with(|f| f.get())
-        && let Some(fast) = certified_solve(j, xi, options)
-    {
-        return Ok(fast);
+/// The linear rows of ξ at sample `k` (world axes, m/s): report mode's processed velocity, or the trapezoid
+/// from the model's own velocity at the previous sample, leaking toward zero.
+fn linear_target(
+    options: &IkOptions,
+    targets: &Targets,
+    k: usize,
+    h: f64,
+    carry: &Carry,
+    acc_measured: &Vector3<f64>,
+) -> Vector3<f64> {
+    match &targets.linear {
+        Some(l) => l[k],
+        None if k == 0 => Vector3::zeros(),
+        None => carry.velocity * (1.0 - options.velocity_leak * h) + 0.5 * h * (carry.acc_measured + acc_measured),
     }
-    damped_solve_svd(j, xi, options)
 }
 
 thread_local! {
     static REFERENCE_SOLVER: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Runs `f` with every IK step on this thread solved by the SVD path (the reference the certified Cholesky path
-/// is tested against, `tests/imu_ik.rs`); not for production use.
+/// Runs `f` with every IK step on this thread solved by the reference path (full forward kinematics, heap
+/// matrices, the SVD at every step: what the fast path is tested against, `tests/imu_ik.rs`); not for production
+/// use.
 #[doc(hidden)]
 pub fn with_reference_solver<T>(f: impl FnOnce() -> T) -> T {
     REFERENCE_SOLVER.with(|c| c.set(true));
@@ -901,121 +1083,13 @@ pub fn with_reference_solver<T>(f: impl FnOnce() -> T) -> T {
     out
 }
 
-/// Cholesky of the n × n symmetric `a` (lower factor in place); `false` when `a` is not positive definite.
-fn cholesky_in_place(a: &mut [[f64; 6]; 6], n: usize) -> bool {
-    for c in 0..n {
-        let mut d = a[c][c];
-        for k in 0..c {
-            d -= a[c][k] * a[c][k];
-        }
-        if !(d > 0.0) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[c][c] = d;
-        for r in c + 1..n {
-            let mut x = a[r][c];
-            for k in 0..c {
-                x -= a[r][k] * a[c][k];
-            }
-            a[r][c] = x / d;
-        }
-    }
-    true
-}
-
-/// Solves `L Lᵀ y = b` in place with the factor of [`cholesky_in_place`].
-fn cholesky_solve(l: &[[f64; 6]; 6], n: usize, b: &mut [f64; 6]) {
-    for r in 0..n {
-        let mut x = b[r];
-        for k in 0..r {
-            x -= l[r][k] * b[k];
-        }
-        b[r] = x / l[r][r];
-    }
-    for r in (0..n).rev() {
-        let mut x = b[r];
-        for k in r + 1..n {
-            x -= l[k][r] * b[k];
-        }
-        b[r] = x / l[r][r];
-    }
-}
-
-/// The damped step without an SVD where that is exactly the SVD path's answer: when `A − s² I` is positive
-/// definite (A = J Jᵀ, or Jᵀ J for tall J; s the larger of the adaptive threshold and the rank-report threshold),
-/// every singular value of J exceeds s, so the adaptive damping is 0, the rank is full and no rank drop is
-/// reported; the step is then the Moore–Penrose solution `Jᵀ A⁻¹ ξ` (or `A⁻¹ Jᵀ ξ`) by a Cholesky factorisation
-/// of A on the stack. A constant λ > 0 is `Jᵀ (J Jᵀ + λ² I)⁻¹ ξ` by Cholesky whatever the singular values (with
-/// the same certificate for the rank report). `None`: the SVD path decides (near-singular J, over 6 rows or
-/// columns, λ = 0 constant damping). The smallest singular value is then not computed: the certified lower
-/// bound s is returned in its place (the caller only compares it with the rank-report threshold).
-fn certified_solve(j: &DMatrix<f64>, xi: &DVector<f64>, options: &IkOptions) -> Option<(DVector<f64>, usize, f64)> {
-    let (rows, m) = j.shape();
-    if rows == 0 || m == 0 || rows > 6 || m > 6 {
-        return None;
-    }
-    let (lambda, s) = match options.damping {
-        Damping::Adaptive { threshold, lambda_max } if threshold > 0.0 && lambda_max >= 0.0 => {
-            (0.0, threshold.max(options.singular_threshold))
-        }
-        Damping::Constant(l) if l > 0.0 && l.is_finite() => (l, options.singular_threshold),
-        _ => return None,
-    };
-    if !(s > 0.0) || !j.iter().chain(xi.iter()).all(|x| x.is_finite()) {
-        return None;
-    }
-    let wide = rows <= m;
-    let n = rows.min(m);
-    let mut a = [[0.0; 6]; 6];
-    for r in 0..n {
-        for c in 0..=r {
-            let mut x = 0.0;
-            if wide {
-                for k in 0..m {
-                    x += j[(r, k)] * j[(c, k)];
-                }
-            } else {
-                for k in 0..rows {
-                    x += j[(k, r)] * j[(k, c)];
-                }
-            }
-            a[r][c] = x;
-            a[c][r] = x;
-        }
-    }
-    let mut certificate = a;
-    for (d, row) in certificate.iter_mut().enumerate().take(n) {
-        row[d] -= s * s;
-    }
-    if !cholesky_in_place(&mut certificate, n) {
-        return None;
-    }
-    for (d, row) in a.iter_mut().enumerate().take(n) {
-        row[d] += lambda * lambda;
-    }
-    if !cholesky_in_place(&mut a, n) {
-        return None;
-    }
-    let mut y = [0.0; 6];
-    let mut qdot = DVector::zeros(m);
-    if wide {
-        y[..rows].copy_from_slice(xi.as_slice());
-        cholesky_solve(&a, n, &mut y);
-        for c in 0..m {
-            qdot[c] = (0..rows).map(|r| j[(r, c)] * y[r]).sum();
-        }
-    } else {
-        for (c, v) in y.iter_mut().enumerate().take(m) {
-            *v = (0..rows).map(|r| j[(r, c)] * xi[r]).sum();
-        }
-        cholesky_solve(&a, n, &mut y);
-        qdot.as_mut_slice().copy_from_slice(&y[..m]);
-    }
-    Some((qdot, n, s))
-}
-
-/// [`damped_solve`] by the SVD (the reference path).
+/// `J⁺ ξ` by damped least squares, the rank (singular values above the threshold) and σ_min: the reference path
+/// (heap matrices, the SVD at every step), which `ik_step` reproduces on the stack.
+///
+/// Should `linalg::svd` (one-sided Jacobi) fail to converge (it did, on a 6 × 6 arm Jacobian, before its
+/// tolerance became dgesvj's √m·ε; the case is a test), the SVD of Jᵀ is tried next (the damped inverse of Jᵀ
+/// is the transpose of J's), then the damped normal equations by Cholesky, whose rank is then unknown
+/// (reported as 0, σ_min as NaN).
 fn damped_solve_svd(j: &DMatrix<f64>, xi: &DVector<f64>, options: &IkOptions) -> Result<(DVector<f64>, usize, f64)> {
     let m = j.ncols();
     let (inv, transposed) = match damped_pseudo_inverse(j, options.damping) {
@@ -1103,9 +1177,8 @@ fn ik_with(
     let mut carry = Carry::default();
     // Report: q̇(0) = 0 (Algorithm 2 line 2). Default: q̇(0) solved at q₀ (the linear rows start at rest).
     if !report {
-        let s = solve(model, chain, input, options, &targets, scratch, &q, 0, 0.0, &carry)?;
+        let s = solve(model, chain, input, options, &targets, scratch, &q, 0, 0.0, &carry, &mut qd[..m])?;
         note(&s, 0);
-        qd[..m].copy_from_slice(s.qdot.as_slice());
         carry = Carry { velocity: s.velocity, acc_measured: s.acc_measured, acc_model: Vector3::zeros() };
     }
     let mut next = vec![0.0; m];
@@ -1113,24 +1186,22 @@ fn ik_with(
         let h = t[k + 1] - t[k];
         if report {
             // q̇(i+1) = J(q(i))⁺ ξ̇(i), as written.
-            let s = solve(model, chain, input, options, &targets, scratch, &q, k, h, &carry)?;
+            let s = solve(model, chain, input, options, &targets, scratch, &q, k, h, &carry, &mut next)?;
             note(&s, k);
-            next.copy_from_slice(s.qdot.as_slice());
         } else {
             // Heun: predict with q̇(k), solve at the prediction for sample k+1, average, solve again.
             q_pred.copy_from_slice(&q);
             for c in 0..m {
                 q_pred[chain.q_index[c]] = q[chain.q_index[c]] + h * qd[k * m + c];
             }
-            let s = solve(model, chain, input, options, &targets, scratch, &q_pred, k + 1, h, &carry)?;
+            solve(model, chain, input, options, &targets, scratch, &q_pred, k + 1, h, &carry, &mut next)?;
             for c in 0..m {
                 // The continuity limit applies to the predictor's velocity too.
-                let v = if s.qdot[c].abs() > vlim { qd[k * m + c] } else { s.qdot[c] };
+                let v = if next[c].abs() > vlim { qd[k * m + c] } else { next[c] };
                 q_pred[chain.q_index[c]] = q[chain.q_index[c]] + 0.5 * h * (qd[k * m + c] + v);
             }
-            let s = solve(model, chain, input, options, &targets, scratch, &q_pred, k + 1, h, &carry)?;
+            let s = solve(model, chain, input, options, &targets, scratch, &q_pred, k + 1, h, &carry, &mut next)?;
             note(&s, k + 1);
-            next.copy_from_slice(s.qdot.as_slice());
             // The model's acceleration, smoothed over ACC_MODEL_TIME_CONSTANT_S: differentiating inside the
             // correction loop would otherwise feed the correction's own steps back into it.
             let alpha = h / (ACC_MODEL_TIME_CONSTANT_S + h);
@@ -1283,16 +1354,37 @@ pub(crate) fn gpu_targets(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ik_step::Small;
 
-    /// The certified path gives the SVD path's step wherever it applies (1e-12 relative), declines near
-    /// singularities, and both agree on the rank report.
-    #[test]
-    fn certified_solve_equals_the_svd_path_and_declines_near_singularities() {
-        let mut seed = 11u64;
-        let mut u = || {
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut seed = seed;
+        move || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        }
+    }
+
+    fn small(j: &DMatrix<f64>) -> Small {
+        let mut s = Small::zeros(j.nrows(), j.ncols());
+        for c in 0..j.ncols() {
+            for r in 0..j.nrows() {
+                s.a[c][r] = j[(r, c)];
+            }
+        }
+        s
+    }
+
+    fn stack_xi(xi: &DVector<f64>) -> [f64; ik_step::MAX] {
+        let mut x = [0.0; ik_step::MAX];
+        x[..xi.len()].copy_from_slice(xi.as_slice());
+        x
+    }
+
+    /// The certified path gives the SVD path's step wherever it applies (1e-12 relative), declines near
+    /// singularities, and both agree on the rank report; the stack SVD path gives the reference's bits.
+    #[test]
+    fn certified_solve_equals_the_svd_path_and_declines_near_singularities() {
+        let mut u = lcg(11);
         let (mut taken, mut declined) = (0, 0);
         for case in 0..3000 {
             let rows = [3, 6][case % 2];
@@ -1307,30 +1399,149 @@ mod tests {
                     j.set_column(m - 1, &(c0 + noise));
                 }
             }
+            if case % 37 == 0 && m > 1 {
+                // Exactly dependent, and a zero column: rank-deficient in exact arithmetic.
+                let c0 = j.column(0).clone_owned();
+                j.set_column(m - 1, &c0);
+                j.column_mut(0).fill(0.0);
+            }
             let xi = DVector::from_fn(rows, |_, _| u());
-            for damping in [Damping::Adaptive { threshold: 0.02, lambda_max: 0.05 }, Damping::Constant(0.03)] {
+            for damping in [
+                Damping::Adaptive { threshold: 0.02, lambda_max: 0.05 },
+                Damping::Constant(0.03),
+                Damping::Constant(0.0),
+            ] {
                 let options = IkOptions { damping, ..IkOptions::default() };
                 let reference = damped_solve_svd(&j, &xi, &options).unwrap();
-                match certified_solve(&j, &xi, &options) {
-                    Some((q, rank, s)) => {
+                let svd = ik_step::svd_damped_solve(&small(&j), &stack_xi(&xi), damping, options.singular_threshold)
+                    .expect("the stack SVD path takes every finite J with valid damping");
+                for c in 0..m {
+                    assert_eq!(svd.qdot[c].to_bits(), reference.0[c].to_bits(), "case {case}, {damping:?}");
+                }
+                assert_eq!(svd.rank, reference.1, "case {case}");
+                assert_eq!(svd.smallest.to_bits(), reference.2.to_bits(), "case {case}");
+                match ik_step::certified_solve(&small(&j), &stack_xi(&xi), damping, options.singular_threshold) {
+                    Some(step) => {
                         taken += 1;
                         let scale = reference.0.amax().max(1e-300);
-                        let err = (&q - &reference.0).amax() / scale;
+                        let err = (0..m).map(|c| (step.qdot[c] - reference.0[c]).abs()).fold(0.0, f64::max) / scale;
                         assert!(err < 1e-12, "case {case}: {err:e}");
-                        assert_eq!(rank, reference.1, "case {case}");
+                        assert_eq!(step.rank, reference.1, "case {case}");
                         assert!(
-                            reference.2 >= s * (1.0 - 1e-12),
-                            "case {case}: σ_min {} below the bound {s}",
-                            reference.2
+                            reference.2 >= step.smallest * (1.0 - 1e-12),
+                            "case {case}: σ_min {} below the bound {}",
+                            reference.2,
+                            step.smallest
                         );
                     }
                     None => {
                         declined += 1;
-                        assert!(reference.2 < 0.02 * (1.0 + 1e-9), "case {case}: declined at σ_min {}", reference.2);
+                        if damping != Damping::Constant(0.0) {
+                            assert!(
+                                reference.2 < 0.02 * (1.0 + 1e-9),
+                                "case {case}: declined at σ_min {}",
+                                reference.2
+                            );
+                        }
                     }
                 }
             }
         }
-        assert!(taken > 4000 && declined > 200, "taken {taken}, declined {declined}");
+        assert!(taken > 4000 && declined > 3200, "taken {taken}, declined {declined}");
+    }
+
+    /// One step of the fast path ([`solve`]) against the reference path ([`solve_reference`]) at random
+    /// configurations and loop states of the 6-DOF arm (default mode, the gravity correction, the linear rows):
+    /// the kinematics bit for bit, q̇ within 1e-12 relative (bit for bit where the SVD decides), the same rank
+    /// report, the same carried velocity.
+    #[test]
+    fn the_fast_step_gives_the_reference_step_on_random_arm6_states() {
+        use crate::sim::imu_eval::{ArmCase, consumer_input};
+        let case = ArmCase::arm6().unwrap();
+        let (model, chain) = (&case.model, &case.chain);
+        let input = consumer_input(&case, 200, 3).unwrap();
+        let mut u = lcg(5);
+        let (mut certified, mut by_svd) = (0, 0);
+        for options in [
+            IkOptions { rest_window: Some((0.0, 1.5)), gravity: case.gravity, ..IkOptions::default() },
+            IkOptions {
+                mode: IkMode::Report,
+                rest_window: Some((0.0, 1.5)),
+                gravity: case.gravity,
+                damping: Damping::Constant(0.03),
+                ..IkOptions::default()
+            },
+        ] {
+            let mut scratch = IkScratch::new(model, chain);
+            let mut reference_scratch = IkScratch::new(model, chain);
+            let targets = prepare(model, chain, &input, &options, &mut scratch.ws).unwrap();
+            prepare(model, chain, &input, &options, &mut reference_scratch.ws).unwrap();
+            for trial in 0..3000 {
+                let mut q = input.initial_q.clone();
+                for &qi in &chain.q_index {
+                    q[qi] += 3.0 * u();
+                }
+                if trial % 4 == 0 {
+                    // Near the aligned-shoulder singularity (joints 1 and 3 about the same axis at q2 = 0).
+                    q[chain.q_index[1]] = 1e-3 * u();
+                }
+                let k = 1 + trial % 190;
+                let carry = Carry {
+                    velocity: Vector3::new(u(), u(), u()),
+                    acc_measured: Vector3::new(u(), u(), u()) * 10.0,
+                    acc_model: Vector3::new(u(), u(), u()) * 10.0,
+                };
+                let h = 1.0 / 60.0;
+                let mut fast = vec![0.0; chain.dof()];
+                let mut slow = vec![0.0; chain.dof()];
+                let a =
+                    solve(model, chain, &input, &options, &targets, &mut scratch, &q, k, h, &carry, &mut fast).unwrap();
+                let b = solve_reference(
+                    model,
+                    chain,
+                    &input,
+                    &options,
+                    &targets,
+                    &mut reference_scratch,
+                    &q,
+                    k,
+                    h,
+                    &carry,
+                    &mut slow,
+                )
+                .unwrap();
+                // The kinematics: the moving bodies' poses and the sensor Jacobian's columns.
+                assert_eq!(scratch.ws.body_poses, reference_scratch.ws.body_poses, "trial {trial}");
+                let mut ang = [Vector3::zeros(); 6];
+                let mut lin = [Vector3::zeros(); 6];
+                let report = options.mode == IkMode::Report;
+                sensor_columns(model, &scratch.ws, chain, &input.sensor, report, &mut ang, &mut lin);
+                for c in 0..chain.dof() {
+                    for r in 0..3 {
+                        assert_eq!(ang[c][r].to_bits(), reference_scratch.angular[(r, c)].to_bits());
+                        assert_eq!(lin[c][r].to_bits(), reference_scratch.linear[(r, c)].to_bits());
+                    }
+                }
+                assert_eq!(a.acc_measured, b.acc_measured);
+                let scale = slow.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
+                let err = fast.iter().zip(&slow).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale;
+                if a.smallest == b.smallest {
+                    // The SVD decided: the reference's arithmetic.
+                    by_svd += 1;
+                    assert_eq!(fast, slow, "trial {trial}");
+                    assert_eq!(a.velocity, b.velocity, "trial {trial}");
+                } else {
+                    certified += 1;
+                    assert!(a.smallest <= b.smallest, "trial {trial}: the bound exceeds σ_min");
+                    let verr = (a.velocity - b.velocity).amax() / b.velocity.amax().max(1e-300);
+                    assert!(verr < 1e-11, "trial {trial}: velocity {verr:e}");
+                }
+                assert!(err < 1e-12, "trial {trial}: q̇ {err:e}");
+                assert_eq!(a.rank, b.rank, "trial {trial}");
+                assert_eq!(a.smallest >= options.singular_threshold, b.smallest >= options.singular_threshold);
+            }
+        }
+        eprintln!("certified {certified}, by the SVD {by_svd}");
+        assert!(certified > 1000 && by_svd > 500, "certified {certified}, by the SVD {by_svd}");
     }
 }

@@ -9,7 +9,8 @@
 //! - [`csv`]: the IMU CSV reader (`time, gx, gy, gz, ax, ay, az[, mx, my, mz]`) and the orientation CSV writer
 //!   (`time, qw, qx, qy, qz`).
 //! - [`report`]: the report's processing (Algorithms 4–7: change of frame, gravity, cutoff, offsets, integration).
-//! - [`ik`]: inverse kinematics over time (Algorithm 2), report mode and the default sensor-frame mode, batch.
+//! - [`ik`]: inverse kinematics over time (Algorithm 2), report mode and the default sensor-frame mode, batch;
+//!   its per-step damped least squares on the stack in `ik_step`.
 //! - [`body`]: a whole body from a set of sensors: which joints each pair of sensors determines, and their IK.
 //! - [`eval`]: the report's Table 6 on simulated arms with ground truth.
 //!
@@ -22,6 +23,7 @@ pub mod csv;
 pub mod ik;
 #[cfg(feature = "gpu")]
 pub mod ik_gpu;
+mod ik_step;
 pub mod madgwick;
 pub mod mahony;
 pub mod orientation;
