@@ -34,14 +34,6 @@ impl Small {
         Small { rows, cols, a: [[0.0; MAX]; MAX] }
     }
 
-    fn identity(n: usize) -> Small {
-        let mut m = Small::zeros(n, n);
-        for (d, col) in m.a.iter_mut().enumerate().take(n) {
-            col[d] = 1.0;
-        }
-        m
-    }
-
     fn transpose(&self) -> Small {
         let mut t = Small::zeros(self.cols, self.rows);
         for c in 0..self.cols {
@@ -51,26 +43,23 @@ impl Small {
         }
         t
     }
-
-    fn all_finite(&self) -> bool {
-        (0..self.cols).all(|c| self.a[c][..self.rows].iter().all(|x| x.is_finite()))
-    }
 }
 
 /// Σ x_i y_i over the first `n` entries, summed left to right from 0 as nalgebra's `dot` (and `norm_squared`)
 /// sums a column of fewer than 8 rows: the Jacobi SVD below must reproduce `linalg::svd` bit for bit.
 #[inline(always)]
-fn dot(x: &[f64; MAX], y: &[f64; MAX], n: usize) -> f64 {
+fn dot<const N: usize>(x: &[f64; MAX], y: &[f64; MAX]) -> f64 {
     let mut s = 0.0;
-    for i in 0..n {
+    for i in 0..N {
         s += x[i] * y[i];
     }
     s
 }
 
 /// Cholesky of the n × n symmetric `a` (lower factor in place); `false` when `a` is not positive definite.
-fn cholesky_in_place(a: &mut [[f64; MAX]; MAX], n: usize) -> bool {
-    for c in 0..n {
+#[inline(always)]
+fn cholesky_in_place<const N: usize>(a: &mut [[f64; MAX]; MAX]) -> bool {
+    for c in 0..N {
         let mut d = a[c][c];
         for k in 0..c {
             d -= a[c][k] * a[c][k];
@@ -80,7 +69,7 @@ fn cholesky_in_place(a: &mut [[f64; MAX]; MAX], n: usize) -> bool {
         }
         let d = d.sqrt();
         a[c][c] = d;
-        for r in c + 1..n {
+        for r in c + 1..N {
             let mut x = a[r][c];
             for k in 0..c {
                 x -= a[r][k] * a[c][k];
@@ -92,17 +81,18 @@ fn cholesky_in_place(a: &mut [[f64; MAX]; MAX], n: usize) -> bool {
 }
 
 /// Solves `L Lᵀ y = b` in place with the factor of [`cholesky_in_place`].
-fn cholesky_solve(l: &[[f64; MAX]; MAX], n: usize, b: &mut [f64; MAX]) {
-    for r in 0..n {
+#[inline(always)]
+fn cholesky_solve<const N: usize>(l: &[[f64; MAX]; MAX], b: &mut [f64; MAX]) {
+    for r in 0..N {
         let mut x = b[r];
         for k in 0..r {
             x -= l[r][k] * b[k];
         }
         b[r] = x / l[r][r];
     }
-    for r in (0..n).rev() {
+    for r in (0..N).rev() {
         let mut x = b[r];
-        for k in r + 1..n {
+        for k in r + 1..N {
             x -= l[k][r] * b[k];
         }
         b[r] = x / l[r][r];
@@ -118,10 +108,42 @@ pub(crate) struct Step {
     pub(crate) smallest: f64,
 }
 
+/// Calls `$f::<R, C>($args)` for the matrix's `R × C` shape, so that every loop of the kernels has a constant
+/// trip count (unrolled, no bounds checks); `None` for a shape outside 1..=MAX.
+macro_rules! by_shape {
+    ($rows:expr, $cols:expr, $f:ident ( $($arg:expr),* )) => {
+        match ($rows, $cols) {
+            (1, 1) => $f::<1, 1>($($arg),*), (1, 2) => $f::<1, 2>($($arg),*), (1, 3) => $f::<1, 3>($($arg),*),
+            (1, 4) => $f::<1, 4>($($arg),*), (1, 5) => $f::<1, 5>($($arg),*), (1, 6) => $f::<1, 6>($($arg),*),
+            (2, 1) => $f::<2, 1>($($arg),*), (2, 2) => $f::<2, 2>($($arg),*), (2, 3) => $f::<2, 3>($($arg),*),
+            (2, 4) => $f::<2, 4>($($arg),*), (2, 5) => $f::<2, 5>($($arg),*), (2, 6) => $f::<2, 6>($($arg),*),
+            (3, 1) => $f::<3, 1>($($arg),*), (3, 2) => $f::<3, 2>($($arg),*), (3, 3) => $f::<3, 3>($($arg),*),
+            (3, 4) => $f::<3, 4>($($arg),*), (3, 5) => $f::<3, 5>($($arg),*), (3, 6) => $f::<3, 6>($($arg),*),
+            (4, 1) => $f::<4, 1>($($arg),*), (4, 2) => $f::<4, 2>($($arg),*), (4, 3) => $f::<4, 3>($($arg),*),
+            (4, 4) => $f::<4, 4>($($arg),*), (4, 5) => $f::<4, 5>($($arg),*), (4, 6) => $f::<4, 6>($($arg),*),
+            (5, 1) => $f::<5, 1>($($arg),*), (5, 2) => $f::<5, 2>($($arg),*), (5, 3) => $f::<5, 3>($($arg),*),
+            (5, 4) => $f::<5, 4>($($arg),*), (5, 5) => $f::<5, 5>($($arg),*), (5, 6) => $f::<5, 6>($($arg),*),
+            (6, 1) => $f::<6, 1>($($arg),*), (6, 2) => $f::<6, 2>($($arg),*), (6, 3) => $f::<6, 3>($($arg),*),
+            (6, 4) => $f::<6, 4>($($arg),*), (6, 5) => $f::<6, 5>($($arg),*), (6, 6) => $f::<6, 6>($($arg),*),
+            _ => None,
+        }
+    };
+}
+
 /// `J⁺ ξ` by damped least squares (`ξ`: the first `j.rows` entries of `xi`): [`certified_solve`], else
 /// [`svd_damped_solve`]; `None` where the reference path must decide (module docs).
 pub(crate) fn damped_solve(j: &Small, xi: &[f64; MAX], damping: Damping, singular_threshold: f64) -> Option<Step> {
-    certified_solve(j, xi, damping, singular_threshold).or_else(|| svd_damped_solve(j, xi, damping, singular_threshold))
+    by_shape!(j.rows, j.cols, damped_solve_fixed(j, xi, damping, singular_threshold))
+}
+
+fn damped_solve_fixed<const R: usize, const C: usize>(
+    j: &Small,
+    xi: &[f64; MAX],
+    damping: Damping,
+    singular_threshold: f64,
+) -> Option<Step> {
+    certified_fixed::<R, C>(j, xi, damping, singular_threshold)
+        .or_else(|| svd_damped_solve_fixed::<R, C>(j, xi, damping, singular_threshold))
 }
 
 /// The damped step without an SVD where that is exactly the SVD path's answer: when `A − s² I` is positive
@@ -132,11 +154,35 @@ pub(crate) fn damped_solve(j: &Small, xi: &[f64; MAX], damping: Damping, singula
 /// certificate for the rank report). `None`: the SVD path decides (near-singular J, an empty J, λ = 0 constant
 /// damping, non-finite entries). The smallest singular value is then not computed: the certified lower bound s
 /// is returned in its place (the caller only compares it with the rank-report threshold).
+#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) fn certified_solve(j: &Small, xi: &[f64; MAX], damping: Damping, singular_threshold: f64) -> Option<Step> {
-    let (rows, m) = (j.rows, j.cols);
-    if rows == 0 || m == 0 || rows > MAX || m > MAX {
-        return None;
+    by_shape!(j.rows, j.cols, certified_fixed(j, xi, damping, singular_threshold))
+}
+
+/// [`certified_solve`] of an `R × C` matrix.
+#[inline(always)]
+fn certified_fixed<const R: usize, const C: usize>(
+    j: &Small,
+    xi: &[f64; MAX],
+    damping: Damping,
+    singular_threshold: f64,
+) -> Option<Step> {
+    if R <= C {
+        certified_kernel::<R, C, R>(j, xi, damping, singular_threshold)
+    } else {
+        certified_kernel::<R, C, C>(j, xi, damping, singular_threshold)
     }
+}
+
+/// [`certified_solve`] of an `R × C` matrix, `N = min(R, C)` (the order of the normal matrix).
+#[inline(always)]
+fn certified_kernel<const R: usize, const C: usize, const N: usize>(
+    j: &Small,
+    xi: &[f64; MAX],
+    damping: Damping,
+    singular_threshold: f64,
+) -> Option<Step> {
+    debug_assert!(j.rows == R && j.cols == C && N == R.min(C));
     let (lambda, s) = match damping {
         Damping::Adaptive { threshold, lambda_max } if threshold > 0.0 && lambda_max >= 0.0 => {
             (0.0, threshold.max(singular_threshold))
@@ -144,21 +190,20 @@ pub(crate) fn certified_solve(j: &Small, xi: &[f64; MAX], damping: Damping, sing
         Damping::Constant(l) if l > 0.0 && l.is_finite() => (l, singular_threshold),
         _ => return None,
     };
-    if !(s > 0.0) || !j.all_finite() || !xi[..rows].iter().all(|x| x.is_finite()) {
+    if !(s > 0.0) || !finite::<R, C>(j) || !xi[..R].iter().all(|x| x.is_finite()) {
         return None;
     }
-    let wide = rows <= m;
-    let n = rows.min(m);
+    let wide = R <= C;
     let mut a = [[0.0; MAX]; MAX];
-    for r in 0..n {
+    for r in 0..N {
         for c in 0..=r {
             let mut x = 0.0;
             if wide {
-                for k in 0..m {
+                for k in 0..C {
                     x += j.a[k][r] * j.a[k][c];
                 }
             } else {
-                for k in 0..rows {
+                for k in 0..R {
                     x += j.a[r][k] * j.a[c][k];
                 }
             }
@@ -167,34 +212,46 @@ pub(crate) fn certified_solve(j: &Small, xi: &[f64; MAX], damping: Damping, sing
         }
     }
     let mut certificate = a;
-    for (d, row) in certificate.iter_mut().enumerate().take(n) {
+    for (d, row) in certificate.iter_mut().enumerate().take(N) {
         row[d] -= s * s;
     }
-    if !cholesky_in_place(&mut certificate, n) {
+    if !cholesky_in_place::<N>(&mut certificate) {
         return None;
     }
-    for (d, row) in a.iter_mut().enumerate().take(n) {
+    for (d, row) in a.iter_mut().enumerate().take(N) {
         row[d] += lambda * lambda;
     }
-    if !cholesky_in_place(&mut a, n) {
+    if !cholesky_in_place::<N>(&mut a) {
         return None;
     }
     let mut y = [0.0; MAX];
     let mut qdot = [0.0; MAX];
     if wide {
-        y[..rows].copy_from_slice(&xi[..rows]);
-        cholesky_solve(&a, n, &mut y);
-        for (c, q) in qdot.iter_mut().enumerate().take(m) {
-            *q = (0..rows).map(|r| j.a[c][r] * y[r]).sum();
+        y[..R].copy_from_slice(&xi[..R]);
+        cholesky_solve::<N>(&a, &mut y);
+        for (c, q) in qdot.iter_mut().enumerate().take(C) {
+            // Iterator::sum, as the heap version summed (it starts from −0.0).
+            *q = (0..R).map(|r| j.a[c][r] * y[r]).sum();
         }
     } else {
-        for (c, v) in y.iter_mut().enumerate().take(m) {
-            *v = (0..rows).map(|r| j.a[c][r] * xi[r]).sum();
+        for (c, v) in y.iter_mut().enumerate().take(C) {
+            *v = (0..R).map(|r| j.a[c][r] * xi[r]).sum();
         }
-        cholesky_solve(&a, n, &mut y);
-        qdot[..m].copy_from_slice(&y[..m]);
+        cholesky_solve::<N>(&a, &mut y);
+        qdot[..C].copy_from_slice(&y[..C]);
     }
-    Some(Step { qdot, rank: n, smallest: s })
+    Some(Step { qdot, rank: N, smallest: s })
+}
+
+#[inline(always)]
+fn finite<const R: usize, const C: usize>(j: &Small) -> bool {
+    let mut ok = true;
+    for c in 0..C {
+        for r in 0..R {
+            ok &= j.a[c][r].is_finite();
+        }
+    }
+    ok
 }
 
 /// `linalg`'s sweep limit (convergence takes well under 20 sweeps).
@@ -205,31 +262,46 @@ struct Svd {
     u: Small,
     singular_values: [f64; MAX],
     v: Small,
-    k: usize,
 }
 
-/// `linalg::svd` on the stack, operation for operation (`None` where it errs: non-convergence; the caller has
-/// checked finiteness).
-fn svd(a: &Small) -> Option<Svd> {
-    if a.rows < a.cols {
-        let t = svd(&a.transpose())?;
-        return Some(Svd { u: t.v, singular_values: t.singular_values, v: t.u, k: t.k });
+/// `linalg::svd` of an `R × C` matrix on the stack, operation for operation (`None` where it errs:
+/// non-convergence; the caller has checked finiteness).
+#[inline(always)]
+fn svd<const R: usize, const C: usize>(a: &Small) -> Option<Svd> {
+    if R < C {
+        let t = svd_tall::<C, R>(&a.transpose())?;
+        Some(Svd { u: t.v, singular_values: t.singular_values, v: t.u })
+    } else {
+        svd_tall::<R, C>(a)
     }
-    let (m, n) = (a.rows, a.cols);
+}
+
+/// [`svd`] of an `M × N` matrix, M ≥ N: Hestenes' one-sided Jacobi on the columns.
+#[inline(never)]
+fn svd_tall<const M: usize, const N: usize>(a: &Small) -> Option<Svd> {
+    debug_assert!(a.rows == M && a.cols == N && M >= N);
     let mut w = *a;
-    let mut v = Small::identity(n);
-    let mut converged = n < 2;
-    let tol = (m as f64).sqrt() * f64::EPSILON;
+    let mut v = Small::zeros(N, N);
+    for (d, col) in v.a.iter_mut().enumerate().take(N) {
+        col[d] = 1.0;
+    }
+    let mut converged = N < 2;
+    let tol = (M as f64).sqrt() * f64::EPSILON;
+    // |w_c|², recomputed only after a rotation changes column c: the same inputs give the same bits, and a sweep
+    // near convergence rotates little.
+    let mut norm2 = [0.0; MAX];
+    for c in 0..N {
+        norm2[c] = dot::<M>(&w.a[c], &w.a[c]);
+    }
     for _ in 0..MAX_SWEEPS {
         if converged {
             break;
         }
         let mut rotated = false;
-        for p in 0..n {
-            for q in p + 1..n {
-                let alpha = dot(&w.a[p], &w.a[p], m);
-                let beta = dot(&w.a[q], &w.a[q], m);
-                let gamma = dot(&w.a[p], &w.a[q], m);
+        for p in 0..N {
+            for q in p + 1..N {
+                let (alpha, beta) = (norm2[p], norm2[q]);
+                let gamma = dot::<M>(&w.a[p], &w.a[q]);
                 if gamma == 0.0 || gamma.abs() <= tol * (alpha * beta).sqrt() {
                     continue;
                 }
@@ -238,8 +310,10 @@ fn svd(a: &Small) -> Option<Svd> {
                 let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = c * t;
-                rotate_columns(&mut w, m, p, q, c, s);
-                rotate_columns(&mut v, n, p, q, c, s);
+                rotate_columns::<M>(&mut w, p, q, c, s);
+                rotate_columns::<N>(&mut v, p, q, c, s);
+                norm2[p] = dot::<M>(&w.a[p], &w.a[p]);
+                norm2[q] = dot::<M>(&w.a[q], &w.a[q]);
             }
         }
         converged = !rotated;
@@ -248,51 +322,50 @@ fn svd(a: &Small) -> Option<Svd> {
         return None;
     }
     let mut norms = [0.0; MAX];
-    for (j, norm) in norms.iter_mut().enumerate().take(n) {
-        *norm = dot(&w.a[j], &w.a[j], m).sqrt();
+    for j in 0..N {
+        norms[j] = norm2[j].sqrt();
     }
     // `linalg::svd` sorts with the (stable) slice sort, so ties keep their column order; so does this insertion.
-    let mut order = [0usize; MAX];
-    for (i, o) in order.iter_mut().enumerate() {
-        *o = i;
-    }
-    for i in 1..n {
+    let mut order = [0, 1, 2, 3, 4, 5];
+    for i in 1..N {
         let mut p = i;
         while p > 0 && norms[order[p]].total_cmp(&norms[order[p - 1]]).is_gt() {
             order.swap(p, p - 1);
             p -= 1;
         }
     }
-    let mut u = Small::zeros(m, n);
-    let mut vs = Small::zeros(n, n);
+    let mut u = Small::zeros(M, N);
+    let mut vs = Small::zeros(N, N);
     let mut sv = [0.0; MAX];
-    for (k, &j) in order.iter().enumerate().take(n) {
+    for (k, &j) in order.iter().enumerate().take(N) {
         sv[k] = norms[j];
         if norms[j] > 0.0 {
-            for r in 0..m {
+            for r in 0..M {
                 u.a[k][r] = w.a[j][r] / norms[j];
             }
         }
         vs.a[k] = v.a[j];
     }
-    Some(Svd { u, singular_values: sv, v: vs, k: n })
+    Some(Svd { u, singular_values: sv, v: vs })
 }
 
-fn rotate_columns(x: &mut Small, rows: usize, p: usize, q: usize, c: f64, s: f64) {
-    for r in 0..rows {
+#[inline(always)]
+fn rotate_columns<const ROWS: usize>(x: &mut Small, p: usize, q: usize, c: f64, s: f64) {
+    for r in 0..ROWS {
         let (xp, xq) = (x.a[p][r], x.a[q][r]);
         x.a[p][r] = c * xp - s * xq;
         x.a[q][r] = s * xp + c * xq;
     }
 }
 
-/// `linalg::damped_pseudo_inverse` of `j` (m × n) from its SVD: the n × m inverse, the rank at MATLAB's default
-/// tolerance and σ_min. `None` for damping that function rejects.
-fn damped_inverse(j: &Small, svd: &Svd, damping: Damping) -> Option<(Small, usize, f64)> {
-    let (m, n) = (j.rows, j.cols);
-    let sv = &svd.singular_values[..svd.k];
-    let smin = sv[sv.len() - 1];
-    let tol = crate::linalg::default_tolerance(m, n, sv[0]);
+/// `linalg::damped_pseudo_inverse` of `j` (`R × C`) from its SVD: the `C × R` inverse, the rank at MATLAB's
+/// default tolerance and σ_min. `None` for damping that function rejects.
+#[inline(always)]
+fn damped_inverse<const R: usize, const C: usize>(svd: &Svd, damping: Damping) -> Option<(Small, usize, f64)> {
+    let k = R.min(C);
+    let sv = &svd.singular_values[..k];
+    let smin = sv[k - 1];
+    let tol = crate::linalg::default_tolerance(R, C, sv[0]);
     let rank = sv.iter().filter(|&&s| s > tol).count();
     let lambda = match damping {
         Damping::Constant(l) => {
@@ -309,15 +382,15 @@ fn damped_inverse(j: &Small, svd: &Svd, damping: Damping) -> Option<(Small, usiz
         }
     };
     // nalgebra's `ger` (inv += α v_k u_kᵀ) adds (α u_k[c]) v_k[r] to entry (r, c), column by column.
-    let mut inv = Small::zeros(n, m);
-    for (k, &s) in sv.iter().enumerate() {
+    let mut inv = Small::zeros(C, R);
+    for (kk, &s) in sv.iter().enumerate() {
         let denom = s * s + lambda * lambda;
         if denom > 0.0 && (lambda > 0.0 || s > tol) {
             let alpha = s / denom;
-            for c in 0..m {
-                let a = alpha * svd.u.a[k][c];
-                for r in 0..n {
-                    inv.a[c][r] += a * svd.v.a[k][r];
+            for c in 0..R {
+                let a = alpha * svd.u.a[kk][c];
+                for r in 0..C {
+                    inv.a[c][r] += a * svd.v.a[kk][r];
                 }
             }
         }
@@ -329,45 +402,47 @@ fn damped_inverse(j: &Small, svd: &Svd, damping: Damping) -> Option<(Small, usiz
 /// damped inverse of J (or, should the Jacobi SVD of J not converge, the transpose of Jᵀ's), applied to ξ; the
 /// rank at MATLAB's tolerance, recounted against `singular_threshold` when σ_min is below it. `None`: the
 /// reference path decides (module docs).
+#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) fn svd_damped_solve(j: &Small, xi: &[f64; MAX], damping: Damping, singular_threshold: f64) -> Option<Step> {
-    let (rows, m) = (j.rows, j.cols);
-    if rows == 0 || m == 0 || !j.all_finite() {
+    by_shape!(j.rows, j.cols, svd_damped_solve_fixed(j, xi, damping, singular_threshold))
+}
+
+#[inline(never)]
+fn svd_damped_solve_fixed<const R: usize, const C: usize>(
+    j: &Small,
+    xi: &[f64; MAX],
+    damping: Damping,
+    singular_threshold: f64,
+) -> Option<Step> {
+    if !finite::<R, C>(j) {
         return None;
     }
-    let (inv, singular_values, k, transposed, rank, smin) = match svd(j) {
+    let (inv, singular_values, transposed, rank, smin) = match svd::<R, C>(j) {
         Some(d) => {
-            let (inv, rank, smin) = damped_inverse(j, &d, damping)?;
-            (inv, d.singular_values, d.k, false, rank, smin)
+            let (inv, rank, smin) = damped_inverse::<R, C>(&d, damping)?;
+            (inv, d.singular_values, false, rank, smin)
         }
         None => {
-            let jt = j.transpose();
-            let d = svd(&jt)?;
-            let (inv, rank, smin) = damped_inverse(&jt, &d, damping)?;
-            (inv, d.singular_values, d.k, true, rank, smin)
+            let d = svd::<C, R>(&j.transpose())?;
+            let (inv, rank, smin) = damped_inverse::<C, R>(&d, damping)?;
+            (inv, d.singular_values, true, rank, smin)
         }
     };
-    // nalgebra's matrix–vector product: y = col_0 x_0, then y = col_c x_c + y, column by column.
+    // nalgebra's matrix–vector product: y = col_0 x_0, then y = col_r x_r + y, column by column.
     let mut qdot = [0.0; MAX];
-    if transposed {
-        // inv is rows × m; its transpose's column r is inv's row r.
-        for r in 0..rows {
-            for (c, q) in qdot.iter_mut().enumerate().take(m) {
-                let p = inv.a[c][r] * xi[r];
-                *q = if r == 0 { p } else { p + *q };
-            }
-        }
-    } else {
-        for r in 0..rows {
-            for (c, q) in qdot.iter_mut().enumerate().take(m) {
-                let p = inv.a[r][c] * xi[r];
-                *q = if r == 0 { p } else { p + *q };
-            }
+    for r in 0..R {
+        for (c, q) in qdot.iter_mut().enumerate().take(C) {
+            // Not transposed: inv is C × R, column r. Transposed: inv is R × C, and its transpose's column r is
+            // its row r.
+            let e = if transposed { inv.a[c][r] } else { inv.a[r][c] };
+            let p = e * xi[r];
+            *q = if r == 0 { p } else { p + *q };
         }
     }
-    let mut rank = rank.min(m);
+    let mut rank = rank.min(C);
     if smin < singular_threshold {
         // The reference recomputes this SVD (`pseudo_inverse(J, 0)`, or of Jᵀ where J's failed): same values.
-        rank = singular_values[..k].iter().filter(|&&s| s > singular_threshold).count();
+        rank = singular_values[..R.min(C)].iter().filter(|&&s| s > singular_threshold).count();
     }
     Some(Step { qdot, rank, smallest: smin })
 }
