@@ -307,8 +307,17 @@ fn svd_tall<const M: usize, const N: usize>(a: &Small) -> Option<Svd> {
                 }
                 rotated = true;
                 let zeta = (beta - alpha) / (2.0 * gamma);
-                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
-                let c = 1.0 / (1.0 + t * t).sqrt();
+                // The rotation `linalg::svd` computes, t = sgn ζ / (|ζ| + √(1 + ζ²)) and c = 1 / √(1 + t²), with
+                // two square roots and a division skipped where their result is known exactly (most rotations
+                // of the last sweeps are tiny, and these sit on the sweep's serial dependency chain): where
+                // 1 + ζ² rounds to ζ², its root is |ζ| (√(fl(x²)) = |x| in binary floating point), and where
+                // 1 + t² rounds to 1, c is 1.
+                let zz = zeta * zeta;
+                let d = 1.0 + zz;
+                let root = if d == zz && zz.is_finite() { zeta.abs() } else { d.sqrt() };
+                let t = zeta.signum() / (zeta.abs() + root);
+                let e = 1.0 + t * t;
+                let c = if e == 1.0 { 1.0 } else { 1.0 / e.sqrt() };
                 let s = c * t;
                 rotate_columns::<M>(&mut w, p, q, c, s);
                 rotate_columns::<N>(&mut v, p, q, c, s);
