@@ -531,3 +531,31 @@ fn the_certified_step_gives_the_svd_paths_trajectories() {
         }
     }
 }
+
+/// The fast path (`imu::ik`: the stack kinematics and solve) gives the reference path's trajectories
+/// (`with_reference_solver`: full forward kinematics, heap matrices, the SVD at every step) on the 3-DOF arm,
+/// which one IMU determines (not chaotic): default and report modes, consumer-grade sensors, 1,000 steps, within
+/// 1e-12 rad, with the same rank drops and limit holds.
+#[test]
+fn the_fast_path_gives_the_reference_paths_arm3_trajectories() {
+    use dynid::imu::ik::{IkMode, with_reference_solver};
+    let case = ArmCase::arm3().unwrap();
+    for mode in [IkMode::Default, IkMode::Report] {
+        let options = IkOptions { mode, rest_window: Some((0.0, 1.5)), gravity: case.gravity, ..IkOptions::default() };
+        for seed in 0..4u64 {
+            let input = eval::consumer_input(&case, 1000, seed).unwrap();
+            let fast = ik(&case.model, &case.chain, &input, &options).unwrap();
+            let reference = with_reference_solver(|| ik(&case.model, &case.chain, &input, &options)).unwrap();
+            assert_eq!(fast.trajectory.q.len(), 1000 * case.model.nq());
+            let err =
+                fast.trajectory.q.iter().zip(&reference.trajectory.q).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            eprintln!("arm3 {mode} seed {seed}: fast vs reference {err:e} rad, {} rank drops", fast.rank_drops.len());
+            assert!(err <= 1e-12, "{mode} seed {seed}: {err:e} rad");
+            assert_eq!(
+                fast.rank_drops.iter().map(|d| (d.sample, d.rank)).collect::<Vec<_>>(),
+                reference.rank_drops.iter().map(|d| (d.sample, d.rank)).collect::<Vec<_>>()
+            );
+            assert_eq!((fast.velocity_holds, fast.position_holds), (reference.velocity_holds, reference.position_holds));
+        }
+    }
+}
