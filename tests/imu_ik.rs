@@ -555,7 +555,10 @@ fn the_fast_path_gives_the_reference_paths_arm3_trajectories() {
                 fast.rank_drops.iter().map(|d| (d.sample, d.rank)).collect::<Vec<_>>(),
                 reference.rank_drops.iter().map(|d| (d.sample, d.rank)).collect::<Vec<_>>()
             );
-            assert_eq!((fast.velocity_holds, fast.position_holds), (reference.velocity_holds, reference.position_holds));
+            assert_eq!(
+                (fast.velocity_holds, fast.position_holds),
+                (reference.velocity_holds, reference.position_holds)
+            );
         }
     }
 }

@@ -56,31 +56,38 @@ fn dot<const N: usize>(x: &[f64; MAX], y: &[f64; MAX]) -> f64 {
     s
 }
 
-/// Cholesky of the n × n symmetric `a` (lower factor in place); `false` when `a` is not positive definite.
+/// Cholesky factorisations of two N × N symmetric matrices (lower factors in place), side by side: each is a
+/// chain of dependent square roots and divisions, and two independent chains interleaved take about the time of
+/// one (each entry's operations are those of the one-matrix loop). `false` when either is not positive
+/// definite.
 #[inline(always)]
-fn cholesky_in_place<const N: usize>(a: &mut [[f64; MAX]; MAX]) -> bool {
+fn cholesky_pair<const N: usize>(a: &mut [[f64; MAX]; MAX], b: &mut [[f64; MAX]; MAX]) -> bool {
     for c in 0..N {
-        let mut d = a[c][c];
+        let (mut da, mut db) = (a[c][c], b[c][c]);
         for k in 0..c {
-            d -= a[c][k] * a[c][k];
+            da -= a[c][k] * a[c][k];
+            db -= b[c][k] * b[c][k];
         }
-        if !(d > 0.0) {
+        if !(da > 0.0) || !(db > 0.0) {
             return false;
         }
-        let d = d.sqrt();
-        a[c][c] = d;
+        let (da, db) = (da.sqrt(), db.sqrt());
+        a[c][c] = da;
+        b[c][c] = db;
         for r in c + 1..N {
-            let mut x = a[r][c];
+            let (mut xa, mut xb) = (a[r][c], b[r][c]);
             for k in 0..c {
-                x -= a[r][k] * a[c][k];
+                xa -= a[r][k] * a[c][k];
+                xb -= b[r][k] * b[c][k];
             }
-            a[r][c] = x / d;
+            a[r][c] = xa / da;
+            b[r][c] = xb / db;
         }
     }
     true
 }
 
-/// Solves `L Lᵀ y = b` in place with the factor of [`cholesky_in_place`].
+/// Solves `L Lᵀ y = b` in place with a factor of [`cholesky_pair`].
 #[inline(always)]
 fn cholesky_solve<const N: usize>(l: &[[f64; MAX]; MAX], b: &mut [f64; MAX]) {
     for r in 0..N {
@@ -215,13 +222,10 @@ fn certified_kernel<const R: usize, const C: usize, const N: usize>(
     for (d, row) in certificate.iter_mut().enumerate().take(N) {
         row[d] -= s * s;
     }
-    if !cholesky_in_place::<N>(&mut certificate) {
-        return None;
-    }
     for (d, row) in a.iter_mut().enumerate().take(N) {
         row[d] += lambda * lambda;
     }
-    if !cholesky_in_place::<N>(&mut a) {
+    if !cholesky_pair::<N>(&mut certificate, &mut a) {
         return None;
     }
     let mut y = [0.0; MAX];
