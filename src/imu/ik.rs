@@ -84,7 +84,9 @@
 //! ## Batch
 //! [`ik_batch`] runs many trajectories (subjects × trials) on a [`Backend`]: on the CPU in parallel over all
 //! cores (`std::thread::scope`, one [`Workspace`] per thread, contiguous blocks of inputs), the time loop
-//! sequential inside each trajectory. On [`Backend::Gpu`] the targets are prepared on the CPU and the time loop
+//! sequential inside each trajectory; a step of a chain of up to 6 joints allocates nothing (kinematics of the
+//! moving bodies and the damped least squares on the stack, `imu::ik_step`, bit for bit the heap reference path
+//! where the SVD decides). On [`Backend::Gpu`] the targets are prepared on the CPU and the time loop
 //! runs in `shaders/ik.wgsl`, f32, one invocation per trajectory (`src/compute/gpu/ik.rs`: tolerance, what is
 //! supported).
 
