@@ -304,7 +304,12 @@ fn print_session(result: &SessionResult, model: &Model, predictions: &[Predictio
         );
     }
     println!(
-        "noise σ per channel (estimated): {}",
+        "noise σ per channel (estimated{}): {}",
+        if result.frame.derived {
+            ", session frame: z up, x the root body's mean heading, moments about the floor under the feet"
+        } else {
+            ""
+        },
         result
             .noise_sd
             .iter()
