@@ -1456,20 +1456,58 @@ mod tests {
     /// configurations and loop states of the 6-DOF arm (default mode, the gravity correction, the linear rows):
     /// the kinematics bit for bit, q̇ within 1e-12 relative (bit for bit where the SVD decides), the same rank
     /// report, the same carried velocity.
+    /// The 6-DOF arm with its palm sensor as `sim::imu_eval::ArmCase::arm6` places it (written here: `imu` may not
+    /// import `sim`), and `samples` readings at 60 Hz: at rest for the first 1.5 s (the specific force of gravity,
+    /// no rotation), then random rates and forces — the step comparison needs varied targets, not a real motion.
+    fn arm6_case(samples: usize, seed: u64) -> (Model, Chain, IkInput, Vector3<f64>) {
+        let model = crate::model::builtin("arm6").unwrap();
+        let chain = Chain::new(&model, "world", "palm").unwrap();
+        let q0 = vec![0.2, 0.8, -0.3, 0.9, 0.4, 0.5];
+        let sensor = Isometry3::from_parts(
+            Translation3::new(0.0, 0.02, 0.015),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 10f64.to_radians())
+                * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 5f64.to_radians()),
+        );
+        let mut ws = Workspace::new(&model);
+        forward_kinematics(&model, &mut ws, &q0).unwrap();
+        let palm = crate::model::frame_pose(&model, &ws, chain.to).unwrap();
+        let gravity = palm.translation.vector.normalize() * 9.81;
+        let at_rest = (palm * sensor).rotation.inverse() * (-gravity);
+        let mut u = lcg(seed);
+        let (mut time, mut gyro, mut acc) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..samples {
+            let t = k as f64 / 60.0;
+            time.push(t);
+            if t < 1.5 {
+                gyro.push([0.0; 3]);
+                acc.push([at_rest.x, at_rest.y, at_rest.z]);
+            } else {
+                gyro.push([2.0 * u(), 2.0 * u(), 2.0 * u()]);
+                acc.push([at_rest.x + 4.0 * u(), at_rest.y + 4.0 * u(), at_rest.z + 4.0 * u()]);
+            }
+        }
+        let input = IkInput {
+            imu: ImuRecording { time, gyro, acc, mag: None },
+            initial_q: q0,
+            sensor,
+            report_frames: None,
+            parent: None,
+        };
+        (model, chain, input, gravity)
+    }
+
     #[test]
     fn the_fast_step_gives_the_reference_step_on_random_arm6_states() {
-        use crate::sim::imu_eval::{ArmCase, consumer_input};
-        let case = ArmCase::arm6().unwrap();
-        let (model, chain) = (&case.model, &case.chain);
-        let input = consumer_input(&case, 200, 3).unwrap();
+        let (model, chain, input, gravity) = arm6_case(200, 3);
+        let (model, chain) = (&model, &chain);
         let mut u = lcg(5);
         let (mut certified, mut by_svd) = (0, 0);
         for options in [
-            IkOptions { rest_window: Some((0.0, 1.5)), gravity: case.gravity, ..IkOptions::default() },
+            IkOptions { rest_window: Some((0.0, 1.5)), gravity, ..IkOptions::default() },
             IkOptions {
                 mode: IkMode::Report,
                 rest_window: Some((0.0, 1.5)),
-                gravity: case.gravity,
+                gravity,
                 damping: Damping::Constant(0.03),
                 ..IkOptions::default()
             },
