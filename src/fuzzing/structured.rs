@@ -94,6 +94,13 @@ impl Choices<'_> {
 const LINK_NAMES: [&str; 10] = ["base", "pelvis", "torso", "head", "l_arm", "r_arm", "l_leg", "r_leg", "foot", "tool"];
 const JOINT_TYPES: [&str; 8] = ["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "ball", ""];
 
+/// An `<origin>` element: a position of about `reach` m and an orientation of about 1 rad per angle, signed.
+fn origin(c: &mut Choices, reach: f64) -> String {
+    let (x, y, z) = (c.number(-reach), c.number(-reach), c.number(-reach));
+    let (r, p, w) = (c.number(-1.0), c.number(-1.0), c.number(-1.0));
+    format!("<origin xyz=\"{x} {y} {z}\" rpy=\"{r} {p} {w}\"/>")
+}
+
 /// A URDF document from `data` (module docs).
 pub fn urdf_document(data: &[u8]) -> String {
     let mut c = Choices::new(data);
@@ -106,9 +113,7 @@ pub fn urdf_document(data: &[u8]) -> String {
         if !c.one_in(6) {
             let _ = writeln!(s, "    <inertial>");
             if !c.one_in(8) {
-                let (x, y, z) = (c.number(-0.1), c.number(-0.1), c.number(-0.1));
-                let (r, p, w) = (c.number(-1.0), c.number(-1.0), c.number(-1.0));
-                let _ = writeln!(s, "      <origin xyz=\"{x} {y} {z}\" rpy=\"{r} {p} {w}\"/>");
+                let _ = writeln!(s, "      {}", origin(&mut c, 0.1));
             }
             if !c.one_in(10) {
                 let _ = writeln!(s, "      <mass value=\"{}\"/>", c.number(5.0));
@@ -142,9 +147,7 @@ pub fn urdf_document(data: &[u8]) -> String {
         let _ = writeln!(s, "  <joint name=\"j{k}\" type=\"{kind}\">");
         let _ = writeln!(s, "    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>");
         if !c.one_in(6) {
-            let (x, y, z) = (c.number(-0.3), c.number(-0.3), c.number(-0.3));
-            let (r, p, w) = (c.number(-1.0), c.number(-1.0), c.number(-1.0));
-            let _ = writeln!(s, "    <origin xyz=\"{x} {y} {z}\" rpy=\"{r} {p} {w}\"/>");
+            let _ = writeln!(s, "    {}", origin(&mut c, 0.3));
         }
         if !c.one_in(5) {
             let axis = match c.below(6) {
