@@ -410,3 +410,143 @@ fn a_second_sensor_on_the_upper_arm_solves_the_6dof_arm() {
     assert_eq!(e.joints.len(), 6);
     assert!(e.rms_deg.iter().all(|&r| r < 0.5) && e.max_deg < 2.0, "{:?} {}", e.rms_deg, e.max_deg);
 }
+
+/// Per massive body at sample `k`: the world orientation error (rad) of `q` against the truth's, split into its
+/// vertical part (heading, unobservable from gravity) and its horizontal part (inclination).
+fn start_errors(model: &Model, truth: &Trajectory, k: usize, q: &[f64]) -> Vec<(String, f64, f64)> {
+    use dynid::model::{Workspace, forward_kinematics};
+    let (mut wt, mut wq) = (Workspace::new(model), Workspace::new(model));
+    forward_kinematics(model, &mut wt, &truth.q[k * truth.nq..(k + 1) * truth.nq]).unwrap();
+    forward_kinematics(model, &mut wq, q).unwrap();
+    (0..model.bodies().len())
+        .filter(|&b| model.bodies()[b].inertia.is_some())
+        .map(|b| {
+            let v = (wq.body_poses[b].rotation * wt.body_poses[b].rotation.inverse()).scaled_axis();
+            (model.bodies()[b].name.clone(), v.z.abs(), (v.x * v.x + v.y * v.y).sqrt())
+        })
+        .collect()
+}
+
+/// Another person's start pose: arms, legs and trunk inclined differently (and one thigh turned about the
+/// vertical, which gravity cannot see).
+fn other_start(model: &Model, q: &[f64]) -> Vec<f64> {
+    let mut q = q.to_vec();
+    for (joint, delta) in [
+        ("l_shoulder_y", 0.35),
+        ("r_shoulder_x", -0.3),
+        ("l_elbow", 0.4),
+        ("r_elbow", 0.25),
+        ("l_hip_y", -0.2),
+        ("r_knee", 0.15),
+        ("lumbar_y", 0.1),
+        ("neck_x", 0.2),
+        ("l_hip_z", 0.15),
+    ] {
+        q[model.joints()[model.joint_id(joint).unwrap()].q_index] += delta;
+    }
+    q
+}
+
+#[test]
+fn the_start_pose_is_turned_to_the_inclinations_the_sensors_measure() {
+    use dynid::imu::body::{StartGravity, align_to_gravity, gravity_in_sensors};
+    let model = builtin("human").unwrap();
+    let (truth, placements, recordings) = record(&model, 2, &ImuErrors::consumer(), 3);
+    let sensors: Vec<SensorPlacement> = placements.iter().map(sensor_placement).collect();
+    let deg = |x: f64| x.to_degrees();
+    // At rest (the 0.9 s of stance before the first motion) and in motion (the recordings cut 4 s later, the
+    // arms swinging): the accelerometers' mean, and the offline orientation estimate at the first sample. Each
+    // chain is turned to its parent sensor's measured inclination, so a segment's error is its sensor's less the
+    // waist's: consumer accelerometers (8 mg bias, 1 % scale and cross-axis) are about a degree each.
+    let k0 = (4.0 * RATE_HZ) as usize;
+    let cut = |r: &ImuRecording| ImuRecording {
+        time: r.time[k0..].to_vec(),
+        gyro: r.gyro[k0..].to_vec(),
+        acc: r.acc[k0..].to_vec(),
+        mag: None,
+    };
+    let moving: Vec<ImuRecording> = recordings.iter().map(cut).collect();
+    for (label, k, recs, source, tolerance_deg) in [
+        ("at rest", 0, &recordings, StartGravity::Rest((0.0, 0.9)), 3.0),
+        ("in motion", k0, &moving, StartGravity::Estimate, 4.0),
+    ] {
+        let q_true = &truth.q[k * truth.nq..(k + 1) * truth.nq];
+        let start = other_start(&model, q_true);
+        let up = gravity_in_sensors(&sensors, recs, source).unwrap();
+        let aligned = align_to_gravity(&model, &sensors, &up, &start).unwrap();
+        let before = start_errors(&model, &truth, k, &start);
+        let after = start_errors(&model, &truth, k, &aligned.q);
+        let worst =
+            |e: &[(String, f64, f64)], i: usize| e.iter().map(|x| if i == 1 { x.1 } else { x.2 }).fold(0.0, f64::max);
+        println!(
+            "{label}: inclination worst {:.2}° → {:.2}°, heading worst {:.2}° → {:.2}°; {:?}",
+            deg(worst(&before, 2)),
+            deg(worst(&after, 2)),
+            deg(worst(&before, 1)),
+            deg(worst(&after, 1)),
+            after.iter().map(|e| format!("{} {:.2}/{:.2}", e.0, deg(e.1), deg(e.2))).collect::<Vec<_>>()
+        );
+        assert!(deg(worst(&before, 2)) > 15.0);
+        assert!(deg(worst(&after, 2)) < tolerance_deg, "{label}: {after:?}");
+        // Gravity says nothing of the heading: the least-norm turn leaves it about where it was (the thigh's 8.6°).
+        assert!(deg(worst(&after, 1)) < deg(worst(&before, 1)) + 1.0, "{label}: {before:?} {after:?}");
+        assert!(aligned.chains.iter().all(|c| c.after_rad <= c.before_rad + 1e-12));
+    }
+    // The IK from the aligned start against the IK from the other start, over the whole recording.
+    let start = other_start(&model, &truth.q[..truth.nq]);
+    let options = IkOptions { rest_window: Some((0.0, 0.9)), ..options() };
+    let up = gravity_in_sensors(&sensors, &recordings, StartGravity::Rest((0.0, 0.9))).unwrap();
+    let aligned = align_to_gravity(&model, &sensors, &up, &start).unwrap();
+    let rms = |q0: &[f64]| {
+        let out = body_ik(&model, &sensors, &recordings, q0, &options).unwrap();
+        let e = body_errors_deg(&model, &truth, &out.series);
+        (e.iter().map(|e| e.1 * e.1).sum::<f64>() / e.len() as f64).sqrt()
+    };
+    let (from_other, from_aligned) = (rms(&start), rms(&aligned.q));
+    println!(
+        "segment orientation RMS over the motion: from the other start {from_other:.2}°, aligned {from_aligned:.2}°"
+    );
+    assert!(from_aligned < 0.7 * from_other, "{from_other} {from_aligned}");
+    // Bad input: a window without samples, a sensor that is not at rest, gravity directions that do not match.
+    let err = gravity_in_sensors(&sensors, &recordings, StartGravity::Rest((50.0, 51.0))).unwrap_err().to_string();
+    assert!(err.contains("holds no sample") && err.contains(&sensors[0].name), "{err}");
+    let mut shaken = recordings.clone();
+    for a in shaken[3].acc.iter_mut().take(60) {
+        *a = [0.0, 0.0, 30.0];
+    }
+    let err = gravity_in_sensors(&sensors, &shaken, StartGravity::Rest((0.0, 0.9))).unwrap_err().to_string();
+    assert!(err.contains(&sensors[3].name) && err.contains("at rest reads"), "{err}");
+    let err = align_to_gravity(&model, &sensors, &up[..3], &start).unwrap_err().to_string();
+    assert!(err.contains("gravity directions"), "{err}");
+}
+
+#[test]
+fn the_borrowed_feet_are_where_the_database_subject_had_them() {
+    use dynid::recognition::identify::{database_frame_poses_at, frame_poses_at, reroot_on_feet};
+    // S1's motion (1.72 m) read into a taller subject (1.80 m) at S1's base: the subject's feet are through the
+    // floor; the database model's are on it, and re-rooting on them puts the subject's there.
+    let database = Model::load("builtin:human:mass=70,height=1.72,sex=male", &Default::default()).unwrap();
+    let subject = Model::load("builtin:human:mass=75,height=1.80,sex=male", &Default::default()).unwrap();
+    let specs: Vec<_> = series("taisou1").unwrap().into_iter().take(1).collect();
+    let (motion, _) = generate_series(&database, &specs, &[Variation::nominal()], 100.0).unwrap();
+    let feet = ["l_sole", "r_sole"];
+    let on_floor = frame_poses_at(&database, &motion, 0, &feet).unwrap();
+    let borrowed = frame_poses_at(&subject, &motion, 0, &feet).unwrap();
+    let reference = database_frame_poses_at(&database, &subject, &motion, 0, &feet).unwrap();
+    for f in 0..2 {
+        assert!((reference[f].translation.vector - on_floor[f].translation.vector).norm() < 1e-12);
+        assert!(reference[f].rotation.angle_to(&on_floor[f].rotation) < 1e-12);
+        let sunk = on_floor[f].translation.z - borrowed[f].translation.z;
+        assert!(sunk > 0.02, "the taller subject's feet should be through the floor: {sunk}");
+    }
+    let mut t = motion.clone();
+    reroot_on_feet(&subject, &mut t, &feet, &reference).unwrap();
+    let after = frame_poses_at(&subject, &t, 0, &feet).unwrap();
+    for f in 0..2 {
+        assert!((after[f].translation.z - on_floor[f].translation.z).abs() < 1e-3, "{after:?} {on_floor:?}");
+    }
+    // A database model with a joint the subject's model lacks.
+    let arm = builtin("arm3").unwrap();
+    let err = database_frame_poses_at(&arm, &subject, &motion, 0, &feet).unwrap_err().to_string();
+    assert!(err.contains("database's model"), "{err}");
+}

@@ -997,7 +997,11 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
                 &recordings,
                 &ik_options,
                 args.imu_mirror,
-                &args.stance_feet.iter().filter(|f| !f.trim().is_empty()).cloned().collect::<Vec<_>>(),
+                // `model` is the database's: its feet at the repetition's start are the reference.
+                &dynid::recognition::identify::StanceFeet {
+                    frames: args.stance_feet.iter().filter(|f| !f.trim().is_empty()).cloned().collect(),
+                    reference: None,
+                },
             )
             .with_context(|| format!("query {}: IMU-corrected regressor", q.query.source))?;
             let name = format!("{} (crossed + IMU)", q.query.source);

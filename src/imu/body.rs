@@ -325,6 +325,204 @@ pub fn write_sensor_placements(path: &Path, placements: &[SensorPlacement]) -> R
     crate::io::write_atomic(path, sensor_placements_csv(placements).as_bytes())
 }
 
+/// How far one chain's start was turned by [`align_to_gravity`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChainAlignment {
+    pub sensor: String,
+    /// The angle between gravity's direction as the child sensor measured it and as the model put it (through
+    /// the parent sensor's measurement and the chain's joints), rad, before and after.
+    pub before_rad: f64,
+    pub after_rad: f64,
+}
+
+/// The start configuration after [`align_to_gravity`], and what it did per chain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoseAlignment {
+    /// nq: `initial_q` with the solved chains' joints turned.
+    pub q: Vec<f64>,
+    pub chains: Vec<ChainAlignment>,
+}
+
+/// The largest turn of a chain's joints at the start (rad): more means the sensor is not where its placement
+/// says, or the gravity directions are wrong.
+pub const MAX_ALIGNMENT_RAD: f64 = 1.5;
+/// The misfit of a sensor's inclination expected at the start (rad): accelerometer bias and cross-axis errors,
+/// the orientation estimate's degree during motion, a placement known to a degree or two.
+pub const ALIGNMENT_MISFIT_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
+/// How far a joint of the start pose may be from the subject's (rad): two people standing at rest.
+pub const ALIGNMENT_PRIOR_RAD: f64 = 0.25;
+
+/// Where gravity's direction in each sensor's axes at the first sample comes from, for [`align_to_gravity`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StartGravity {
+    /// The subject stood still over this window (s, on the recordings' clock, starting at the first sample:
+    /// e.g. [`leading_rest`]): the mean specific force (an accelerometer at rest reads −g).
+    Rest((f64, f64)),
+    /// The offline VQF estimate's inclination at the first sample (6D; the acausal pass makes it as good there
+    /// as anywhere, about a degree during motion: docs/imu.md), for recordings that start in motion.
+    Estimate,
+}
+
+/// Gravity's "up" direction in each sensor's axes at the first sample (unit vectors, one per recording).
+///
+/// Errors: a rest window with no samples, or one over which a sensor's mean specific force is not within
+/// 0.5–1.5 g ([`crate::dynamics::GRAVITY`]); those of the orientation estimate (each naming the sensor).
+pub fn gravity_in_sensors(
+    placements: &[SensorPlacement],
+    recordings: &[ImuRecording],
+    source: StartGravity,
+) -> Result<Vec<Vector3<f64>>> {
+    if recordings.len() != placements.len() {
+        return Err(Error::shape("IMU recordings (one per sensor)", placements.len(), recordings.len()));
+    }
+    let g = crate::dynamics::GRAVITY.norm();
+    let mut up = Vec::with_capacity(placements.len());
+    for (p, r) in placements.iter().zip(recordings) {
+        match source {
+            StartGravity::Rest(window) => {
+                let what =
+                    || format!("IMU {}: gravity over the rest window [{:.3}, {:.3}] s", p.name, window.0, window.1);
+                let (mut sum, mut n) = (Vector3::zeros(), 0usize);
+                for (t, a) in r.time.iter().zip(&r.acc) {
+                    if *t >= window.0 && *t <= window.1 {
+                        sum += Vector3::from(*a);
+                        n += 1;
+                    }
+                }
+                if n == 0 {
+                    return Err(Error::invalid(what(), "the window holds no sample"));
+                }
+                let mean = sum / n as f64;
+                if !(mean.norm() > 0.5 * g && mean.norm() < 1.5 * g) {
+                    return Err(Error::invalid(
+                        what(),
+                        format!("the mean specific force is {:.2} m/s²; a sensor at rest reads {g:.2}", mean.norm()),
+                    ));
+                }
+                up.push(mean.normalize());
+            }
+            StartGravity::Estimate => {
+                let options = super::OrientationOptions { use_magnetometer: false, ..Default::default() };
+                let o = super::estimate_orientation(r, super::OrientationMethod::VqfOffline, &options).map_err(
+                    |e| match e {
+                        Error::InvalidInput { what, message } => {
+                            Error::InvalidInput { what: format!("IMU {}: {what}", p.name), message }
+                        }
+                        other => other,
+                    },
+                )?;
+                let q0 = o[0];
+                let earth_from_sensor = UnitQuaternion::from_quaternion(Quaternion::new(q0[0], q0[1], q0[2], q0[3]));
+                up.push(earth_from_sensor.inverse() * Vector3::z());
+            }
+        }
+    }
+    Ok(up)
+}
+
+/// Turns the start configuration `initial_q` (nq; typically another person's pose, e.g. the closest
+/// repetition's) so that every solved chain ([`sensor_chains`]) agrees with gravity's direction in each
+/// sensor's axes at the first sample (`up`, one unit vector per placement: [`gravity_in_sensors`]).
+///
+/// For a chain from parent sensor p to child c, the relative rotation the chain's joints produce, `R_pc(q)`,
+/// must map u_c onto u_p. That fixes two of the chain's degrees of freedom — the child's inclination relative
+/// to its parent; the third (its heading about the vertical) is not observable from gravity and stays the start
+/// configuration's: each chain is solved by Gauss–Newton from `initial_q` with the start pose as a prior (σ
+/// [`ALIGNMENT_PRIOR_RAD`] per joint, against a misfit σ [`ALIGNMENT_MISFIT_RAD`]; at most 100 steps), so that
+/// a joint that barely changes the inclination (a pronation with the forearm hanging) stays put. A one-joint
+/// chain (a hinge) gets its best fit. The two-sensor IK corrects the inclination during the motion too, but
+/// from a wrong start it takes seconds, and a start that is wrong by tens of degrees turns the relative angular
+/// velocities about the wrong axes meanwhile (measured on the synthetic lab, whose recordings start in motion:
+/// upper arms 19–21° off at the start with the closest repetition's pose).
+///
+/// Errors: `up` not one per placement; a chain that would turn by more than [`MAX_ALIGNMENT_RAD`] (naming the
+/// sensor); those of [`sensor_chains`] and of forward kinematics.
+pub fn align_to_gravity(
+    model: &Model,
+    placements: &[SensorPlacement],
+    up: &[Vector3<f64>],
+    initial_q: &[f64],
+) -> Result<PoseAlignment> {
+    use crate::model::{JointKind, Workspace, forward_kinematics, frame_pose};
+    if up.len() != placements.len() {
+        return Err(Error::shape("gravity directions (one per sensor)", placements.len(), up.len()));
+    }
+    let chains = sensor_chains(model, placements)?;
+    let mut q = initial_q.to_vec();
+    let mut ws = Workspace::new(model);
+    let mut out = Vec::new();
+    for c in &chains {
+        let (ChainStatus::Solved, Some(chain), Some(parent)) = (&c.status, &c.chain, c.parent) else { continue };
+        let (pp, cp) = (&placements[parent], &placements[c.sensor]);
+        let (pf, cf) = (model.frame_id(&pp.frame)?, model.frame_id(&cp.frame)?);
+        let n = chain.dof();
+        let mut first = None;
+        let mut last;
+        let mut iteration = 0;
+        loop {
+            forward_kinematics(model, &mut ws, &q)?;
+            let r_wp = (frame_pose(model, &ws, pf)? * pp.frame_from_sensor).rotation;
+            let r_wc = (frame_pose(model, &ws, cf)? * cp.frame_from_sensor).rotation;
+            // The child's measured up in the parent sensor's axes, against the parent's measured up.
+            let v = r_wp.inverse() * (r_wc * up[c.sensor]);
+            let target = up[parent];
+            let axis = v.cross(&target);
+            let angle = axis.norm().atan2(v.dot(&target));
+            last = angle;
+            first.get_or_insert(angle);
+            if angle < 1e-12 || iteration == 100 {
+                break;
+            }
+            iteration += 1;
+            // Rotating the child by δθ (parent sensor axes) moves v by δθ × v: only δθ ⊥ v counts.
+            let e1 = v.cross(&if v.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() }).normalize();
+            let e2 = v.cross(&e1);
+            let wanted = if axis.norm() > 0.0 { axis.normalize() * angle } else { e1 * angle };
+            let mut a = nalgebra::DMatrix::zeros(2, n);
+            for (k, &b) in chain.joints.iter().enumerate() {
+                if let JointKind::Revolute { axis } = &model.joints()[b].kind {
+                    let a_p = r_wp.inverse() * (ws.body_poses[b].rotation * axis.into_inner());
+                    a[(0, k)] = e1.dot(&a_p);
+                    a[(1, k)] = e2.dot(&a_p);
+                }
+            }
+            let b = nalgebra::DVector::from_column_slice(&[e1.dot(&wanted), e2.dot(&wanted)]);
+            // Gauss–Newton on |r|² / σ_m² + |q − q₀|² / σ_p² (the start pose as a prior): a joint whose axis
+            // nearly lies along v (a pronation with the forearm hanging) barely changes the inclination, and
+            // without the prior a residual of a degree would swing it by radians.
+            let mu = (ALIGNMENT_MISFIT_RAD / ALIGNMENT_PRIOR_RAD).powi(2);
+            let offset = nalgebra::DVector::from_iterator(n, chain.q_index.iter().map(|&qi| q[qi] - initial_q[qi]));
+            let normal = a.transpose() * &a + nalgebra::DMatrix::identity(n, n) * mu;
+            let rhs = a.transpose() * b - offset * mu;
+            let Some(chol) = normal.cholesky() else { break };
+            let mut dq = chol.solve(&rhs);
+            let norm = dq.norm();
+            if norm > 0.5 {
+                dq *= 0.5 / norm;
+            }
+            for (k, &qi) in chain.q_index.iter().enumerate() {
+                q[qi] += dq[k];
+            }
+            if norm < 1e-12 {
+                break; // at the fit's optimum (a hinge cannot reach every inclination)
+            }
+        }
+        let before = first.unwrap_or(0.0);
+        let turned: f64 = chain.q_index.iter().map(|&qi| (q[qi] - initial_q[qi]).powi(2)).sum::<f64>().sqrt();
+        if !(turned <= MAX_ALIGNMENT_RAD) {
+            return Err(Error::invalid(
+                format!("IMU {} (chain {}): start pose from gravity", cp.name, chain.name),
+                format!(
+                    "its joints would turn by {turned:.2} rad (more than {MAX_ALIGNMENT_RAD}): is the sensor where \
+                     its placement says, and was the subject at rest?"
+                ),
+            ));
+        }
+        out.push(ChainAlignment { sensor: cp.name.clone(), before_rad: before, after_rad: last });
+    }
+    Ok(PoseAlignment { q, chains: out })
+}
+
 /// A sample is quiet when every sensor's gyroscope reads less than this, rad/s (a consumer gyroscope's residual
 /// bias is about 0.01 rad/s per axis, its noise 1.4e-3 rad/s per sample at 60 Hz).
 pub const REST_GYRO_RAD_S: f64 = 0.03;

@@ -582,7 +582,7 @@ fn prepare(model: &Model, chain: &Chain, input: &IkInput, options: &IkOptions, w
             let (angular, acc) = remove_biases(imu, r0, options)?;
             let correction = match (options.correction, &input.parent) {
                 (DriftCorrection::Gravity, Some(_)) => {
-                    DriftCorrection::Estimate { method: OrientationMethod::Vqf, heading: false }
+                    DriftCorrection::Estimate { method: OrientationMethod::VqfOffline, heading: false }
                 }
                 (c, _) => c,
             };

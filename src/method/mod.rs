@@ -26,7 +26,8 @@ use crate::io::csv::{self, WrenchSeries};
 use crate::model::{JointKind, Model};
 use crate::recognition::database::Database;
 use crate::recognition::identify::{
-    AlignedTrial, ImuCorrection, align_for_identification, frame_poses_at, imu_corrected_trial, reroot_on_feet,
+    AlignedTrial, ImuCorrection, StanceFeet, align_for_identification, database_frame_poses_at, imu_corrected_trial,
+    reroot_on_feet,
 };
 use crate::recognition::recognize::{PreparedQueries, Query, Recognition, RecognizeOptions, prepare_queries, score};
 use crate::{Error, Result};
@@ -341,13 +342,22 @@ pub fn identify_without_mocap(
         } else {
             options.stance_feet.clone()
         };
+        // Where the database subject's feet were at the repetition's first sample.
+        let reference = if feet.is_empty() {
+            None
+        } else {
+            let names: Vec<&str> = feet.iter().map(String::as_str).collect();
+            Some(
+                database_frame_poses_at(database_model, &model, &aligned.trajectory.trajectory, 0, &names)
+                    .map_err(within(format!("{}: the database subject's feet", rec.name)))?,
+            )
+        };
         let imu = match &options.imu {
             None => {
-                if !feet.is_empty() {
+                if let Some(r) = &reference {
                     let names: Vec<&str> = feet.iter().map(String::as_str).collect();
                     let t = &mut aligned.trajectory.trajectory;
-                    frame_poses_at(&model, t, 0, &names)
-                        .and_then(|r| reroot_on_feet(&model, t, &names, &r))
+                    reroot_on_feet(&model, t, &names, r)
                         .map_err(within(format!("{}: re-rooting the repetition on the feet", rec.name)))?;
                 }
                 None
@@ -360,8 +370,16 @@ pub fn identify_without_mocap(
                     return Err(Error::shape(format!("{}: IMU recordings", rec.name), setup.sensors.len(), recs.len()));
                 }
                 Some(
-                    imu_corrected_trial(&model, &aligned, &setup.sensors, recs, &setup.ik, setup.mirror, &feet)
-                        .map_err(within(format!("{}: IMU-corrected regressor", rec.name)))?,
+                    imu_corrected_trial(
+                        &model,
+                        &aligned,
+                        &setup.sensors,
+                        recs,
+                        &setup.ik,
+                        setup.mirror,
+                        &StanceFeet { frames: feet.clone(), reference: reference.clone() },
+                    )
+                    .map_err(within(format!("{}: IMU-corrected regressor", rec.name)))?,
                 )
             }
         };

@@ -310,18 +310,36 @@ pub struct ImuCorrection {
     pub body: crate::imu::body::BodyIk,
     /// The rest window the gyroscope biases were taken over (query clock), if one was found.
     pub rest_window_s: Option<(f64, f64)>,
+    /// How the IK's start (the repetition's pose) was turned to the sensors' inclinations at the first sample
+    /// ([`crate::imu::body::align_to_gravity`]), and where those came from.
+    pub start_alignment: crate::imu::body::PoseAlignment,
+    pub start_gravity: crate::imu::body::StartGravity,
     /// The sensor on the root body whose orientation the base took ([`root_orientations_from_sensor`]), if any.
     pub base_sensor: Option<String>,
+}
+
+/// The feet a standing subject keeps on the plates, for [`imu_corrected_trial`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StanceFeet {
+    /// Frames of the feet (e.g. `l_sole`, `r_sole`); empty: the repetition's base is kept.
+    pub frames: Vec<String>,
+    /// Their world poses to keep, one per frame ([`database_frame_poses_at`]); `None`: those of the subject's
+    /// model at the repetition's first configuration (right when the model is the database's own).
+    pub reference: Option<Vec<nalgebra::Isometry3<f64>>>,
 }
 
 /// Runs the body IK of the query's sensors (`recordings`, one per placement, on the query's clock) and splices
 /// its joints into the closest repetition's aligned trajectory ([`splice_joints`]). The IK starts at the
 /// recordings' first sample from the repetition's pose at the corresponding time (the nearest sample of its
-/// window); the gyroscope biases are taken over the quiet samples at the start of the recordings
-/// ([`crate::imu::body::leading_rest`]) when there are at least [`crate::imu::body::MIN_REST_S`] of them.
+/// window), its chains turned to the sensors' inclinations at the first sample
+/// ([`crate::imu::body::align_to_gravity`]): the accelerometers' mean over the quiet samples at the start of the
+/// recordings ([`crate::imu::body::leading_rest`]) when there are at least [`crate::imu::body::MIN_REST_S`] of
+/// them — the gyroscope biases are then taken over the same samples — else the offline VQF estimate there.
 ///
-/// With `stance_feet` (frames of the feet on the plates, e.g. `l_sole`, `r_sole`), the base is then moved
-/// so that the feet stay where the repetition had them at its first sample ([`reroot_on_feet`]): the
+/// With `stance` frames (the feet on the plates, e.g. `l_sole`, `r_sole`), the base is then moved so that the
+/// feet stay where the repetition had them at its first sample ([`reroot_on_feet`]; at [`StanceFeet::reference`]
+/// — [`database_frame_poses_at`], the database subject's feet — or, without it, the feet of `model` at the
+/// repetition's first configuration): the
 /// repetition's base with the query's leg angles would otherwise put the feet of a standing subject in the
 /// air or through the plates, and the leg segments' accelerations with them (measured: replacing only the
 /// leg joints by the **true** ones, the repetition's base kept, made one-motion OLS worse, median relative error
@@ -336,9 +354,9 @@ pub fn imu_corrected_trial(
     recordings: &[crate::imu::ImuRecording],
     options: &crate::imu::ik::IkOptions,
     mirror: bool,
-    stance_feet: &[String],
+    stance: &StanceFeet,
 ) -> Result<ImuCorrection> {
-    use crate::imu::body::{body_ik, leading_rest};
+    use crate::imu::body::{StartGravity, align_to_gravity, body_ik, gravity_in_sensors, leading_rest};
     let first = recordings.first().ok_or_else(|| Error::invalid("IMU-corrected regressor", "no IMU recording"))?;
     let t_imu0 = *first.time.first().ok_or_else(|| Error::invalid("IMU-corrected regressor", "empty IMU recording"))?;
     let (ts, te) = aligned.repetition_window_s;
@@ -348,16 +366,24 @@ pub fn imu_corrected_trial(
     let nearest = (0..traj.len())
         .min_by(|&a, &b| (traj.time[a] - t_rep).abs().total_cmp(&(traj.time[b] - t_rep).abs()))
         .ok_or_else(|| Error::invalid("IMU-corrected regressor", "the aligned trajectory is empty"))?;
-    let initial_q = traj.q[nearest * traj.nq..(nearest + 1) * traj.nq].to_vec();
+    let repetition_q = traj.q[nearest * traj.nq..(nearest + 1) * traj.nq].to_vec();
     let rest_window_s = leading_rest(recordings, crate::imu::body::REST_GYRO_RAD_S);
+    // The repetition's pose is another person's: at rest the accelerometers tell each segment's inclination.
+    let source = rest_window_s.map_or(StartGravity::Estimate, StartGravity::Rest);
+    let up = gravity_in_sensors(placements, recordings, source)?;
+    let alignment = align_to_gravity(model, placements, &up, &repetition_q)?;
+    let initial_q = alignment.q.clone();
     let options = crate::imu::ik::IkOptions { rest_window: rest_window_s.or(options.rest_window), ..options.clone() };
     let body = body_ik(model, placements, recordings, &initial_q, &options)?;
     let mut trajectory = aligned.trajectory.clone();
     let splice = splice_joints(model, &mut trajectory.trajectory, &body.series, (ts, te), (qa, qb), mirror)?;
     let mut base_sensor = None;
-    if !stance_feet.is_empty() {
-        let feet: Vec<&str> = stance_feet.iter().map(String::as_str).collect();
-        let reference = frame_poses_at(model, &aligned.trajectory.trajectory, 0, &feet)?;
+    if !stance.frames.is_empty() {
+        let feet: Vec<&str> = stance.frames.iter().map(String::as_str).collect();
+        let reference = match &stance.reference {
+            Some(r) => r.clone(),
+            None => frame_poses_at(model, &aligned.trajectory.trajectory, 0, &feet)?,
+        };
         reroot_on_feet(model, &mut trajectory.trajectory, &feet, &reference)?;
         // A sensor on the root body (the waist) gives the base's orientation itself; the feet then only its position.
         // Only when the IMUs also give every joint between the base and the feet: a measured pelvis on the
@@ -392,7 +418,15 @@ pub fn imu_corrected_trial(
             base_sensor = Some(placements[i].name.clone());
         }
     }
-    Ok(ImuCorrection { trajectory, splice, body, rest_window_s, base_sensor })
+    Ok(ImuCorrection {
+        trajectory,
+        splice,
+        body,
+        rest_window_s,
+        start_alignment: alignment,
+        start_gravity: source,
+        base_sensor,
+    })
 }
 
 /// The world orientation of the root body at each sample of `trajectory` (on the repetition's clock) from a sensor
@@ -511,6 +545,59 @@ pub fn frame_poses_at(
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &mut ws, &trajectory.q[k * trajectory.nq..(k + 1) * trajectory.nq])?;
     names.iter().map(|n| frame_pose(model, &ws, model.frame_id(n)?)).collect()
+}
+
+/// The world poses of the frames `names` at sample `k` of `trajectory` (a configuration of `model`) on
+/// `database_model`, the model of the subject who performed it: where that subject's feet were. The joints are
+/// matched by name (the two models have the same joints: [`crate::method::Subject::model`] checks it), the
+/// root free-flyer by being the root.
+///
+/// The borrowed motion's feet are on the plates with the database subject's legs; read into a subject of
+/// another height at the same base pose they are not (measured on the synthetic lab, S3, 1.80 m, on S1's
+/// 1.72 m repetitions: every segment 39–40 mm too low on average, the feet through the floor), so the
+/// re-rooting ([`reroot_on_feet`]) takes its reference here.
+///
+/// # Errors
+/// A joint of `database_model` that `model` lacks (or of another type), unknown frames, `k` out of range.
+pub fn database_frame_poses_at(
+    database_model: &Model,
+    model: &Model,
+    trajectory: &Trajectory,
+    k: usize,
+    names: &[&str],
+) -> Result<Vec<nalgebra::Isometry3<f64>>> {
+    use crate::model::{JointKind, Workspace, forward_kinematics, frame_pose};
+    if k >= trajectory.len() {
+        return Err(Error::invalid("frame poses", format!("sample {k} of a {}-sample trajectory", trajectory.len())));
+    }
+    let q = &trajectory.q[k * trajectory.nq..(k + 1) * trajectory.nq];
+    let mut qd = database_model.neutral_configuration();
+    for j in database_model.joints() {
+        let n = j.kind.nq();
+        if n == 0 {
+            continue;
+        }
+        let source = if j.parent.is_none() && j.kind == JointKind::FreeFlyer {
+            model.joints().iter().find(|o| o.parent.is_none() && o.kind == JointKind::FreeFlyer)
+        } else {
+            model.joint_id(&j.name).ok().map(|b| &model.joints()[b]).filter(|o| o.kind.nq() == n)
+        };
+        let Some(o) = source else {
+            return Err(Error::Model {
+                model: model.name().to_string(),
+                message: format!(
+                    "has no {}-coordinate joint {} of the database's model {}",
+                    n,
+                    j.name,
+                    database_model.name()
+                ),
+            });
+        };
+        qd[j.q_index..j.q_index + n].copy_from_slice(&q[o.q_index..o.q_index + n]);
+    }
+    let mut ws = Workspace::new(database_model);
+    forward_kinematics(database_model, &mut ws, &qd)?;
+    names.iter().map(|n| frame_pose(database_model, &ws, database_model.frame_id(n)?)).collect()
 }
 
 /// Moves the floating base of every sample so that the frames `feet` stay at the world poses `reference` (a
