@@ -182,20 +182,29 @@ fn main() -> anyhow::Result<()> {
         let tables = layout.model_parameters(model);
         let est = result.session.identification.standard.clone().unwrap_or_default();
         println!(
-            "\n{:<16} {:>8} {:>8} {:>8} {:>10} {:>10}",
-            "segment", "true kg", "tables", "suit", "tab. CoM mm", "suit CoM mm"
+            "\n{:<16} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9} {:>9}",
+            "segment", "true kg", "tables", "suit", "tab. CoM mm", "suit CoM mm", "tab. I %", "suit I %"
         );
+        let inertia = |p: &[f64], i: usize| {
+            dynid::dynamics::StandardParams(p[10 * i..10 * i + 10].try_into().unwrap())
+                .to_inertia()
+                .map(|x| x.inertia_com)
+        };
         for (i, &b) in layout.bodies.iter().enumerate() {
             let m = |p: &[f64]| p[10 * i];
             let c = |p: &[f64]| nalgebra::Vector3::new(p[10 * i + 1], p[10 * i + 2], p[10 * i + 3]) / p[10 * i];
+            let it = inertia(&truth, i)?;
+            let ie = |p: &[f64]| -> dynid::Result<f64> { Ok(100.0 * (inertia(p, i)? - it).norm() / it.norm()) };
             println!(
-                "{:<16} {:>8.3} {:>+8.3} {:>+8.3} {:>10.1} {:>10.1}",
+                "{:<16} {:>8.3} {:>+8.3} {:>+8.3} {:>10.1} {:>10.1} {:>9.1} {:>9.1}",
                 model.bodies()[b].name,
                 m(&truth),
                 m(&tables) - m(&truth),
                 m(&est) - m(&truth),
                 (c(&tables) - c(&truth)).norm() * 1e3,
-                (c(&est) - c(&truth)).norm() * 1e3
+                (c(&est) - c(&truth)).norm() * 1e3,
+                ie(&tables)?,
+                ie(&est)?
             );
         }
     }

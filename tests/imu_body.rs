@@ -550,3 +550,87 @@ fn the_borrowed_feet_are_where_the_database_subject_had_them() {
     let err = database_frame_poses_at(&arm, &subject, &motion, 0, &feet).unwrap_err().to_string();
     assert!(err.contains("database's model"), "{err}");
 }
+
+#[test]
+fn planted_feet_hold_a_drifting_legs_orientation() {
+    use dynid::model::{Workspace, forward_kinematics, frame_pose};
+    use dynid::recognition::identify::pin_planted_feet;
+    // The true motion keeps both soles flat on the plates. Leg joints that drift as IMU joints do (the hip's
+    // rotation and the ankle's, by 0.5 and 0.3 °/s) turn the feet; holding the feet takes the drift out of the
+    // legs, and the velocities and accelerations follow the new angles.
+    let model = builtin("human").unwrap();
+    let specs: Vec<_> = series("taisou1").unwrap().into_iter().take(1).collect();
+    let (truth, _) = generate_series(&model, &specs, &[Variation::nominal()], 100.0).unwrap();
+    let feet = ["l_sole", "r_sole"];
+    let mut drifted = truth.clone();
+    let (nq, nv) = (truth.nq, truth.nv);
+    for (joint, rate) in [("l_hip_z", 0.5f64), ("r_ankle_x", -0.3), ("r_hip_x", 0.2)] {
+        let j = &model.joints()[model.joint_id(joint).unwrap()];
+        for k in 0..truth.len() {
+            let t = truth.time[k] - truth.time[0];
+            drifted.q[k * nq + j.q_index] += rate.to_radians() * t;
+            drifted.v[k * nv + j.v_index] += rate.to_radians();
+        }
+    }
+    let foot_error = |t: &Trajectory| {
+        let (mut wt, mut wd) = (Workspace::new(&model), Workspace::new(&model));
+        let mut worst = 0.0f64;
+        for k in 0..t.len() {
+            forward_kinematics(&model, &mut wt, &truth.q[k * nq..(k + 1) * nq]).unwrap();
+            forward_kinematics(&model, &mut wd, &t.q[k * nq..(k + 1) * nq]).unwrap();
+            for f in feet {
+                let id = model.frame_id(f).unwrap();
+                let (a, b) = (frame_pose(&model, &wt, id).unwrap(), frame_pose(&model, &wd, id).unwrap());
+                worst = worst.max(a.rotation.angle_to(&b.rotation));
+            }
+        }
+        worst.to_degrees()
+    };
+    let before = foot_error(&drifted);
+    let mut pinned = drifted.clone();
+    let largest = pin_planted_feet(&model, &mut pinned, &feet).unwrap();
+    let after = foot_error(&pinned);
+    // The legs' joints against the truth, and the velocities against differences of the new angles.
+    let leg_error = |t: &Trajectory| {
+        let mut worst = 0.0f64;
+        for j in model.joints().iter().filter(|j| j.name.contains("hip") || j.name.contains("ankle")) {
+            for k in 0..t.len() {
+                worst = worst.max((t.q[k * nq + j.q_index] - truth.q[k * nq + j.q_index]).abs());
+            }
+        }
+        worst.to_degrees()
+    };
+    let dt = truth.time[1] - truth.time[0];
+    let mut rate_misfit = 0.0f64;
+    let hip = model.joints()[model.joint_id("l_hip_z").unwrap()].clone();
+    for k in 1..truth.len() - 1 {
+        let fd = (pinned.q[(k + 1) * nq + hip.q_index] - pinned.q[(k - 1) * nq + hip.q_index]) / (2.0 * dt);
+        let truth_fd = (truth.q[(k + 1) * nq + hip.q_index] - truth.q[(k - 1) * nq + hip.q_index]) / (2.0 * dt);
+        // The change's rate is added to the drifted velocity: compare what was added with the angles' change.
+        rate_misfit =
+            rate_misfit.max(((pinned.v[k * nv + hip.v_index] - truth.v[k * nv + hip.v_index]) - (fd - truth_fd)).abs());
+    }
+    println!(
+        "feet held: foot orientation worst {before:.2}° → {after:.2e}°, leg joints worst {:.2}° → {:.2}° (largest change \
+         {:.2}°), velocity vs the angles' differences {rate_misfit:.1e} rad/s",
+        leg_error(&drifted),
+        leg_error(&pinned),
+        largest.to_degrees()
+    );
+    assert!(before > 3.0, "{before}");
+    assert!(after < 1e-6, "{after}");
+    // Three constraints on a leg's six joints: the least-norm change splits the correction between the joints
+    // that turn the foot the same way (measured: the worst joint error halves, 5.0° → 2.5°).
+    assert!(leg_error(&pinned) < 0.6 * leg_error(&drifted), "{} {}", leg_error(&drifted), leg_error(&pinned));
+    assert!(rate_misfit < 1e-6, "{rate_misfit}");
+    // Bad input: a fixed-base model; a foot on the root body.
+    let arm = builtin("arm3").unwrap();
+    let mut t = Trajectory::new(&arm);
+    let z = vec![0.0; arm.nq()];
+    t.push(0.0, &z, &z, &z).unwrap();
+    t.push(0.01, &z, &z, &z).unwrap();
+    let err = pin_planted_feet(&arm, &mut t, &["arm_end"]).unwrap_err().to_string();
+    assert!(err.contains("floating base"), "{err}");
+    let err = pin_planted_feet(&model, &mut pinned.clone(), &["pelvis"]).unwrap_err().to_string();
+    assert!(err.contains("root body"), "{err}");
+}

@@ -8,10 +8,14 @@
 //!   whose σ are the published spreads);
 //! - own motion capture beats the tables on segment masses and CoMs.
 //!
-//! Measured (2026-12-20) and not asserted: the IMU rungs are not better than recognition alone on every metric —
-//! S3's suit has segment masses 0.501 % BM against recognition's 0.492 (tables 0.486), inertias 14.1 against
-//! 14.0 %, whole-body CoM 16.9 against 16.4 mm; the report's four sensors give recognition's figures to the
-//! third decimal (their one determined joint, r_wrist, barely moves the wrench). The ladder tables: docs/identification.md.
+//! - each IMU rung at least as good as the rung below it (recognition + suit ≤ recognition + report IMUs ≤
+//!   recognition, to 0.5 %) on segment masses (mean, max), CoMs (mean, max), whole-body CoM, base parameters
+//!   within 10 % and the unseen wrench; on inertias, no worse than the rung below or than own motion capture.
+//!
+//! Measured (2026-12-21): S3's suit is better than recognition on every metric, inertias included (13.96 %
+//! against 14.00); S2's suit on every metric but inertias, 11.49 % against recognition's 11.08 — the tables'
+//! 11.06 — where own motion capture, with the true motion, has 11.48: S2's data move the inertias away from the
+//! tables whatever the kinematics. The ladder tables: docs/identification.md.
 
 use dynid::dynamics::ParameterLayout;
 use dynid::io::csv;
@@ -119,6 +123,27 @@ fn check(name: &str, rungs: &[Rung]) {
         }
     }
     let (rec, suit, own) = (&rungs[1].score, &rungs[3].score, &rungs[4].score);
+    // Each IMU rung at least as good as the rung below it (to 0.5 %: the report's four sensors move one wrist
+    // joint and give recognition's figures to the fourth digit, either side).
+    for (upper, lower) in [(2, 1), (3, 2)] {
+        let (u, l) = (&rungs[upper].score, &rungs[lower].score);
+        let what = format!("{name}: {} against {}", rungs[upper].label, rungs[lower].label);
+        let no_worse = |a: f64, b: f64, metric: &str| assert!(a <= 1.005 * b, "{what}: {metric} {a:.4} > {b:.4}");
+        no_worse(u.segments.mass_mean_percent_body, l.segments.mass_mean_percent_body, "segment masses");
+        no_worse(u.segments.mass_max_percent_body, l.segments.mass_max_percent_body, "largest segment mass");
+        no_worse(u.segments.com_mean_mm, l.segments.com_mean_mm, "segment CoMs");
+        no_worse(u.segments.com_max_mm, l.segments.com_max_mm, "largest segment CoM");
+        no_worse(u.whole_body_com_mm, l.whole_body_com_mm, "whole-body CoM");
+        assert!(u.base_within_10_percent >= l.base_within_10_percent, "{what}: base parameters within 10 %");
+        for c in 0..6 {
+            no_worse(u.unseen_wrench_nrms[c], l.unseen_wrench_nrms[c], &format!("unseen wrench channel {c}"));
+        }
+        // Inertias: no worse than the lower rung or than exact kinematics (own motion capture) give — S2's data
+        // move the inertias away from the tables even with the true motion (11.48 % against 11.06), and no
+        // kinematic source can do better than the truth.
+        let floor = l.segments.inertia_mean_percent.max(own.segments.inertia_mean_percent);
+        no_worse(u.segments.inertia_mean_percent, floor, "inertias");
+    }
     for c in 0..6 {
         assert!(suit.unseen_wrench_nrms[c] < rec.unseen_wrench_nrms[c], "{name}: the suit no better on channel {c}");
     }

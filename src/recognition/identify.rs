@@ -415,6 +415,10 @@ pub fn imu_corrected_trial(
                 (qa, qb),
             )?;
             reroot(model, &mut trajectory.trajectory, &feet, &reference, Some(&r))?;
+            // The legs' IMU joints drift (the relative heading is the gyroscopes' alone) while the feet stand
+            // still: hold each foot's orientation, then put the feet back where they were.
+            pin_planted_feet(model, &mut trajectory.trajectory, &feet)?;
+            reroot(model, &mut trajectory.trajectory, &feet, &reference, Some(&r))?;
             base_sensor = Some(placements[i].name.clone());
         }
     }
@@ -598,6 +602,106 @@ pub fn database_frame_poses_at(
     let mut ws = Workspace::new(database_model);
     forward_kinematics(database_model, &mut ws, &qd)?;
     names.iter().map(|n| frame_pose(database_model, &ws, database_model.frame_id(n)?)).collect()
+}
+
+/// Holds the world orientation of each frame of `feet` at its first sample's by turning the single-DOF joints
+/// between the root body and the foot (its leg), sample by sample: the least-norm change (three Gauss–Newton
+/// steps of `Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e`, λ = 1e-3, J the foot's angular Jacobian in world axes over the leg's
+/// joints, e the foot's rotation error). The changes' time derivatives (central differences, first order at the
+/// ends) are added to the joints' velocities and accelerations. The base is left alone.
+///
+/// For a subject whose feet stay flat on the plates — the assumption of [`reroot_on_feet`] — while the leg
+/// joints come from IMUs, whose relative heading drifts with the gyroscopes' residual biases (measured on the
+/// synthetic lab's suit, recordings cut in motion so no rest to take the biases over: the thighs' heading 1.7–4°
+/// RMS from the truth, a foot's orientation drifting with them).
+///
+/// Returns the largest change of any joint, rad.
+///
+/// # Errors
+/// A model whose root joint is not a free-flyer; unknown frames; a foot on the root body (no leg to turn);
+/// a trajectory with fewer than 2 samples or a non-uniform rate.
+pub fn pin_planted_feet(model: &Model, trajectory: &mut Trajectory, feet: &[&str]) -> Result<f64> {
+    use crate::model::{JointKind, Workspace, forward_kinematics, frame_pose};
+    let root = &model.joints()[0];
+    if !matches!(root.kind, JointKind::FreeFlyer) || root.parent.is_some() {
+        return Err(Error::Model {
+            model: model.name().to_string(),
+            message: "holding the feet needs a floating base (a free-flyer root joint)".into(),
+        });
+    }
+    let n = trajectory.len();
+    if n < 2 {
+        return Err(Error::invalid("holding the feet", "needs at least two samples"));
+    }
+    let dt = (trajectory.time[n - 1] - trajectory.time[0]) / (n - 1) as f64;
+    if trajectory.time.windows(2).any(|w| ((w[1] - w[0]) - dt).abs() > 1e-3 * dt) {
+        return Err(Error::invalid("holding the feet", "the trajectory's rate is not uniform"));
+    }
+    let (nq, nv) = (trajectory.nq, trajectory.nv);
+    // Each foot's leg: the single-DOF joints from the foot's body up to (excluding) the root.
+    let mut legs = Vec::with_capacity(feet.len());
+    for f in feet {
+        let frame = model.frame_id(f)?;
+        let joints: Vec<usize> = model
+            .ancestors(model.frames()[frame].body)
+            .filter(|&b| b != 0 && matches!(model.joints()[b].kind, JointKind::Revolute { .. }))
+            .collect();
+        if joints.is_empty() {
+            return Err(Error::invalid(format!("holding the feet: {f}"), "is on the root body: no leg to turn"));
+        }
+        legs.push((frame, joints));
+    }
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &mut ws, &trajectory.q[..nq])?;
+    let reference: Vec<_> =
+        legs.iter().map(|(f, _)| frame_pose(model, &ws, *f).map(|p| p.rotation)).collect::<Result<_>>()?;
+    let mut change = vec![vec![0.0; nv]; n];
+    let mut largest = 0.0f64;
+    for k in 1..n {
+        let mut q = trajectory.q[k * nq..(k + 1) * nq].to_vec();
+        for _ in 0..3 {
+            forward_kinematics(model, &mut ws, &q)?;
+            for ((frame, joints), r_ref) in legs.iter().zip(&reference) {
+                let e = (r_ref * frame_pose(model, &ws, *frame)?.rotation.inverse()).scaled_axis();
+                let m = joints.len();
+                let mut jac = nalgebra::DMatrix::zeros(3, m);
+                for (c, &b) in joints.iter().enumerate() {
+                    if let JointKind::Revolute { axis } = &model.joints()[b].kind {
+                        let a = ws.body_poses[b].rotation * axis.into_inner();
+                        jac.set_column(c, &a);
+                    }
+                }
+                let gram = &jac * jac.transpose() + nalgebra::DMatrix::identity(3, 3) * 1e-6;
+                let Some(inv) = gram.try_inverse() else { continue };
+                let dq = jac.transpose() * (inv * nalgebra::DVector::from_column_slice(e.as_slice()));
+                for (c, &b) in joints.iter().enumerate() {
+                    q[model.joints()[b].q_index] += dq[c];
+                }
+            }
+        }
+        for (_, joints) in &legs {
+            for &b in joints {
+                let j = &model.joints()[b];
+                let d = q[j.q_index] - trajectory.q[k * nq + j.q_index];
+                change[k][j.v_index] = d;
+                largest = largest.max(d.abs());
+                trajectory.q[k * nq + j.q_index] = q[j.q_index];
+            }
+        }
+    }
+    for (_, joints) in &legs {
+        for &b in joints {
+            let vi = model.joints()[b].v_index;
+            let col: Vec<f64> = change.iter().map(|c| c[vi]).collect();
+            let rate = crate::signal::gradient_uniform(&col, dt, crate::signal::EdgeOrder::First)?;
+            let rate2 = crate::signal::gradient_uniform(&rate, dt, crate::signal::EdgeOrder::First)?;
+            for k in 0..n {
+                trajectory.v[k * nv + vi] += rate[k];
+                trajectory.a[k * nv + vi] += rate2[k];
+            }
+        }
+    }
+    Ok(largest)
 }
 
 /// Moves the floating base of every sample so that the frames `feet` stay at the world poses `reference` (a
