@@ -320,6 +320,17 @@ fn the_cli_runs_the_ladder_and_a_session_with_imus() {
     let imu: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(pout.join("identification_imu.json")).unwrap()).unwrap();
     assert_eq!(imu["imu"]["recordings"].as_array().unwrap().len(), 6);
+    // The IK's start, turned to the sensors' inclinations, and the held feet, per recording.
+    for rec in imu["imu"]["recordings"].as_array().unwrap() {
+        assert!(rec["start_inclinations_from"].as_str().unwrap().contains("VQF"), "{rec}");
+        assert!(rec["feet_held_largest_change_deg"].as_f64().unwrap() > 0.0, "{rec}");
+        let solved: Vec<_> = rec["chains"].as_array().unwrap().iter().filter(|c| c["status"] == "solved").collect();
+        assert!(!solved.is_empty());
+        for c in solved {
+            let m = c["start_inclination_misfit_deg"].as_array().unwrap();
+            assert!(m[1].as_f64().unwrap() <= m[0].as_f64().unwrap() + 1e-9, "{c}");
+        }
+    }
     // A recording whose IMU files are missing is named.
     std::fs::write(lab.s2.join("session_bad.csv"), "path,imu_dir\nS2/warmup/rep01/M1,nowhere\n").unwrap();
     let o = dynid(&[

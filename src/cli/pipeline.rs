@@ -205,7 +205,12 @@ fn imu_json_all(args: &PipelineArgs, r: &MethodResult) -> Value {
                 "replaced_joints": c.splice.replaced,
                 "mirrored_joints": c.splice.mirrored,
                 "rest_window_s": c.rest_window_s.map(|w| [w.0, w.1]),
+                "start_inclinations_from": match c.start_gravity {
+                    dynid::imu::body::StartGravity::Rest(_) => "the accelerometers over the rest window",
+                    dynid::imu::body::StartGravity::Estimate => "the offline VQF estimate at the first sample",
+                },
                 "base_orientation_from_sensor": c.base_sensor,
+                "feet_held_largest_change_deg": c.feet_held_rad.map(f64::to_degrees),
                 "chains": c.body.chains.iter().map(|ch| json!({
                     "sensor": ch.sensor, "parent": ch.parent, "joints": ch.joints,
                     "status": match ch.status {
@@ -214,6 +219,10 @@ fn imu_json_all(args: &PipelineArgs, r: &MethodResult) -> Value {
                         dynid::imu::body::ChainStatus::Undetermined { dof } => format!("undetermined ({dof} joints)"),
                     },
                     "rank_drops": ch.rank_drops,
+                    // The start pose (the repetition's) against the sensors' inclinations, before and after
+                    // imu::body::align_to_gravity.
+                    "start_inclination_misfit_deg": c.start_alignment.chains.iter().find(|a| a.sensor == ch.sensor)
+                        .map(|a| [a.before_rad.to_degrees(), a.after_rad.to_degrees()]),
                 })).collect::<Vec<_>>(),
             })
         }).collect::<Vec<_>>(),

@@ -314,6 +314,9 @@ pub struct ImuCorrection {
     /// ([`crate::imu::body::align_to_gravity`]), and where those came from.
     pub start_alignment: crate::imu::body::PoseAlignment,
     pub start_gravity: crate::imu::body::StartGravity,
+    /// With the legs from the IMUs and the feet on the plates: the largest change of a leg joint that held the
+    /// feet's orientation ([`pin_planted_feet`]), rad.
+    pub feet_held_rad: Option<f64>,
     /// The sensor on the root body whose orientation the base took ([`root_orientations_from_sensor`]), if any.
     pub base_sensor: Option<String>,
 }
@@ -378,6 +381,7 @@ pub fn imu_corrected_trial(
     let mut trajectory = aligned.trajectory.clone();
     let splice = splice_joints(model, &mut trajectory.trajectory, &body.series, (ts, te), (qa, qb), mirror)?;
     let mut base_sensor = None;
+    let mut feet_held_rad = None;
     if !stance.frames.is_empty() {
         let feet: Vec<&str> = stance.frames.iter().map(String::as_str).collect();
         let reference = match &stance.reference {
@@ -417,7 +421,7 @@ pub fn imu_corrected_trial(
             reroot(model, &mut trajectory.trajectory, &feet, &reference, Some(&r))?;
             // The legs' IMU joints drift (the relative heading is the gyroscopes' alone) while the feet stand
             // still: hold each foot's orientation, then put the feet back where they were.
-            pin_planted_feet(model, &mut trajectory.trajectory, &feet)?;
+            feet_held_rad = Some(pin_planted_feet(model, &mut trajectory.trajectory, &feet)?);
             reroot(model, &mut trajectory.trajectory, &feet, &reference, Some(&r))?;
             base_sensor = Some(placements[i].name.clone());
         }
@@ -429,6 +433,7 @@ pub fn imu_corrected_trial(
         rest_window_s,
         start_alignment: alignment,
         start_gravity: source,
+        feet_held_rad,
         base_sensor,
     })
 }
