@@ -38,13 +38,13 @@ pub const TARGETS: [(&str, Entry); 16] = [
 
 mod structured;
 
-/// A URDF document generated from the bytes ([`structured`]: trees with bad values, cycles, missing parents)
+/// A URDF document generated from the bytes (`fuzzing::structured`: trees with bad values, cycles, missing parents)
 /// through [`urdf`].
 pub fn urdf_structured(data: &[u8]) {
     urdf(structured::urdf_document(data).as_bytes());
 }
 
-/// A trajectory (builtin:human's columns) or wrench CSV generated from the bytes ([`structured`]: headers the
+/// A trajectory (builtin:human's columns) or wrench CSV generated from the bytes (`fuzzing::structured`: headers the
 /// readers expect, bad values and times) through [`trajectory_csv`] or [`wrench_csv`].
 pub fn csv_structured(data: &[u8]) {
     let (trajectory, document) = structured::csv_document(data);

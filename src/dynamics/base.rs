@@ -16,7 +16,7 @@ pub struct BaseParameters {
     pub independent: Vec<usize>,
     /// The other standard-parameter indices, increasing (unidentifiable or regrouped).
     pub dependent: Vec<usize>,
-    /// `β`, independent.len() × dependent.len(): ΦB = Φ[independent] + β · Φ[dependent].
+    /// `β`, independent.len() × dependent.len(): `ΦB = Φ[independent] + β · Φ[dependent]`.
     pub beta: DMatrix<f64>,
     /// Readable names, e.g. `"XX_torso + 0.0816 m_head"`.
     pub names: Vec<String>,

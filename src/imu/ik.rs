@@ -36,7 +36,7 @@
 //!   correction, causal). The time step is Heun's (predictor–corrector), so q̇ and ξ̇ refer to the same sample.
 //!   **Limitation:** with one IMU on a 6-joint chain, three of the six joint directions rest on the
 //!   accelerometer integrated twice; on the simulated 6-DOF arm this diverges even with ideal data (see
-//!   [`super::eval`]): such chains need a second sensor or constraints.
+//!   `sim::imu_eval`): such chains need a second sensor or constraints.
 //!
 //! ## Two sensors
 //! With [`IkInput::parent`], a second IMU is strapped to `FROM_FRAME`, which may then move (a limb segment, the

@@ -12,7 +12,7 @@
 //! - [`ik`]: inverse kinematics over time (Algorithm 2), report mode and the default sensor-frame mode, batch;
 //!   its per-step damped least squares on the stack in `ik_step`.
 //! - [`body`]: a whole body from a set of sensors: which joints each pair of sensors determines, and their IK.
-//! - [`eval`]: the report's Table 6 on simulated arms with ground truth.
+//! - `sim::imu_eval` (a higher layer): the report's Table 6 on simulated arms with ground truth.
 //!
 //! Conventions for the whole module: sensor frame readings (gyroscope rad/s, accelerometer m/s² specific force,
 //! magnetometer any unit), quaternions (w, x, y, z) mapping sensor coordinates to earth coordinates, earth frame

@@ -46,7 +46,7 @@ fn free_flyer_pose(q: &[f64], joint_name: &str) -> Result<Isometry3<f64>> {
 /// Computes `world_from_body` of every body for configuration `q` (length `nq`) into `ws.body_poses`.
 ///
 /// Errors: wrong length, non-finite entries, a free-flyer quaternion whose norm is not 1 within
-/// [`UNIT_QUATERNION_TOLERANCE`].
+/// `UNIT_QUATERNION_TOLERANCE`.
 pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) -> Result<()> {
     ws.fk_done = false;
     if q.len() != model.nq() {

@@ -234,7 +234,7 @@ fn best(choices: impl Iterator<Item = TunedChoice>) -> Option<TunedChoice> {
 ///
 /// # Errors
 /// An empty grid, a non-positive ε or a band outside [0, 1); queries that do not exclude themselves (not
-/// leave-one-out); those of [`evaluate`].
+/// leave-one-out); those of [`super::evaluate::evaluate`].
 pub fn tune(db: &Database, backend: &Backend, queries: &[LabelledQuery], grid: &TuneGrid) -> Result<Tuning> {
     if grid.eps.is_empty() || grid.band_fractions.is_empty() {
         return Err(Error::invalid("tuning grid", "needs at least one ε and one band fraction"));

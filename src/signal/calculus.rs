@@ -20,7 +20,7 @@ fn check_time(t: &[f64], n: usize, what: &str) -> Result<()> {
 }
 
 /// The cumulative integral of `y` over the times `t` by the trapezoidal rule, starting at 0
-/// (`scipy.integrate.cumulative_trapezoid(y, t, initial=0)`): I[i+1] = I[i] + (y[i] + y[i+1]) · (t[i+1] − t[i]) / 2.
+/// (`scipy.integrate.cumulative_trapezoid(y, t, initial=0)`): `I[i+1] = I[i] + (y[i] + y[i+1]) · (t[i+1] − t[i]) / 2`.
 /// The report's Algorithm 7 omits the factor ½, which doubles every integral; dynid uses the correct rule.
 pub fn cumulative_trapezoid(t: &[f64], y: &[f64]) -> Result<Vec<f64>> {
     check_signal(y, "cumulative_trapezoid input")?;

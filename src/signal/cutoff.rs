@@ -195,7 +195,7 @@ fn intercept_crossing(grid: &[f64], r: &[f64], a: f64) -> Option<(f64, bool)> {
 }
 
 /// Winter's residual analysis for one channel `x` sampled at `fs` Hz: the cutoff (Hz) at which the residual
-/// of the zero-phase Butterworth low-pass equals the extrapolated noise RMS. See the [module](self) for the
+/// of the zero-phase Butterworth low-pass equals the extrapolated noise RMS. See the module `signal::cutoff` for the
 /// method, [`WinterOptions`] for the grid and the tail, [`CutoffRule`] for the special cases.
 ///
 /// Assumes a low-frequency signal plus white noise; the grid maximum must lie above the signal's content for
