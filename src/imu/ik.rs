@@ -1452,6 +1452,49 @@ mod tests {
         assert!(taken > 4000 && declined > 3200, "taken {taken}, declined {declined}");
     }
 
+    /// `ik_step::damped_solve` (the certificate, then the near-singular eigenvalue step, then the SVD) against
+    /// the reference's SVD step on random, nearly dependent and rank-deficient matrices (3 or 6 rows, 1–6
+    /// columns): q̇ within 1e-10 relative (measured 9.6e-13), the same rank, σ_min within 1e-9 relative or
+    /// 1e-11 absolute.
+    #[test]
+    fn the_near_singular_step_equals_the_svd_paths() {
+        let mut u = lcg(13);
+        let (mut near, mut worst) = (0, 0.0f64);
+        for case in 0..3000 {
+            let rows = [3, 6][case % 2];
+            let m = 1 + case % 6;
+            let mut j = DMatrix::from_fn(rows, m, |_, _| u());
+            if case % 2 == 0 && m > 1 {
+                let scale = 10f64.powf(-1.0 - 3.0 * (u() + 0.5));
+                let c0 = j.column(0).clone_owned();
+                let noise = DVector::from_fn(rows, |_, _| u() * scale);
+                j.set_column(m - 1, &(c0 + noise));
+            }
+            if case % 37 == 0 && m > 1 {
+                let c0 = j.column(0).clone_owned();
+                j.set_column(m - 1, &c0);
+            }
+            let xi = DVector::from_fn(rows, |_, _| u());
+            let damping = Damping::Adaptive { threshold: 0.02, lambda_max: 0.05 };
+            let options = IkOptions { damping, ..IkOptions::default() };
+            let reference = damped_solve_svd(&j, &xi, &options).unwrap();
+            let step = ik_step::damped_solve(&small(&j), &stack_xi(&xi), damping, options.singular_threshold).unwrap();
+            if reference.2 < 0.02 {
+                near += 1;
+            }
+            let scale = reference.0.amax().max(1e-300);
+            let err = (0..m).map(|c| (step.qdot[c] - reference.0[c]).abs()).fold(0.0, f64::max) / scale;
+            worst = worst.max(err);
+            assert!(err < 1e-10, "case {case}: q̇ {err:e}");
+            assert_eq!(step.rank, reference.1, "case {case}");
+            if reference.2 < 0.02 {
+                assert!((step.smallest - reference.2).abs() <= 1e-9 * reference.2 + 1e-11, "case {case}");
+            }
+        }
+        eprintln!("near-singular {near} of 3000; q̇ within {worst:.1e}");
+        assert!(near > 500, "{near}");
+    }
+
     /// One step of the fast path ([`solve`]) against the reference path ([`solve_reference`]) at random
     /// configurations and loop states of the 6-DOF arm (default mode, the gravity correction, the linear rows):
     /// the kinematics bit for bit, q̇ within 1e-12 relative (bit for bit where the SVD decides), the same rank
@@ -1496,12 +1539,15 @@ mod tests {
         (model, chain, input, gravity)
     }
 
-    #[test]
-    fn the_fast_step_gives_the_reference_step_on_random_arm6_states() {
+    /// The fast step against the reference step on random arm6 states; `eigen`: near-singular steps by the
+    /// eigenvalue path (else by the stack SVD, the reference's arithmetic). Returns (certified, by the SVD, by
+    /// the eigenvalue path, the eigenvalue path's largest relative q̇ difference).
+    fn fast_against_reference(eigen: bool) -> (usize, usize, usize, f64) {
         let (model, chain, input, gravity) = arm6_case(200, 3);
         let (model, chain) = (&model, &chain);
         let mut u = lcg(5);
-        let (mut certified, mut by_svd) = (0, 0);
+        let (mut certified, mut by_svd, mut by_eigen) = (0, 0, 0);
+        let mut eigen_err = 0.0f64;
         for options in [
             IkOptions { rest_window: Some((0.0, 1.5)), gravity, ..IkOptions::default() },
             IkOptions {
@@ -1534,8 +1580,9 @@ mod tests {
                 let h = 1.0 / 60.0;
                 let mut fast = vec![0.0; chain.dof()];
                 let mut slow = vec![0.0; chain.dof()];
-                let a =
-                    solve(model, chain, &input, &options, &targets, &mut scratch, &q, k, h, &carry, &mut fast).unwrap();
+                let mut step =
+                    || solve(model, chain, &input, &options, &targets, &mut scratch, &q, k, h, &carry, &mut fast);
+                let a = if eigen { step() } else { ik_step::with_svd_near_singularities(step) }.unwrap();
                 let b = solve_reference(
                     model,
                     chain,
@@ -1565,23 +1612,52 @@ mod tests {
                 assert_eq!(a.acc_measured, b.acc_measured);
                 let scale = slow.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
                 let err = fast.iter().zip(&slow).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale;
-                if a.smallest == b.smallest {
+                let bound = match options.damping {
+                    Damping::Adaptive { threshold, .. } => threshold.max(options.singular_threshold),
+                    _ => options.singular_threshold,
+                };
+                if !eigen && a.smallest == b.smallest {
                     // The SVD decided: the reference's arithmetic.
                     by_svd += 1;
                     assert_eq!(fast, slow, "trial {trial}");
                     assert_eq!(a.velocity, b.velocity, "trial {trial}");
+                } else if a.smallest != bound {
+                    // The eigenvalue path (or, where it declined, the SVD): σ_min and the step to rounding.
+                    by_eigen += 1;
+                    assert!(eigen, "trial {trial}");
+                    // σ_min² carries the rounding of A (about ε‖A‖): σ_min to 1e-9 relative, or 1e-11 absolute when tiny.
+                    assert!(
+                        (a.smallest - b.smallest).abs() <= 1e-9 * b.smallest + 1e-11,
+                        "trial {trial}: σ_min {:e} against {:e}",
+                        a.smallest,
+                        b.smallest
+                    );
+                    eigen_err = eigen_err.max(err);
                 } else {
                     certified += 1;
                     assert!(a.smallest <= b.smallest, "trial {trial}: the bound exceeds σ_min");
                     let verr = (a.velocity - b.velocity).amax() / b.velocity.amax().max(1e-300);
                     assert!(verr < 1e-11, "trial {trial}: velocity {verr:e}");
                 }
-                assert!(err < 1e-12, "trial {trial}: q̇ {err:e}");
+                // The eigenvalue path's Cholesky of A + λ² I and the SVD's V diag(σ/(σ²+λ²)) Uᵀ round differently:
+                // near the threshold λ → 0 and A + λ² I has a condition number of a few thousand.
+                let tolerance = if eigen { 1e-11 } else { 1e-12 };
+                assert!(err < tolerance, "trial {trial}: q̇ {err:e}");
                 assert_eq!(a.rank, b.rank, "trial {trial}");
                 assert_eq!(a.smallest >= options.singular_threshold, b.smallest >= options.singular_threshold);
             }
         }
+        (certified, by_svd, by_eigen, eigen_err)
+    }
+
+    #[test]
+    fn the_fast_step_gives_the_reference_step_on_random_arm6_states() {
+        let (certified, by_svd, by_eigen, _) = fast_against_reference(false);
         eprintln!("certified {certified}, by the SVD {by_svd}");
-        assert!(certified > 1000 && by_svd > 500, "certified {certified}, by the SVD {by_svd}");
+        assert!(certified > 1000 && by_svd > 500 && by_eigen == 0, "certified {certified}, by the SVD {by_svd}");
+        let (certified, by_svd, by_eigen, err) = fast_against_reference(true);
+        eprintln!("certified {certified}, by the SVD {by_svd}, by the eigenvalue path {by_eigen} (q̇ within {err:.1e})");
+        assert!(certified > 1000 && by_eigen > 300, "certified {certified}, by the SVD {by_svd}, eigen {by_eigen}");
+        assert!(err < 1e-11, "{err:e}");
     }
 }

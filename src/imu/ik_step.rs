@@ -1,9 +1,13 @@
 //! The damped least-squares step of [`super::ik`] on the stack: a Jacobian of at most 6 rows and 6 columns, no
 //! allocation.
 //!
-//! Two solvers, tried in order by [`damped_solve`]:
+//! Three solvers, tried in order by [`damped_solve`]:
 //! - [`certified_solve`]: a Cholesky factorisation certifies that every singular value clears the threshold, so
 //!   the step is the Moore–Penrose (or constant-λ) solution by a second Cholesky; near singularities it declines.
+//! - [`near_singular_kernel`] (adaptive damping, where the certificate declined): σ_min by inverse iteration on
+//!   the normal matrix, the damped step by Cholesky — the SVD path's value within 1e-11 relative, not its bits
+//!   (the rank report counts the one singular value below the threshold by a second certificate). Since
+//!   2026-12-21; [`with_svd_near_singularities`] restores the SVD there (tests).
 //! - [`svd_damped_solve`]: the same operations, in the same order, as [`crate::linalg::damped_pseudo_inverse`]
 //!   applied the way the reference path (`ik::damped_solve_svd`) applies it — Hestenes' one-sided Jacobi SVD,
 //!   `V diag(σ/(σ²+λ²)) Uᵀ`, the product with ξ — so that it returns the reference's bits, not just its value
@@ -149,8 +153,201 @@ fn damped_solve_fixed<const R: usize, const C: usize>(
     damping: Damping,
     singular_threshold: f64,
 ) -> Option<Step> {
-    certified_fixed::<R, C>(j, xi, damping, singular_threshold)
-        .or_else(|| svd_damped_solve_fixed::<R, C>(j, xi, damping, singular_threshold))
+    let tried = if R <= C {
+        certified_kernel::<R, C, R>(j, xi, damping, singular_threshold)
+    } else {
+        certified_kernel::<R, C, C>(j, xi, damping, singular_threshold)
+    };
+    match tried {
+        Ok(step) => Some(step),
+        Err(Declined(normal)) => normal
+            .filter(|_| EIGEN_PATH.with(|f| f.get()))
+            .and_then(|a| {
+                if R <= C {
+                    near_singular_kernel::<R, C, R>(j, xi, &a, damping, singular_threshold)
+                } else {
+                    near_singular_kernel::<R, C, C>(j, xi, &a, damping, singular_threshold)
+                }
+            })
+            .or_else(|| svd_damped_solve_fixed::<R, C>(j, xi, damping, singular_threshold)),
+    }
+}
+
+thread_local! {
+    /// Whether [`damped_solve`] tries [`near_singular_kernel`] before the SVD (tests switch it off to compare
+    /// with the SVD path step for step).
+    static EIGEN_PATH: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
+}
+
+/// Runs `f` with the near-singular steps by the SVD path alone (as before 2026-12-21).
+#[cfg_attr(not(test), allow(dead_code))]
+pub(crate) fn with_svd_near_singularities<T>(f: impl FnOnce() -> T) -> T {
+    let before = EIGEN_PATH.with(|c| c.replace(false));
+    let out = f();
+    EIGEN_PATH.with(|c| c.set(before));
+    out
+}
+
+/// Cholesky factorisation of one N × N symmetric matrix (lower factor in place); `false` when it is not
+/// positive definite.
+#[inline(always)]
+fn cholesky<const N: usize>(a: &mut [[f64; MAX]; MAX]) -> bool {
+    for c in 0..N {
+        let mut d = a[c][c];
+        for k in 0..c {
+            d -= a[c][k] * a[c][k];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[c][c] = d;
+        for r in c + 1..N {
+            let mut x = a[r][c];
+            for k in 0..c {
+                x -= a[r][k] * a[c][k];
+            }
+            a[r][c] = x / d;
+        }
+    }
+    true
+}
+
+/// The adaptive damped step where [`certified_solve`] declined (σ_min below the threshold) without an SVD, from
+/// the normal matrix `a` (A = J Jᵀ, or Jᵀ J for tall J) the certificate formed: σ_min² is A's smallest
+/// eigenvalue, found by inverse iteration on A's Cholesky factor from the LINPACK condition estimator's start
+/// vector (3 iterations on average on the 6-DOF arm), the Rayleigh quotient converged to 4ε of A's largest
+/// diagonal (its rounding); then λ as [`crate::linalg::damped_pseudo_inverse`] computes it, and the step
+/// `Jᵀ (A + λ² I)⁻¹ ξ` (or `(A + λ² I)⁻¹ Jᵀ ξ`) by Cholesky — the SVD path's `V diag(σ/(σ²+λ²)) Uᵀ ξ` in exact
+/// arithmetic; in floating point within 1e-11 relative of it (near the threshold λ → 0 and A + λ² I has a
+/// condition number of thousands; tests), σ_min within 1e-9 relative (or 1e-11 absolute). The rank report
+/// needs how many singular values lie below `singular_threshold`: exactly one when A with its smallest
+/// eigenvalue lifted, `A + tr(A) x xᵀ − s² I`, is positive definite. It replaced the one-sided Jacobi SVD on
+/// these steps (37 % of the batch IK's time for 15–20 % of its steps).
+///
+/// `None` (the SVD path decides) for anything else: constant damping, λ_max = 0, σ_min² under 1e-10 of A's
+/// largest diagonal (inverse iteration would lose digits), two singular values below the rank threshold, no
+/// convergence in 60 iterations, σ_min not below the threshold after all.
+#[inline(always)]
+fn near_singular_kernel<const R: usize, const C: usize, const N: usize>(
+    j: &Small,
+    xi: &[f64; MAX],
+    a: &[[f64; MAX]; MAX],
+    damping: Damping,
+    singular_threshold: f64,
+) -> Option<Step> {
+    let Damping::Adaptive { threshold, lambda_max } = damping else { return None };
+    if !(threshold > 0.0 && threshold.is_finite() && lambda_max > 0.0 && lambda_max.is_finite()) {
+        return None;
+    }
+    if !finite::<R, C>(j) || !xi[..R].iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    let wide = R <= C;
+    let a = *a;
+    let mut l = a;
+    if !cholesky::<N>(&mut l) {
+        return None;
+    }
+    let mut top: f64 = 0.0;
+    let mut trace = 0.0;
+    for d in 0..N {
+        top = top.max(a[d][d]);
+        trace += a[d][d];
+    }
+    // Start: Lᵀ x = e_k at the smallest pivot of L (the direction A shrinks most).
+    let mut k0 = 0;
+    for d in 1..N {
+        if l[d][d] < l[k0][k0] {
+            k0 = d;
+        }
+    }
+    let mut x = [0.0; MAX];
+    x[k0] = 1.0;
+    for r in (0..N).rev() {
+        let mut v = x[r];
+        for k in r + 1..N {
+            v -= l[k][r] * x[k];
+        }
+        x[r] = v / l[r][r];
+    }
+    let normalise = |x: &mut [f64; MAX]| {
+        let n = dot::<N>(x, x).sqrt();
+        for v in x.iter_mut().take(N) {
+            *v /= n;
+        }
+    };
+    normalise(&mut x);
+    let rayleigh = |x: &[f64; MAX]| {
+        let mut q = 0.0;
+        for r in 0..N {
+            let mut ax = 0.0;
+            for c in 0..N {
+                ax += a[r][c] * x[c];
+            }
+            q += x[r] * ax;
+        }
+        q
+    };
+    let mut mu = rayleigh(&x);
+    let mut converged = false;
+    for _ in 0..60 {
+        cholesky_solve::<N>(&l, &mut x);
+        normalise(&mut x);
+        let next = rayleigh(&x);
+        let change = (mu - next).abs();
+        mu = next;
+        // The quotient carries rounding of about ε‖A‖, not ε μ: converged when it stops moving at that level.
+        if change <= 4.0 * f64::EPSILON * top {
+            converged = true;
+            break;
+        }
+    }
+    if !converged || !(mu > 1e-10 * top) {
+        return None;
+    }
+    let smin = mu.sqrt();
+    if !(smin < threshold) {
+        return None;
+    }
+    let lambda = lambda_max * (1.0 - (smin / threshold).powi(2)).sqrt();
+    let mut damped = a;
+    for (d, row) in damped.iter_mut().enumerate().take(N) {
+        row[d] += lambda * lambda;
+    }
+    let mut rank = N;
+    if smin < singular_threshold {
+        // Only σ_min below the rank threshold: the rest of A, σ_min's direction lifted by tr(A), clears s².
+        let mut lifted = a;
+        for r in 0..N {
+            for c in 0..N {
+                lifted[r][c] += trace * x[r] * x[c];
+            }
+            lifted[r][r] -= singular_threshold * singular_threshold;
+        }
+        if !cholesky_pair::<N>(&mut lifted, &mut damped) {
+            return None;
+        }
+        rank = N - 1;
+    } else if !cholesky::<N>(&mut damped) {
+        return None;
+    }
+    let mut y = [0.0; MAX];
+    let mut qdot = [0.0; MAX];
+    if wide {
+        y[..R].copy_from_slice(&xi[..R]);
+        cholesky_solve::<N>(&damped, &mut y);
+        for (c, q) in qdot.iter_mut().enumerate().take(C) {
+            *q = (0..R).map(|r| j.a[c][r] * y[r]).sum();
+        }
+    } else {
+        for (c, v) in y.iter_mut().enumerate().take(C) {
+            *v = (0..R).map(|r| j.a[c][r] * xi[r]).sum();
+        }
+        cholesky_solve::<N>(&damped, &mut y);
+        qdot[..C].copy_from_slice(&y[..C]);
+    }
+    Some(Step { qdot, rank, smallest: smin })
 }
 
 /// The damped step without an SVD where that is exactly the SVD path's answer: when `A − s² I` is positive
@@ -175,30 +372,31 @@ fn certified_fixed<const R: usize, const C: usize>(
     singular_threshold: f64,
 ) -> Option<Step> {
     if R <= C {
-        certified_kernel::<R, C, R>(j, xi, damping, singular_threshold)
+        certified_kernel::<R, C, R>(j, xi, damping, singular_threshold).ok()
     } else {
-        certified_kernel::<R, C, C>(j, xi, damping, singular_threshold)
+        certified_kernel::<R, C, C>(j, xi, damping, singular_threshold).ok()
     }
 }
 
 /// [`certified_solve`] of an `R × C` matrix, `N = min(R, C)` (the order of the normal matrix).
 #[inline(always)]
+#[allow(clippy::result_large_err)] // on the stack in the time loop: a Box would allocate per declined step
 fn certified_kernel<const R: usize, const C: usize, const N: usize>(
     j: &Small,
     xi: &[f64; MAX],
     damping: Damping,
     singular_threshold: f64,
-) -> Option<Step> {
+) -> Result<Step, Declined> {
     debug_assert!(j.rows == R && j.cols == C && N == R.min(C));
     let (lambda, s) = match damping {
         Damping::Adaptive { threshold, lambda_max } if threshold > 0.0 && lambda_max >= 0.0 => {
             (0.0, threshold.max(singular_threshold))
         }
         Damping::Constant(l) if l > 0.0 && l.is_finite() => (l, singular_threshold),
-        _ => return None,
+        _ => return Err(Declined(None)),
     };
     if !(s > 0.0) || !finite::<R, C>(j) || !xi[..R].iter().all(|x| x.is_finite()) {
-        return None;
+        return Err(Declined(None));
     }
     let wide = R <= C;
     let mut a = [[0.0; MAX]; MAX];
@@ -218,6 +416,7 @@ fn certified_kernel<const R: usize, const C: usize, const N: usize>(
             a[c][r] = x;
         }
     }
+    let normal = a;
     let mut certificate = a;
     for (d, row) in certificate.iter_mut().enumerate().take(N) {
         row[d] -= s * s;
@@ -226,7 +425,8 @@ fn certified_kernel<const R: usize, const C: usize, const N: usize>(
         row[d] += lambda * lambda;
     }
     if !cholesky_pair::<N>(&mut certificate, &mut a) {
-        return None;
+        // The normal matrix, for the near-singular step (adaptive damping only: λ = 0 here).
+        return Err(Declined((lambda == 0.0).then_some(normal)));
     }
     let mut y = [0.0; MAX];
     let mut qdot = [0.0; MAX];
@@ -244,8 +444,12 @@ fn certified_kernel<const R: usize, const C: usize, const N: usize>(
         cholesky_solve::<N>(&a, &mut y);
         qdot[..C].copy_from_slice(&y[..C]);
     }
-    Some(Step { qdot, rank: N, smallest: s })
+    Ok(Step { qdot, rank: N, smallest: s })
 }
+
+/// Why [`certified_kernel`] declined: with the normal matrix (J Jᵀ or Jᵀ J) when σ_min fell below the
+/// threshold under adaptive damping, for [`near_singular_kernel`].
+struct Declined(Option<[[f64; MAX]; MAX]>);
 
 #[inline(always)]
 fn finite<const R: usize, const C: usize>(j: &Small) -> bool {
