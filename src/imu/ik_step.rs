@@ -243,7 +243,6 @@ fn near_singular_kernel<const R: usize, const C: usize, const N: usize>(
     if !finite::<R, C>(j) || !xi[..R].iter().all(|x| x.is_finite()) {
         return None;
     }
-    let wide = R <= C;
     let a = *a;
     let mut l = a;
     if !cholesky::<N>(&mut l) {
@@ -332,22 +331,7 @@ fn near_singular_kernel<const R: usize, const C: usize, const N: usize>(
     } else if !cholesky::<N>(&mut damped) {
         return None;
     }
-    let mut y = [0.0; MAX];
-    let mut qdot = [0.0; MAX];
-    if wide {
-        y[..R].copy_from_slice(&xi[..R]);
-        cholesky_solve::<N>(&damped, &mut y);
-        for (c, q) in qdot.iter_mut().enumerate().take(C) {
-            *q = (0..R).map(|r| j.a[c][r] * y[r]).sum();
-        }
-    } else {
-        for (c, v) in y.iter_mut().enumerate().take(C) {
-            *v = (0..R).map(|r| j.a[c][r] * xi[r]).sum();
-        }
-        cholesky_solve::<N>(&damped, &mut y);
-        qdot[..C].copy_from_slice(&y[..C]);
-    }
-    Some(Step { qdot, rank, smallest: smin })
+    Some(Step { qdot: normal_step::<R, C, N>(j, xi, &damped), rank, smallest: smin })
 }
 
 /// The damped step without an SVD where that is exactly the SVD path's answer: when `A − s² I` is positive
@@ -428,11 +412,22 @@ fn certified_kernel<const R: usize, const C: usize, const N: usize>(
         // The normal matrix, for the near-singular step (adaptive damping only: λ = 0 here).
         return Err(Declined((lambda == 0.0).then_some(normal)));
     }
+    Ok(Step { qdot: normal_step::<R, C, N>(j, xi, &a), rank: N, smallest: s })
+}
+
+/// The step through the normal equations with `l`, the Cholesky factor of `J Jᵀ + λ² I` (wide J: `Jᵀ (L Lᵀ)⁻¹
+/// ξ`) or of `Jᵀ J + λ² I` (tall J: `(L Lᵀ)⁻¹ Jᵀ ξ`).
+#[inline(always)]
+fn normal_step<const R: usize, const C: usize, const N: usize>(
+    j: &Small,
+    xi: &[f64; MAX],
+    l: &[[f64; MAX]; MAX],
+) -> [f64; MAX] {
     let mut y = [0.0; MAX];
     let mut qdot = [0.0; MAX];
-    if wide {
+    if R <= C {
         y[..R].copy_from_slice(&xi[..R]);
-        cholesky_solve::<N>(&a, &mut y);
+        cholesky_solve::<N>(l, &mut y);
         for (c, q) in qdot.iter_mut().enumerate().take(C) {
             // Iterator::sum, as the heap version summed (it starts from −0.0).
             *q = (0..R).map(|r| j.a[c][r] * y[r]).sum();
@@ -441,10 +436,10 @@ fn certified_kernel<const R: usize, const C: usize, const N: usize>(
         for (c, v) in y.iter_mut().enumerate().take(C) {
             *v = (0..R).map(|r| j.a[c][r] * xi[r]).sum();
         }
-        cholesky_solve::<N>(&a, &mut y);
+        cholesky_solve::<N>(l, &mut y);
         qdot[..C].copy_from_slice(&y[..C]);
     }
-    Ok(Step { qdot, rank: N, smallest: s })
+    qdot
 }
 
 /// Why [`certified_kernel`] declined: with the normal matrix (J Jᵀ or Jᵀ J) when σ_min fell below the

@@ -547,12 +547,17 @@ pub fn frame_poses_at(
     k: usize,
     names: &[&str],
 ) -> Result<Vec<nalgebra::Isometry3<f64>>> {
-    use crate::model::{Workspace, forward_kinematics, frame_pose};
     if k >= trajectory.len() {
         return Err(Error::invalid("frame poses", format!("sample {k} of a {}-sample trajectory", trajectory.len())));
     }
+    poses_at(model, &trajectory.q[k * trajectory.nq..(k + 1) * trajectory.nq], names)
+}
+
+/// World poses of frames `names` at the configuration `q` of `model`.
+fn poses_at(model: &Model, q: &[f64], names: &[&str]) -> Result<Vec<nalgebra::Isometry3<f64>>> {
+    use crate::model::{Workspace, forward_kinematics, frame_pose};
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, &mut ws, &trajectory.q[k * trajectory.nq..(k + 1) * trajectory.nq])?;
+    forward_kinematics(model, &mut ws, q)?;
     names.iter().map(|n| frame_pose(model, &ws, model.frame_id(n)?)).collect()
 }
 
@@ -575,7 +580,7 @@ pub fn database_frame_poses_at(
     k: usize,
     names: &[&str],
 ) -> Result<Vec<nalgebra::Isometry3<f64>>> {
-    use crate::model::{JointKind, Workspace, forward_kinematics, frame_pose};
+    use crate::model::JointKind;
     if k >= trajectory.len() {
         return Err(Error::invalid("frame poses", format!("sample {k} of a {}-sample trajectory", trajectory.len())));
     }
@@ -604,9 +609,7 @@ pub fn database_frame_poses_at(
         };
         qd[j.q_index..j.q_index + n].copy_from_slice(&q[o.q_index..o.q_index + n]);
     }
-    let mut ws = Workspace::new(database_model);
-    forward_kinematics(database_model, &mut ws, &qd)?;
-    names.iter().map(|n| frame_pose(database_model, &ws, database_model.frame_id(n)?)).collect()
+    poses_at(database_model, &qd, names)
 }
 
 /// Holds the world orientation of each frame of `feet` at its first sample's by turning the single-DOF joints
