@@ -634,3 +634,31 @@ fn planted_feet_hold_a_drifting_legs_orientation() {
     let err = pin_planted_feet(&model, &mut pinned.clone(), &["pelvis"]).unwrap_err().to_string();
     assert!(err.contains("root body"), "{err}");
 }
+
+#[test]
+fn a_foot_that_turns_is_told_from_one_that_stands() {
+    use dynid::recognition::identify::{FOOT_TURNING_RAD_S, foot_turned};
+    // A consumer gyroscope on a foot flat on the plates (0.01 rad/s bias, 1.4e-3 noise), then the same with a heel
+    // raise (1 rad/s) over 20 % of the recording, then with one 2 % spike (a knock on the plate).
+    let mut rng = SimRng::new(4);
+    let n = 600;
+    let still = ImuRecording {
+        time: (0..n).map(|k| k as f64 / 60.0).collect(),
+        gyro: (0..n)
+            .map(|_| [0.01 + 1.4e-3 * rng.normal(), -0.008 + 1.4e-3 * rng.normal(), 1.4e-3 * rng.normal()])
+            .collect(),
+        acc: vec![[0.0, 0.0, 9.81]; n],
+        mag: None,
+    };
+    assert!(!foot_turned(&still));
+    let mut raise = still.clone();
+    for g in &mut raise.gyro[200..320] {
+        g[1] += 1.0;
+    }
+    assert!(foot_turned(&raise));
+    let mut knock = still.clone();
+    for g in &mut knock.gyro[300..312] {
+        g[0] += 5.0 * FOOT_TURNING_RAD_S;
+    }
+    assert!(!foot_turned(&knock));
+}

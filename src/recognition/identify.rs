@@ -421,7 +421,33 @@ pub fn imu_corrected_trial(
             reroot(model, &mut trajectory.trajectory, &feet, &reference, Some(&r))?;
             // The legs' IMU joints drift (the relative heading is the gyroscopes' alone) while the feet stand
             // still: hold each foot's orientation, then put the feet back where they were.
-            feet_held_rad = Some(pin_planted_feet(model, &mut trajectory.trajectory, &feet)?);
+            // A foot whose own sensor says it turned (a heel raise, a pivot) is not held.
+            let still: Vec<&str> = feet
+                .iter()
+                .copied()
+                .filter(|f| {
+                    let Ok(id) = model.frame_id(f) else { return true };
+                    let body = crate::imu::body::rigid_body(model, model.frames()[id].body);
+                    let turned = placements.iter().zip(recordings).find(|(p, _)| {
+                        model
+                            .frame_id(&p.frame)
+                            .is_ok_and(|pf| crate::imu::body::rigid_body(model, model.frames()[pf].body) == body)
+                    });
+                    match turned {
+                        Some((p, rec)) if foot_turned(rec) => {
+                            log::warn!(
+                                "IMU {}: the foot turns during the recording: its orientation is not held",
+                                p.name
+                            );
+                            false
+                        }
+                        _ => true,
+                    }
+                })
+                .collect();
+            if !still.is_empty() {
+                feet_held_rad = Some(pin_planted_feet(model, &mut trajectory.trajectory, &still)?);
+            }
             reroot(model, &mut trajectory.trajectory, &feet, &reference, Some(&r))?;
             base_sensor = Some(placements[i].name.clone());
         }
@@ -612,13 +638,30 @@ pub fn database_frame_poses_at(
     poses_at(database_model, &qd, names)
 }
 
+/// A foot sensor's angular rate, rad/s, above which (at the 95th percentile of |ω| over the recording) the foot
+/// is taken to turn — a heel raise or a pivot reads about 1 rad/s; a foot flat on the plates reads the
+/// gyroscope's noise and residual bias, 0.01–0.03.
+pub const FOOT_TURNING_RAD_S: f64 = 0.3;
+
+/// Whether a sensor on a foot says the foot turns during the recording ([`FOOT_TURNING_RAD_S`]).
+pub fn foot_turned(recording: &crate::imu::ImuRecording) -> bool {
+    let mut rates: Vec<f64> = recording.gyro.iter().map(|g| nalgebra::Vector3::from(*g).norm()).collect();
+    if rates.is_empty() {
+        return false;
+    }
+    let k = ((rates.len() - 1) as f64 * 0.95).round() as usize;
+    let (_, p95, _) = rates.select_nth_unstable_by(k, f64::total_cmp);
+    *p95 > FOOT_TURNING_RAD_S
+}
+
 /// Holds the world orientation of each frame of `feet` at its first sample's by turning the single-DOF joints
 /// between the root body and the foot (its leg), sample by sample: the least-norm change (three Gauss–Newton
 /// steps of `Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e`, λ = 1e-3, J the foot's angular Jacobian in world axes over the leg's
 /// joints, e the foot's rotation error). The changes' time derivatives (central differences, first order at the
 /// ends) are added to the joints' velocities and accelerations. The base is left alone.
 ///
-/// For a subject whose feet stay flat on the plates — the assumption of [`reroot_on_feet`] — while the leg
+/// For a subject whose feet stay flat on the plates — the assumption of [`reroot_on_feet`]; [`imu_corrected_trial`]
+/// leaves out a foot whose own sensor turns ([`foot_turned`]) — while the leg
 /// joints come from IMUs, whose relative heading drifts with the gyroscopes' residual biases (measured on the
 /// synthetic lab's suit, recordings cut in motion so no rest to take the biases over: the thighs' heading 1.7–4°
 /// RMS from the truth, a foot's orientation drifting with them).
