@@ -1,11 +1,14 @@
-//! Where the IMU suit's joint angles go wrong (issue #16's diagnosis): recognises and IMU-corrects every rep-1
-//! recording of a synthetic-lab subject recorded with `--imu-set suit`, then compares each joint the IMUs
-//! determine with the lab's truth (`truth.csv`, same clock), per joint over all motions: RMS error, the error at
-//! the first sample (the IK's start, taken from the closest repetition's pose), and the RMS once that initial
-//! offset is removed.
+//! Where the IMU suit's kinematics go wrong (issue #16's diagnosis): recognises and IMU-corrects every rep-1
+//! recording of a synthetic-lab subject recorded with `--imu-set suit` (`dynid::method::identify_without_mocap`),
+//! then compares with the lab's truth (`truth.csv`): per joint the IMUs determine, RMS error, error at the first
+//! sample and RMS once that start offset is removed (Euler angles: a shoulder near its gimbal lock reads tens of
+//! degrees on massless links while the arm is right); per segment, the world orientation error with the true base,
+//! split into heading and inclination, over the motion and at the start; with TRUTH_URDF, the suit rung's segment
+//! masses, CoMs and inertias against the tables' and the truth; and what identification sees (the spliced,
+//! re-rooted trajectory on the repetition's clock, base included): orientation, horizontal and vertical offsets.
 //!
-//! `cargo run --release --example suit_joint_errors -- DB DB_MODEL LAB_DIR MASS HEIGHT SEX`
-//! (LAB_DIR: the `dynid sim lab` output with `manifest.csv` and `imu_sensors.csv`).
+//! `cargo run --release --example suit_joint_errors -- DB DB_MODEL LAB_DIR MASS HEIGHT SEX [TRUTH_URDF]`
+//! (LAB_DIR: the `dynid sim lab` output with `manifest.csv` and `imu_sensors.csv`; docs/identification.md).
 
 use dynid::imu::body::read_sensor_placements;
 use dynid::io::csv::{TrajectoryReadOptions, read_trajectory};
@@ -46,23 +49,6 @@ fn main() -> anyhow::Result<()> {
         let Some(imu) = &r.imu else { continue };
         let truth = read_trajectory(&dir.join("truth.csv"), model, &TrajectoryReadOptions::default())?.trajectory;
         let s = &imu.body.series;
-        if std::env::var("SHOW_ALIGN").is_ok() {
-            {
-                let al = &imu.start_alignment;
-                let t0: Vec<String> = al
-                    .chains
-                    .iter()
-                    .map(|c| format!("{} {:.1}->{:.1}", c.sensor, c.before_rad.to_degrees(), c.after_rad.to_degrees()))
-                    .collect();
-                println!("{}: {}", dir.display(), t0.join(", "));
-            }
-            for (c, name) in s.joints.iter().enumerate() {
-                if name.starts_with("l_elbow") || name.starts_with("l_pronation") || name.starts_with("l_shoulder") {
-                    let qi = model.joints()[model.joint_id(name)?].q_index;
-                    println!("   {name}: est {:.3} truth {:.3}", s.q[0][c], truth.q[qi]);
-                }
-            }
-        }
         let columns: Vec<usize> =
             s.joints.iter().map(|n| Ok(model.joints()[model.joint_id(n)?].q_index)).collect::<dynid::Result<_>>()?;
         for (k, &t) in s.time.iter().enumerate() {
