@@ -153,12 +153,7 @@ fn damped_solve_fixed<const R: usize, const C: usize>(
     damping: Damping,
     singular_threshold: f64,
 ) -> Option<Step> {
-    let tried = if R <= C {
-        certified_kernel::<R, C, R>(j, xi, damping, singular_threshold)
-    } else {
-        certified_kernel::<R, C, C>(j, xi, damping, singular_threshold)
-    };
-    match tried {
+    match certified_fixed::<R, C>(j, xi, damping, singular_threshold) {
         Ok(step) => Some(step),
         Err(Declined(normal)) => normal
             .filter(|_| EIGEN_PATH.with(|f| f.get()))
@@ -344,21 +339,32 @@ fn near_singular_kernel<const R: usize, const C: usize, const N: usize>(
 /// is returned in its place (the caller only compares it with the rank-report threshold).
 #[cfg_attr(not(test), allow(dead_code))]
 pub(crate) fn certified_solve(j: &Small, xi: &[f64; MAX], damping: Damping, singular_threshold: f64) -> Option<Step> {
-    by_shape!(j.rows, j.cols, certified_fixed(j, xi, damping, singular_threshold))
+    by_shape!(j.rows, j.cols, certified_step(j, xi, damping, singular_threshold))
 }
 
-/// [`certified_solve`] of an `R × C` matrix.
 #[inline(always)]
-fn certified_fixed<const R: usize, const C: usize>(
+fn certified_step<const R: usize, const C: usize>(
     j: &Small,
     xi: &[f64; MAX],
     damping: Damping,
     singular_threshold: f64,
 ) -> Option<Step> {
+    certified_fixed::<R, C>(j, xi, damping, singular_threshold).ok()
+}
+
+/// [`certified_solve`] of an `R × C` matrix.
+#[inline(always)]
+#[allow(clippy::result_large_err)] // see certified_kernel
+fn certified_fixed<const R: usize, const C: usize>(
+    j: &Small,
+    xi: &[f64; MAX],
+    damping: Damping,
+    singular_threshold: f64,
+) -> Result<Step, Declined> {
     if R <= C {
-        certified_kernel::<R, C, R>(j, xi, damping, singular_threshold).ok()
+        certified_kernel::<R, C, R>(j, xi, damping, singular_threshold)
     } else {
-        certified_kernel::<R, C, C>(j, xi, damping, singular_threshold).ok()
+        certified_kernel::<R, C, C>(j, xi, damping, singular_threshold)
     }
 }
 

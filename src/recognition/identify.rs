@@ -573,10 +573,15 @@ pub fn frame_poses_at(
     k: usize,
     names: &[&str],
 ) -> Result<Vec<nalgebra::Isometry3<f64>>> {
+    poses_at(model, configuration_at(trajectory, k)?, names)
+}
+
+/// Sample `k`'s configuration (nq) of `trajectory`.
+fn configuration_at(trajectory: &Trajectory, k: usize) -> Result<&[f64]> {
     if k >= trajectory.len() {
         return Err(Error::invalid("frame poses", format!("sample {k} of a {}-sample trajectory", trajectory.len())));
     }
-    poses_at(model, &trajectory.q[k * trajectory.nq..(k + 1) * trajectory.nq], names)
+    Ok(&trajectory.q[k * trajectory.nq..(k + 1) * trajectory.nq])
 }
 
 /// World poses of frames `names` at the configuration `q` of `model`.
@@ -607,10 +612,7 @@ pub fn database_frame_poses_at(
     names: &[&str],
 ) -> Result<Vec<nalgebra::Isometry3<f64>>> {
     use crate::model::JointKind;
-    if k >= trajectory.len() {
-        return Err(Error::invalid("frame poses", format!("sample {k} of a {}-sample trajectory", trajectory.len())));
-    }
-    let q = &trajectory.q[k * trajectory.nq..(k + 1) * trajectory.nq];
+    let q = configuration_at(trajectory, k)?;
     let mut qd = database_model.neutral_configuration();
     for j in database_model.joints() {
         let n = j.kind.nq();
