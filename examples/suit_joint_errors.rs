@@ -5,7 +5,8 @@
 //! degrees on massless links while the arm is right); per segment, the world orientation error with the true base,
 //! split into heading and inclination, over the motion and at the start; with TRUTH_URDF, the suit rung's segment
 //! masses, CoMs and inertias against the tables' and the truth; and what identification sees (the spliced,
-//! re-rooted trajectory on the repetition's clock, base included): orientation, horizontal and vertical offsets.
+//! re-rooted trajectory on the repetition's clock, base included): per recording, the base's mean heading error;
+//! per body, orientation, horizontal and vertical offsets.
 //!
 //! `cargo run --release --example suit_joint_errors -- DB DB_MODEL LAB_DIR MASS HEIGHT SEX [TRUTH_URDF]`
 //! (LAB_DIR: the `dynid sim lab` output with `manifest.csv` and `imu_sensors.csv`; docs/identification.md).
@@ -144,12 +145,18 @@ fn main() -> anyhow::Result<()> {
         let (ts, te) = r.aligned.repetition_window_s;
         let (qa, qb) = r.aligned.query_window_s;
         let k = (qb - qa) / (te - ts);
+        // The base's heading error (truth − estimate, about the vertical), mean over the recording.
+        let (mut hc, mut hs) = (0.0, 0.0);
         for i in 0..traj.len() {
             let tq = qa + (traj.time[i] - ts) * k;
             let p = truth.time.partition_point(|&x| x <= tq).min(truth.len() - 1);
             let j = if p > 0 && (truth.time[p - 1] - tq).abs() < (truth.time[p] - tq).abs() { p - 1 } else { p };
             dynid::model::forward_kinematics(model, &mut ws_true, &truth.q[j * truth.nq..(j + 1) * truth.nq])?;
             dynid::model::forward_kinematics(model, &mut ws_est, &traj.q[i * traj.nq..(i + 1) * traj.nq])?;
+            let dq = ws_true.body_poses[0].rotation * ws_est.body_poses[0].rotation.inverse();
+            let x = dq * nalgebra::Vector3::x();
+            let yaw = x.y.atan2(x.x);
+            (hc, hs) = (hc + yaw.cos(), hs + yaw.sin());
             for (b, body) in model.bodies().iter().enumerate() {
                 let (pt, pe) = (&ws_true.body_poses[b], &ws_est.body_poses[b]);
                 let a = whole.entry(body.name.clone()).or_default();
@@ -160,6 +167,13 @@ fn main() -> anyhow::Result<()> {
                 a[3] += d.z;
             }
         }
+        println!(
+            "{}: base heading error {:+.2}° (after the placement's shift {:+.1}, {:+.1} mm)",
+            dir.file_name().unwrap_or_default().to_string_lossy(),
+            hs.atan2(hc) * deg,
+            r.placement_shift_m[0] * 1e3,
+            r.placement_shift_m[1] * 1e3
+        );
     }
     if let Some(truth_path) = a.get(6) {
         let truth_model = Model::load(truth_path, &Default::default())?;
