@@ -391,3 +391,100 @@ fn coloured_plate_noise_does_not_open_the_kinematics_filter() {
     assert!(t.kinematics_cutoff_hz.unwrap() <= max + 1e-9);
     assert!(t.regressor_cutoff_hz.unwrap() <= max + 1e-9);
 }
+
+/// Keeps the samples `keep` of a trajectory and its wrench (the same times).
+fn subsample(traj: &Trajectory, w: &WrenchSeries, keep: &[usize]) -> (Trajectory, WrenchSeries) {
+    let (nq, nv) = (traj.nq, traj.nv);
+    let mut t = Trajectory { time: vec![], nq, nv, q: vec![], v: vec![], a: vec![] };
+    let mut ww = WrenchSeries { time: vec![], values: vec![] };
+    for &i in keep {
+        t.push(
+            traj.time[i],
+            &traj.q[i * nq..(i + 1) * nq],
+            &traj.v[i * nv..(i + 1) * nv],
+            &traj.a[i * nv..(i + 1) * nv],
+        )
+        .unwrap();
+        ww.time.push(w.time[i]);
+        ww.values.push(w.values[i]);
+    }
+    (t, ww)
+}
+
+/// A trial whose rate changes partway (100 Hz, then every other sample: 50 Hz) or that drops frames cannot be
+/// filtered at one rate: refused, naming the trial and the sample; so is a wrench at other times than the
+/// trajectory; jitter of a fraction of a percent passes.
+#[test]
+fn mixed_rates_and_dropped_frames_are_refused_naming_the_sample() {
+    let tables = tables();
+    let traj = smooth_trajectory(&tables, 4.0, 100.0, 5, 0.5);
+    let w = wrench_of(&tables, &traj);
+    let n = traj.len();
+    let opts = SessionOptions { offsets: Offsets::None, ..options(&tables) };
+    let run = |keep: &[usize], name: &str| {
+        let (t, ww) = subsample(&traj, &w, keep);
+        let file = exact_file(t);
+        identify_session(&tables, &[SessionTrial { name, trajectory: &file, wrench: &ww, weight: 1.0 }], &opts)
+    };
+    let mixed: Vec<usize> = (0..n / 2).chain((n / 2..n).step_by(2)).collect();
+    let e = run(&mixed, "mixed.csv").unwrap_err().to_string();
+    assert!(
+        e.contains("mixed.csv") && e.contains("not uniform") && e.contains(&format!("sample {}", n / 2 + 1)),
+        "{e}"
+    );
+    let dropped: Vec<usize> = (0..n).filter(|&i| i != 150).collect();
+    let e = run(&dropped, "dropped.csv").unwrap_err().to_string();
+    assert!(e.contains("dropped.csv") && e.contains("not uniform") && e.contains("sample 150"), "{e}");
+    // A wrench at other times than the trajectory (half a step late; one sample short) is refused, named.
+    let file = exact_file(traj.clone());
+    let mut late = w.clone();
+    late.time.iter_mut().for_each(|t| *t += 0.005);
+    let e = identify_session(
+        &tables,
+        &[SessionTrial { name: "late", trajectory: &file, wrench: &late, weight: 1.0 }],
+        &opts,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("wrench of late") && e.contains("sample 0") && e.contains("differ by more"), "{e}");
+    let mut short = w.clone();
+    short.time.pop();
+    short.values.pop();
+    let e = identify_session(
+        &tables,
+        &[SessionTrial { name: "short", trajectory: &file, wrench: &short, weight: 1.0 }],
+        &opts,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("wrench of short") && e.contains("must have the same times"), "{e}");
+    // Times written with a few decimals: the steps jitter by ±0.5 % and the trial is accepted.
+    let (mut t, mut ww) = subsample(&traj, &w, &(0..n).collect::<Vec<_>>());
+    for i in 1..n - 1 {
+        let jitter = if i % 2 == 0 { 0.005 } else { -0.005 } * 0.01;
+        t.time[i] += jitter;
+        ww.time[i] += jitter;
+    }
+    let file = exact_file(t);
+    identify_session(&tables, &[SessionTrial { name: "jitter", trajectory: &file, wrench: &ww, weight: 1.0 }], &opts)
+        .unwrap();
+}
+
+/// A plate recording (wrench CSV) that changes rate partway is refused when read for recognition: the query's
+/// resampling and filters assume one rate.
+#[test]
+fn a_wrench_recording_with_mixed_rates_is_refused() {
+    let dir = std::env::temp_dir().join(format!("dynid-mixed-rates-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("plates_mixed.csv");
+    let mut text = String::from("time,fx,fy,fz,mx,my,mz\n");
+    let mut t = 0.0;
+    for i in 0..300 {
+        text += &format!("{t},0,0,700,0,0,0\n");
+        t += if i < 200 { 0.001 } else { 0.002 };
+    }
+    std::fs::write(&path, &text).unwrap();
+    let e = dynid::method::Recording::read(&path).unwrap_err().to_string();
+    assert!(e.contains("plates_mixed.csv") && e.contains("not uniform") && e.contains("sample 201"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -77,7 +77,7 @@ use super::params::{ParameterLayout, StandardParams};
 use super::prior::GaussianPrior;
 use super::regressor::{DynamicsWorkspace, GRAVITY, default_threads, stack_base_regressor};
 use super::session_frame::SessionFrame;
-use super::trial::{ParallelFilter, smooth_kinematics};
+use super::trial::{ParallelFilter, smooth_kinematics, uniform_sample_rate};
 use crate::io::csv::{DerivativeSource, TrajectoryFile, WrenchSeries, check_same_times};
 use crate::model::{JointKind, Model, Trajectory};
 use crate::signal::{BandType, Padding, butter, sosfiltfilt};
@@ -395,13 +395,6 @@ fn eliminate_leading(b: &mut DMatrix<f64>, k: usize) -> DMatrix<f64> {
     b.rows(0, k.min(m)).into_owned()
 }
 
-fn sample_rate(time: &[f64], what: &str) -> Result<f64> {
-    if time.len() < 2 || !(time[time.len() - 1] > time[0]) {
-        return Err(Error::invalid(what, "needs at least two samples with increasing time"));
-    }
-    Ok((time.len() - 1) as f64 / (time[time.len() - 1] - time[0]))
-}
-
 /// Position channels that carry the motion: joint angles and the base position (the quaternion is left out).
 fn position_channels(model: &Model, traj: &Trajectory) -> Vec<Vec<f64>> {
     let nq = model.nq();
@@ -668,7 +661,7 @@ fn prepare_kinematics(
     traj.check(model).map_err(|e| Error::invalid(format!("trial {name}"), e.to_string()))?;
     wrench.check()?;
     check_same_times(&traj.time, &wrench.time, &format!("trajectory of {name}"), &format!("wrench of {name}"))?;
-    let fs = sample_rate(&traj.time, &format!("trial {name}"))?;
+    let fs = uniform_sample_rate(&traj.time, &format!("trial {name}"))?;
     let (fc_kin, fc_reg) = choose_cutoffs(model, file, wrench, fs, options, prior_model)?;
     let n = traj.len();
     let (trajectory, edge) = match fc_kin {

@@ -92,11 +92,40 @@ pub struct Prepared {
     pub dropped: usize,
 }
 
-fn sample_rate(time: &[f64], what: &str) -> Result<f64> {
-    if time.len() < 2 {
-        return Err(Error::invalid(what, "needs at least two samples"));
+/// Largest relative deviation of a sample step from the median step that the zero-phase filters accept (they
+/// are designed at the trial's one rate). Rounding jitter of the time column passes (times at 0.01 ms of a
+/// 100 Hz trial: 0.2 %); a file that changes rate (100 → 120 Hz is 20 %) or drops a frame (100 %) does not.
+pub const FILTER_RATE_TOLERANCE: f64 = 0.05;
+
+/// The sample rate (Hz) of uniformly sampled times, for filtering: `what` names the series in errors.
+///
+/// # Errors
+/// Fewer than two samples, times that do not increase, or a step that differs from the mean step by more than
+/// [`FILTER_RATE_TOLERANCE`] (mixed rates, dropped frames): the first such sample and its time are named.
+pub fn uniform_sample_rate(time: &[f64], what: &str) -> Result<f64> {
+    let n = time.len();
+    if n < 2 || !(time[n - 1] > time[0]) {
+        return Err(Error::invalid(what, "needs at least two samples with increasing time"));
     }
-    Ok((time.len() - 1) as f64 / (time[time.len() - 1] - time[0]))
+    // Against the median step, so that the sample named is where the rate changes.
+    let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
+    let (_, &mut median, _) = steps.select_nth_unstable_by((n - 1) / 2, f64::total_cmp);
+    let step = median;
+    if let Some(i) = (1..n).find(|&i| !((time[i] - time[i - 1] - step).abs() <= FILTER_RATE_TOLERANCE * step)) {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "the sample rate is not uniform: the step from sample {} to sample {i} (t = {} s) is {} s, the median \
+                 step {step} s ({:.1} Hz); mixed rates or dropped frames cannot be filtered: resample the trial to one \
+                 rate first",
+                i - 1,
+                time[i],
+                time[i] - time[i - 1],
+                1.0 / step
+            ),
+        ));
+    }
+    Ok((n - 1) as f64 / (time[n - 1] - time[0]))
 }
 
 /// Filters and trims one trial (see the module docs); without a filter, stacks it as it is.
@@ -115,7 +144,7 @@ pub fn prepare(model: &Model, trial: &Trial, filter: Option<ParallelFilter>) -> 
         let wrench = DVector::from_iterator(6 * n, trial.wrench.values.iter().flat_map(|w| w.iter().copied()));
         return Ok(Prepared { trajectory: traj.clone(), wrench, dropped: 0 });
     };
-    let fs = sample_rate(&traj.time, trial.name)?;
+    let fs = uniform_sample_rate(&traj.time, &format!("trial {}", trial.name))?;
     let sos = butter(f.order, BandType::Lowpass(f.cutoff_hz), fs)?;
     let edge = ((3.0 * fs / f.cutoff_hz).ceil() as usize).min(n);
     if n <= 2 * edge + 1 {
@@ -154,7 +183,7 @@ pub fn smooth_kinematics(model: &Model, file: &TrajectoryFile, filter: ParallelF
     let traj = &file.trajectory;
     traj.check(model)?;
     let n = traj.len();
-    let fs = sample_rate(&traj.time, "trajectory")?;
+    let fs = uniform_sample_rate(&traj.time, "trajectory")?;
     let sos = butter(filter.order, BandType::Lowpass(filter.cutoff_hz), fs)?;
     let filt = |x: &[f64]| sosfiltfilt(&sos, x, Padding::Scipy);
     let column = |data: &[f64], width: usize, k: usize| -> Vec<f64> { (0..n).map(|i| data[i * width + k]).collect() };

@@ -55,7 +55,8 @@ impl Recording {
     /// synthetic-lab motion directory (its `wrench.csv`) or a wrench CSV (`time, fx, fy, fz, mx, my, mz`).
     ///
     /// # Errors
-    /// The readers' errors (file and field named); fewer than two samples.
+    /// The readers' errors (file and field named); fewer than two samples; a non-uniform rate (mixed rates,
+    /// dropped frames: [`crate::dynamics::trial::uniform_sample_rate`]).
     pub fn read(path: &Path) -> Result<Self> {
         let is_c3d = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d"));
         let options = csv::WrenchReadOptions { ignore_extra_columns: true, ..Default::default() };
@@ -69,6 +70,8 @@ impl Recording {
         if wrench.len() < 2 {
             return Err(Error::invalid(path.display().to_string(), "fewer than two wrench samples"));
         }
+        // Recognition resamples and filters the wrench at one rate.
+        crate::dynamics::trial::uniform_sample_rate(&wrench.time, &format!("{}: time", path.display()))?;
         Ok(Recording { name: path.display().to_string(), wrench, imu: None })
     }
 
