@@ -93,7 +93,7 @@ fn main() -> anyhow::Result<()> {
         let mut den = [0.0; 6];
         for g in &groups {
             let train: Vec<SessionTrial> =
-                trials.iter().zip(&series).filter(|(_, s)| *s != g).map(|(t, _)| t.clone()).collect();
+                trials.iter().zip(&series).filter(|(_, s)| *s != g).map(|(t, _)| *t).collect();
             let phi = identify_session(model, &train, &opts)?.identification.standard.unwrap();
             for i in (0..trials.len()).filter(|&i| &series[i] == g) {
                 let e = ssr(i, &phi)?;
