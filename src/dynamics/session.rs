@@ -721,16 +721,9 @@ pub fn identify_session_with_progress(
     }
     let files: Vec<&TrajectoryFile> = trials.iter().map(|t| t.trajectory).collect();
     let frame = SessionFrame::of_session(model, &files, &options.gravity)?;
-    let moved: Vec<(TrajectoryFile, WrenchSeries)> =
-        trials.iter().map(|t| (frame.trajectory(model, t.trajectory), frame.wrench(t.wrench))).collect();
-    let in_frame: Vec<SessionTrial> = trials
-        .iter()
-        .zip(&moved)
-        .map(|(t, (traj, wrench))| SessionTrial { name: t.name, trajectory: traj, wrench, weight: t.weight })
-        .collect();
     let options_in_frame = SessionOptions { gravity: frame.gravity(&options.gravity), ..options.clone() };
     drop(files);
-    let mut result = identify_in_frame(model, &in_frame, &options_in_frame, progress)?;
+    let mut result = identify_in_frame(model, trials, &frame, &options_in_frame, progress)?;
     for t in &mut result.trials {
         t.offset = frame.to_world(&t.offset);
         t.drift = t.drift.map(|d| frame.to_world(&d));
@@ -739,10 +732,12 @@ pub fn identify_session_with_progress(
     Ok(result)
 }
 
-/// [`identify_session_with_progress`] with the trials already in the session frame.
+/// [`identify_session_with_progress`] in the session frame `frame`: each trial is carried into it when its turn
+/// comes (one trial's copy at a time), `options` already in it.
 fn identify_in_frame(
     model: &Model,
     trials: &[SessionTrial],
+    frame: &SessionFrame,
     options: &SessionOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<SessionResult> {
@@ -790,8 +785,9 @@ fn identify_in_frame(
             ));
         }
         let clock = std::time::Instant::now();
-        let prep =
-            prepare_kinematics(model, trial.trajectory, trial.wrench, trial.name, options, prior_model.as_ref())?;
+        let moved = frame.derived.then(|| (frame.trajectory(model, trial.trajectory), frame.wrench(trial.wrench)));
+        let (trajectory, wrench) = moved.as_ref().map_or((trial.trajectory, trial.wrench), |(t, w)| (t, w));
+        let prep = prepare_kinematics(model, trajectory, wrench, trial.name, options, prior_model.as_ref())?;
         timing[0] += clock.elapsed().as_secs_f64();
         let n = prep.trajectory.len();
         let (lo, hi) = (prep.edge, n - prep.edge);
@@ -859,7 +855,7 @@ fn identify_in_frame(
                     }
                     put(k + j, &filt(&series)?);
                 }
-                let f: Vec<f64> = (s0..s1).map(|i| trial.wrench.values[i][c]).collect();
+                let f: Vec<f64> = (s0..s1).map(|i| wrench.values[i][c]).collect();
                 put(k + p, &filt(&f)?);
                 blocks[c].extend_from_slice(&blk);
             }
