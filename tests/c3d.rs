@@ -865,3 +865,55 @@ fn a_file_of_billions_of_empty_frames_reads_as_empty() {
     assert_eq!(c.analog().samples(), 0);
     assert!(c.force_plates().unwrap().is_empty());
 }
+
+/// Analog channel counts and rates that do not fit together: header word 3 (analog values per frame) that is no
+/// whole number of channels at word 10's samples per frame, and no samples per frame at all, are errors naming
+/// the header words; an `ANALOG:RATE` that disagrees with point rate × samples per frame is a warning (the header
+/// wins, as the module docs say), and the samples are timed by the header.
+#[test]
+fn analog_channel_counts_and_rates_that_disagree() {
+    let mut spec = C3dWrite::new(50);
+    spec.point_rate_hz = 100.0;
+    spec.analog_samples_per_frame = 10;
+    spec.analog_labels = vec!["EMG1".into(), "EMG2".into()];
+    spec.analog_units = vec!["V".into(), "V".into()];
+    spec.analog = (0..50 * 10 * 2).map(|i| i as f64 * 1e-3).collect();
+    let good = to_c3d_bytes(&spec).unwrap();
+    let c = C3d::parse(&good, "x.c3d").unwrap();
+    assert!(c.warnings().is_empty(), "{:?}", c.warnings());
+    // Word 3: 21 values per frame at 10 samples per frame is 2.1 channels.
+    assert_eq!(u16::from_le_bytes([good[4], good[5]]), 20);
+    let mut b = good.clone();
+    b[4..6].copy_from_slice(&21u16.to_le_bytes());
+    let e = c3d_err(&b, "header");
+    assert!(e.contains("words 3 and 10") && e.contains("21 analog values per frame is not a multiple of 10"), "{e}");
+    // Word 10 = 0 and no ANALOG:RATE to derive it from.
+    let mut b = good.clone();
+    b[18..20].copy_from_slice(&0u16.to_le_bytes());
+    let mut no_rate = b.clone();
+    // Both POINT:RATE and ANALOG:RATE are named RATE: zero every float 1000.0 (the analog one).
+    let thousand = 1000f32.to_le_bytes();
+    let spots: Vec<usize> = (0..no_rate.len() - 4).filter(|&i| no_rate[i..i + 4] == thousand).collect();
+    assert!(!spots.is_empty());
+    for i in spots {
+        no_rate[i..i + 4].copy_from_slice(&0f32.to_le_bytes());
+    }
+    let e = c3d_err(&no_rate, "header");
+    assert!(e.contains("word 10") && e.contains("0 analog samples per frame"), "{e}");
+    // Word 10 = 0 with ANALOG:RATE present: derived from the rate, the same reading.
+    let derived = C3d::parse(&b, "x.c3d").unwrap();
+    assert_eq!(derived.analog().samples(), c.analog().samples());
+    // ANALOG:RATE 1200 Hz against 100 Hz × 10: a warning, and the header's 1000 Hz times the samples.
+    let mut b = good.clone();
+    let spots: Vec<usize> = (0..b.len() - 4).filter(|&i| b[i..i + 4] == thousand).collect();
+    for i in spots {
+        b[i..i + 4].copy_from_slice(&1200f32.to_le_bytes());
+    }
+    let w = C3d::parse(&b, "x.c3d").unwrap();
+    assert!(
+        w.warnings().iter().any(|m| m.contains("ANALOG:RATE is 1200 Hz") && m.contains("1000 Hz")),
+        "{:?}",
+        w.warnings()
+    );
+    assert_eq!(w.analog().rate_hz, 1000.0);
+}
