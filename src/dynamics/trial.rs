@@ -100,7 +100,7 @@ pub const FILTER_RATE_TOLERANCE: f64 = 0.05;
 /// The sample rate (Hz) of uniformly sampled times, for filtering: `what` names the series in errors.
 ///
 /// # Errors
-/// Fewer than two samples, times that do not increase, or a step that differs from the mean step by more than
+/// Fewer than two samples, times that do not increase, or a step that differs from the median step by more than
 /// [`FILTER_RATE_TOLERANCE`] (mixed rates, dropped frames): the first such sample and its time are named.
 pub fn uniform_sample_rate(time: &[f64], what: &str) -> Result<f64> {
     let n = time.len();
@@ -109,8 +109,7 @@ pub fn uniform_sample_rate(time: &[f64], what: &str) -> Result<f64> {
     }
     // Against the median step, so that the sample named is where the rate changes.
     let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
-    let (_, &mut median, _) = steps.select_nth_unstable_by((n - 1) / 2, f64::total_cmp);
-    let step = median;
+    let (_, &mut step, _) = steps.select_nth_unstable_by((n - 1) / 2, f64::total_cmp);
     if let Some(i) = (1..n).find(|&i| !((time[i] - time[i - 1] - step).abs() <= FILTER_RATE_TOLERANCE * step)) {
         return Err(Error::invalid(
             what,
