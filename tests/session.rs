@@ -437,26 +437,18 @@ fn mixed_rates_and_dropped_frames_are_refused_naming_the_sample() {
     assert!(e.contains("dropped.csv") && e.contains("not uniform") && e.contains("sample 150"), "{e}");
     // A wrench at other times than the trajectory (half a step late; one sample short) is refused, named.
     let file = exact_file(traj.clone());
+    let refused = |name: &str, wrench: &WrenchSeries| {
+        let trial = SessionTrial { name, trajectory: &file, wrench, weight: 1.0 };
+        identify_session(&tables, &[trial], &opts).unwrap_err().to_string()
+    };
     let mut late = w.clone();
     late.time.iter_mut().for_each(|t| *t += 0.005);
-    let e = identify_session(
-        &tables,
-        &[SessionTrial { name: "late", trajectory: &file, wrench: &late, weight: 1.0 }],
-        &opts,
-    )
-    .unwrap_err()
-    .to_string();
+    let e = refused("late", &late);
     assert!(e.contains("wrench of late") && e.contains("sample 0") && e.contains("differ by more"), "{e}");
     let mut short = w.clone();
     short.time.pop();
     short.values.pop();
-    let e = identify_session(
-        &tables,
-        &[SessionTrial { name: "short", trajectory: &file, wrench: &short, weight: 1.0 }],
-        &opts,
-    )
-    .unwrap_err()
-    .to_string();
+    let e = refused("short", &short);
     assert!(e.contains("wrench of short") && e.contains("must have the same times"), "{e}");
     // Times written with a few decimals: the steps jitter by ±0.5 % and the trial is accepted.
     let (mut t, mut ww) = subsample(&traj, &w, &(0..n).collect::<Vec<_>>());
