@@ -200,3 +200,45 @@ fn millimetre_files_with_the_unit_flag_identify_the_same_subject() {
     let wrong = run(p(&dir.join("trials_mm.csv")), p(&c), &[]);
     assert!(metres.iter().zip(&wrong).any(|(x, y)| (x - y).abs() > 1e-3 * (1.0 + x.abs())));
 }
+
+/// `--joint-offset-sd DEG`: one offset per one-degree-of-freedom joint in the JSON (rad, σ below the prior's for
+/// the joints the data see); exact kinematics give offsets within 2σ of zero. A σ that is not > 0 is refused.
+#[test]
+fn joint_offsets_are_reported_per_joint_and_a_bad_sigma_is_refused() {
+    let dir = tmpdir("session-cli-joint-offsets");
+    let m = session(&dir);
+    let run = |sd: &str| {
+        dynid(&[
+            "identify",
+            "--model",
+            SPEC,
+            "--trials",
+            p(&dir.join("trials.csv")),
+            "--joint-offset-sd",
+            sd,
+            "--out",
+            p(&dir.join("id.json")),
+        ])
+    };
+    ok(&run("3"));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("id.json")).unwrap()).unwrap();
+    let offsets = json["session"]["kinematic_offsets"].as_array().unwrap();
+    let one_dof = m.joints().iter().filter(|j| matches!(j.kind, dynid::model::JointKind::Revolute { .. })).count();
+    assert_eq!(offsets.len(), one_dof);
+    let prior = 3f64.to_radians();
+    let mut seen = 0;
+    for o in offsets {
+        let (v, sd) = (o["value"].as_f64().unwrap(), o["sd"].as_f64().unwrap());
+        assert!((o["prior_sd"].as_f64().unwrap() - prior).abs() < 1e-12, "{o}");
+        assert!(sd > 0.0 && sd <= prior * (1.0 + 1e-9), "{o}");
+        assert!(v.abs() <= 2.0 * sd + 1e-9, "exact kinematics, an offset beyond 2σ: {o}");
+        seen += usize::from(sd < 0.5 * prior);
+    }
+    assert!(seen >= 5, "the data determine hardly any offset: {offsets:?}");
+    for bad in ["0", "nan"] {
+        let out = run(bad);
+        assert!(!out.status.success());
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains("--joint-offset-sd") && e.contains("> 0"), "{e}");
+    }
+}

@@ -73,6 +73,7 @@ fn ladder(db: &Database, db_model: &Model, dir: &Path, subject: Subject, name: &
         own_mocap: Some(&own),
         unseen: &unseen,
         recognize: Default::default(),
+        joint_offset_sd: None,
     };
     run_ladder(&input, &mut |_| {}).unwrap()
 }

@@ -107,6 +107,7 @@ fn the_ladder_scores_every_rung_against_the_truth() {
         own_mocap: Some(&own),
         unseen: &unseen,
         recognize: Default::default(),
+        joint_offset_sd: None,
     };
     let mut seen = Vec::new();
     let rungs = run_ladder(&input, &mut |l| seen.push(l.to_string())).unwrap();

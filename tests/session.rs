@@ -480,3 +480,134 @@ fn a_wrench_recording_with_mixed_rates_is_refused() {
     assert!(e.contains("plates_mixed.csv") && e.contains("not uniform") && e.contains("sample 201"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Kinematics with a constant error in two joints, the same in every trial (an IMU mounted askew on its segment):
+/// with every joint's offset modelled (`SessionOptions::kinematic_offsets`, 5° a priori, the estimator not told
+/// which joints are wrong), the two errors are recovered within 2σ (and the 3 % of first order), the others stay within 2σ of zero, and the
+/// segment masses come back near those of the exact kinematics; without the offsets they do not. An unknown
+/// joint, a multi-degree-of-freedom one and the OLS estimator are refused.
+#[test]
+fn constant_joint_errors_shared_by_all_trials_are_estimated_and_marginalised() {
+    use dynid::dynamics::session::KinematicOffset;
+    let tables = tables();
+    let layout = ParameterLayout::new(&tables).unwrap();
+    let mut rng = Rng::new(77);
+    let truth = subject(&tables, &mut rng);
+    let tl = layout.model_parameters(&truth);
+    // Measured angle = true angle + bias; the estimator's offset is the correction (true = measured + δ).
+    let bias = [("l_knee", 5f64.to_radians()), ("r_hip_y", -4f64.to_radians())];
+    let index = |name: &str| tables.joints().iter().find(|j| j.name == name).unwrap().q_index;
+    let (mut exact, mut biased, mut wrenches) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..4u64 {
+        let traj = smooth_trajectory(&truth, 5.0, 100.0, 500 + k, 0.5);
+        let mut w = wrench_of(&truth, &traj);
+        for x in &mut w.values {
+            for (c, v) in x.iter_mut().enumerate() {
+                *v += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
+            }
+        }
+        wrenches.push(w);
+        let mut b = traj.clone();
+        for i in 0..b.len() {
+            for (name, d) in bias {
+                b.q[i * b.nq + index(name)] += d;
+            }
+        }
+        exact.push(exact_file(traj));
+        biased.push(exact_file(b));
+    }
+    let names = ["1", "2", "3", "4"];
+    let session = |files: &[TrajectoryFile], opts: &SessionOptions| {
+        let trials: Vec<SessionTrial> = (0..4)
+            .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
+            .collect();
+        identify_session(&tables, &trials, opts)
+    };
+    let every_joint: Vec<KinematicOffset> = tables
+        .joints()
+        .iter()
+        .filter(|j| matches!(j.kind, dynid::model::JointKind::Revolute { .. }))
+        .map(|j| KinematicOffset { joint: j.name.clone(), sd: 5f64.to_radians() })
+        .collect();
+    let with = SessionOptions { kinematic_offsets: every_joint.clone(), ..options(&tables) };
+    let mass_error = |r: &dynid::dynamics::session::SessionResult| {
+        let phi = r.identification.standard.as_ref().unwrap();
+        (0..15).map(|b| (phi[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0
+    };
+    let reference = session(&exact, &options(&tables)).unwrap();
+    let plain = session(&biased, &options(&tables)).unwrap();
+    let modelled = session(&biased, &with).unwrap();
+    let exact_with = session(&exact, &with).unwrap();
+    let t0 = layout.model_parameters(&tables);
+    let tables_error = (0..15).map(|b| (t0[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0;
+    eprintln!(
+        "mass error kg: tables {tables_error:.4}, exact {:.4}, biased {:.4}, biased with offsets {:.4}, exact with offsets {:.4}",
+        mass_error(&reference),
+        mass_error(&plain),
+        mass_error(&modelled),
+        mass_error(&exact_with)
+    );
+    for (name, d) in bias {
+        let o = modelled.kinematic_offsets.iter().find(|o| o.joint == name).unwrap();
+        eprintln!("{name}: {:.2}° ± {:.2}° (bias {:.2}°)", o.value.to_degrees(), o.sd.to_degrees(), d.to_degrees());
+        // The offsets enter to first order (∂F/∂q at the measured angles): a few per cent of δ is linearisation.
+        assert!((o.value + d).abs() < 2.0 * o.sd + 0.03 * d.abs(), "{name}: {o:?} against the correction {}", -d);
+        assert!(o.sd < 0.5 * o.prior_sd, "{name}: the data did not determine its offset: {o:?}");
+    }
+    let outside = |r: &dynid::dynamics::session::SessionResult, skip: &[&str]| {
+        r.kinematic_offsets.iter().filter(|o| !skip.contains(&o.joint.as_str()) && o.value.abs() > 2.0 * o.sd).count()
+    };
+    assert!(outside(&modelled, &["l_knee", "r_hip_y"]) <= 2, "{:?}", modelled.kinematic_offsets);
+    assert!(outside(&exact_with, &[]) <= 2, "{:?}", exact_with.kinematic_offsets);
+    assert!(mass_error(&plain) > 1.4 * mass_error(&reference), "the bias did no harm: the test is not testing");
+    assert!(mass_error(&modelled) < 1.25 * mass_error(&reference));
+    assert!(mass_error(&exact_with) < 1.25 * mass_error(&reference));
+    assert_eq!(modelled.kinematic_offsets.len(), every_joint.len());
+
+    let refused = |offsets: Vec<KinematicOffset>, estimator: Estimator| {
+        let o = SessionOptions { kinematic_offsets: offsets, estimator, ..options(&tables) };
+        session(&biased, &o).unwrap_err().to_string()
+    };
+    let one = |joint: &str, sd: f64| vec![KinematicOffset { joint: joint.into(), sd }];
+    let e = refused(one("l_kneee", 0.05), Estimator::Bayes);
+    assert!(e.contains("l_kneee") && e.contains("no joint"), "{e}");
+    let e = refused(one("base", 0.05), Estimator::Bayes);
+    assert!(e.contains("base") && e.contains("one-degree-of-freedom"), "{e}");
+    let e = refused(one("l_knee", 0.0), Estimator::Bayes);
+    assert!(e.contains("l_knee") && e.contains("> 0"), "{e}");
+    let e = refused(one("l_knee", 0.05), Estimator::Ols);
+    assert!(e.contains("Bayesian"), "{e}");
+}
+
+/// The noise and tempering iteration stopped before it settled says so in the result's warnings; settled, it does
+/// not.
+#[test]
+fn an_iteration_stopped_before_it_settles_is_reported() {
+    let tables = tables();
+    let mut rng = Rng::new(11);
+    let truth = subject(&tables, &mut rng);
+    let traj = smooth_trajectory(&truth, 5.0, 100.0, 31, 0.5);
+    let mut w = wrench_of(&truth, &traj);
+    for x in &mut w.values {
+        for (c, v) in x.iter_mut().enumerate() {
+            *v += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
+        }
+    }
+    let file = exact_file(traj);
+    let trials = [SessionTrial { name: "a", trajectory: &file, wrench: &w, weight: 1.0 }];
+    let settled = identify_session(&tables, &trials, &options(&tables)).unwrap();
+    assert!(settled.iterations > 1);
+    assert!(
+        !settled.identification.warnings.iter().any(|w| w.contains("did not settle")),
+        "{:?}",
+        settled.identification.warnings
+    );
+    let stopped =
+        identify_session(&tables, &trials, &SessionOptions { max_noise_iterations: 1, ..options(&tables) }).unwrap();
+    assert_eq!(stopped.iterations, 1);
+    assert!(
+        stopped.identification.warnings.iter().any(|w| w.contains("did not settle in 1 iterations")),
+        "{:?}",
+        stopped.identification.warnings
+    );
+}

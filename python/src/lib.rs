@@ -441,6 +441,16 @@ impl Identification {
     }
 }
 
+/// `joint_offset_sd` (degrees, as `--joint-offset-sd`) in radians, refusing a σ that is not > 0.
+fn joint_offset_sd_rad(deg: Option<f64>) -> PyResult<Option<f64>> {
+    match deg {
+        Some(d) if !(d.is_finite() && d > 0.0) => Err(PyValueError::new_err(format!(
+            "joint_offset_sd {d}: must be an angle > 0 degrees (the a-priori σ of each joint's offset)"
+        ))),
+        d => Ok(d.map(f64::to_radians)),
+    }
+}
+
 /// Identifies a session of trials with known kinematics (`dynid identify --trials`).
 ///
 /// `trials`: a trials CSV path (`trajectory, wrench[, weight]`) or a list of `(trajectory, wrench)` or
@@ -449,7 +459,7 @@ impl Identification {
 #[pyo3(signature = (
     model, trials, method = None, prior = None, prior_spread = 1.0, subject_mass = None, mass_sigma = 0.1,
     offsets = None, kinematics_cutoff = None, cutoff = None, gravity = (0.0, 0.0, -9.81), ignore_extra_columns = false,
-    length_unit = "m"
+    length_unit = "m", joint_offset_sd = None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn identify(
@@ -467,6 +477,7 @@ fn identify(
     gravity: (f64, f64, f64),
     ignore_extra_columns: bool,
     length_unit: &str,
+    joint_offset_sd: Option<f64>,
 ) -> PyResult<Identification> {
     let m = &model.inner;
     let length_unit = csv::LengthUnit::parse(length_unit).py()?;
@@ -496,6 +507,7 @@ fn identify(
         kinematics_cutoff: parse_cutoff(kinematics_cutoff, "kinematics_cutoff")?,
         regressor_cutoff: parse_cutoff(cutoff, "cutoff")?,
         gravity: Vector3::new(gravity.0, gravity.1, gravity.2),
+        joint_offset_sd: joint_offset_sd_rad(joint_offset_sd)?,
         ..SessionSettings::default()
     };
     let options = settings.options(m, &model.spec, prior_params.as_deref()).py()?;
@@ -965,7 +977,7 @@ impl Database {
     /// model (`model`, default the spec stored in the database).
     #[pyo3(signature = (recordings, subject_mass = None, subject_height = None, subject_sex = "male", model = None,
                         floating_base = false, eps = None, elastic = None, series = None, imu_sensors = None,
-                        imu_mirror = false, backend = "cpu"))]
+                        imu_mirror = false, backend = "cpu", joint_offset_sd = None))]
     #[allow(clippy::too_many_arguments)]
     fn identify(
         &self,
@@ -982,6 +994,7 @@ impl Database {
         imu_sensors: Option<&Bound<'_, PyAny>>,
         imu_mirror: bool,
         backend: &str,
+        joint_offset_sd: Option<f64>,
     ) -> PyResult<Identification> {
         use dynid::method::{ImuSetup, MethodOptions, Recording, Subject, identify_without_mocap};
         let db = &self.inner;
@@ -1058,6 +1071,7 @@ impl Database {
         options.series = series.map(String::from);
         options.subject = subject;
         options.backend = backend_named(backend)?;
+        options.joint_offset_sd = joint_offset_sd_rad(joint_offset_sd)?;
         if let Some(s) = sensors {
             let mut setup = ImuSetup::new(s);
             setup.mirror = imu_mirror;

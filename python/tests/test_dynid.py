@@ -101,6 +101,20 @@ def test_identify_matches_cli(cli, lab, tmp_path):
         np.testing.assert_allclose(ours[k], theirs[k], rtol=1e-8, atol=1e-12)
 
 
+def test_joint_offsets_match_cli(cli, lab, tmp_path):
+    model = dynid.Model.load(HUMAN)
+    res = dynid.identify(model, trials=lab / "trials.csv", joint_offset_sd=3.0)
+    cli.run("identify", "--model", HUMAN, "--trials", lab / "trials.csv", "--joint-offset-sd", "3",
+            "--out", tmp_path / "id.json")
+    ref = __import__("json").loads((tmp_path / "id.json").read_text())["session"]["kinematic_offsets"]
+    ours = res.to_dict()["session"]["kinematic_offsets"]
+    assert [o["joint"] for o in ours] == [o["joint"] for o in ref] and len(ours) == 30
+    np.testing.assert_allclose([o["value"] for o in ours], [o["value"] for o in ref], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose([o["sd"] for o in ours], [o["sd"] for o in ref], rtol=1e-9)
+    with pytest.raises(ValueError, match="joint_offset_sd"):
+        dynid.identify(model, trials=lab / "trials.csv", joint_offset_sd=0.0)
+
+
 def test_dict_trials_equal_path_trials(lab):
     model = dynid.Model.load(HUMAN)
     paths = trials_of(lab)

@@ -223,6 +223,7 @@ fn subject_part(
         own_mocap: Some(&own),
         unseen: &unseen,
         recognize: RecognizeOptions { eps: 0.05, ..Default::default() },
+        joint_offset_sd: None,
     };
     let t = std::time::Instant::now();
     let rungs = run_ladder(&input, &mut |_| {})?;

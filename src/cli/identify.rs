@@ -67,6 +67,11 @@ pub struct IdentifyArgs {
     /// A-priori size of the plate offsets per trial: "FORCE,MOMENT" in N and N·m (default 3,1).
     #[arg(long)]
     offset_sigma: Option<String>,
+    /// Model a constant error of every one-degree-of-freedom joint's angle, the same in all trials (an IMU
+    /// mounted askew, a marker placed off its landmark), with this a-priori σ in degrees: the errors are estimated
+    /// with the parameters and marginalised out of their σ (bayes; docs/identification.md, "Shared joint offsets").
+    #[arg(long, value_name = "DEG")]
+    joint_offset_sd: Option<f64>,
     /// Regularisation weight λ of method `prior` (default: chosen by blocked cross-validation).
     #[arg(long)]
     lambda: Option<f64>,
@@ -144,6 +149,7 @@ fn settings(args: &IdentifyArgs, method: Method) -> Result<SessionSettings> {
         },
         regressor_cutoff: if args.no_filter { Cutoff::Off } else { parse_cutoff(args.cutoff.as_deref(), "--cutoff")? },
         gravity: parse_gravity(&args.read.gravity)?,
+        joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
     })
 }
 

@@ -23,6 +23,8 @@ pub struct LadderArgs<'a> {
     pub unseen: Option<&'a Path>,
     pub imu_sensors: Option<&'a Path>,
     pub recognize: dynid::recognition::recognize::RecognizeOptions,
+    /// rad.
+    pub joint_offset_sd: Option<f64>,
     pub out: Option<&'a Path>,
     pub json: bool,
 }
@@ -66,7 +68,17 @@ fn score_json(label: &str, s: &TruthScore, tempering: Option<f64>) -> Value {
 
 /// The ladder's rows as JSON.
 pub fn rungs_json(rungs: &[Rung]) -> Vec<Value> {
-    rungs.iter().map(|r| score_json(r.label, &r.score, r.data_tempering)).collect()
+    rungs
+        .iter()
+        .map(|r| {
+            let mut v = score_json(r.label, &r.score, r.data_tempering);
+            if let Some(s) = r.session_result() {
+                v["overdispersion"] = json!(s.overdispersion);
+                v["conflict_tempering"] = json!(s.conflict_tempering);
+            }
+            v
+        })
+        .collect()
 }
 
 pub fn ladder(args: &LadderArgs) -> Result<()> {
@@ -129,6 +141,7 @@ pub fn ladder(args: &LadderArgs) -> Result<()> {
         own_mocap: own.as_deref(),
         unseen: &unseen,
         recognize: args.recognize.clone(),
+        joint_offset_sd: args.joint_offset_sd,
     };
     let spin = super::spinner("evaluation ladder");
     let rungs = run_ladder(&input, &mut |label| spin.set_message(format!("evaluation ladder: {label}")));

@@ -207,3 +207,13 @@ pub fn print_tuned(
         ));
     }
 }
+
+/// `--joint-offset-sd DEG` in radians, refusing a σ that is not > 0.
+pub fn joint_offset_sd(deg: Option<f64>) -> anyhow::Result<Option<f64>> {
+    match deg {
+        Some(d) if !(d.is_finite() && d > 0.0) => {
+            anyhow::bail!("--joint-offset-sd {d}: must be an angle > 0 degrees (the a-priori σ of each joint's offset)")
+        }
+        d => Ok(d.map(f64::to_radians)),
+    }
+}

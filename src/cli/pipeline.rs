@@ -74,6 +74,15 @@ pub struct PipelineArgs {
     /// (comma-separated; `none` keeps the repetition's base).
     #[arg(long, value_delimiter = ',', default_value = "l_sole,r_sole")]
     stance_feet: Vec<String>,
+    /// Keep each borrowed movement where the database subject stood, instead of moving it horizontally to where
+    /// the measured moments put this subject (`method::place_on_plates`).
+    #[arg(long)]
+    no_place_on_plates: bool,
+    /// Model a constant error of every one-degree-of-freedom joint's angle, the same in all trials (an IMU
+    /// mounted askew, a marker placed off its landmark), with this a-priori σ in degrees: the errors are estimated
+    /// with the parameters and marginalised out of their σ (bayes; docs/identification.md, "Shared joint offsets").
+    #[arg(long, value_name = "DEG")]
+    joint_offset_sd: Option<f64>,
     /// Output directory (recognition.json, identification.json, wrench_measured.csv and wrench_reconstructed.csv —
     /// both on the filtered samples the identification used —, with --imu-sensors identification_imu.json and
     /// imu_joints.csv, and report/ with the plots and index.html).
@@ -128,7 +137,8 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         subject,
         imu: None,
         backend: Backend::cpu(),
-        place_on_plates: std::env::var("DYNID_NO_PLACE").is_err(),
+        place_on_plates: !args.no_place_on_plates,
+        joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
         stance_feet: args
             .stance_feet
             .iter()

@@ -266,6 +266,12 @@ pub struct EvalIdentifyArgs {
     /// trajectories (e.g. the lab's rep-2 truth.csv files).
     #[arg(long)]
     unseen: Option<PathBuf>,
+    /// With --session, on every rung that identifies:
+    /// model a constant error of every one-degree-of-freedom joint's angle, the same in all trials (an IMU
+    /// mounted askew, a marker placed off its landmark), with this a-priori σ in degrees: the errors are estimated
+    /// with the parameters and marginalised out of their σ (bayes; docs/identification.md, "Shared joint offsets").
+    #[arg(long, value_name = "DEG")]
+    joint_offset_sd: Option<f64>,
 }
 
 #[derive(Args)]
@@ -882,6 +888,7 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
             unseen: args.unseen.as_deref(),
             imu_sensors: args.imu_sensors.as_deref(),
             recognize: options_from(&args.scoring, &Database::open(&args.db)?, None)?.0,
+            joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
             out: args.out.as_deref(),
             json: args.json,
         });

@@ -32,6 +32,11 @@
 //!   `γ (1 + z √(2/γ))` ([`PRIOR_CONFLICT_Z`] = 1) the data are tempered further until it does not
 //!   ([`SessionResult::conflict_tempering`]). A subject truly further from the tables than the published spreads
 //!   (an athlete, an amputee) is therefore pulled toward them: widen the prior (`--prior-spread`) for such subjects;
+//! - optionally ([`SessionOptions::kinematic_offsets`], none by default), a constant error δ_j of listed joints'
+//!   measured angles shared by **every** trial, a priori `N(0, sd_j²)`: the rows gain `G δ` with `G = ∂F/∂q` of
+//!   the prior's body at the measured kinematics (first order in δ; velocities and accelerations do not move with
+//!   a constant offset), filtered and decimated like Y; δ is estimated with Φ and marginalised (Φ's σ is the
+//!   [Φ, δ] posterior's Φ block; the prior–data conflict looks at Φ alone; [`SessionResult::kinematic_offsets`]);
 //! - prior: Φ ~ N(Φ₀, Σ₀) from the anthropometric tables and their published spreads ([`super::prior`]); the
 //!   weighed body mass, when given, is one more measurement `Σ m_b = M ± σ_M`.
 //!
@@ -182,6 +187,33 @@ pub struct SessionOptions {
     /// them (which the overdispersion measures); 0 treats the trials' kinematic errors as independent (module
     /// docs; default [`SHARED_KINEMATIC_ERROR`]). Applies with [`Self::dispersion`].
     pub shared_kinematic_error: f64,
+    /// Errors of the kinematics that every trial shares, modelled explicitly: one constant offset per listed
+    /// joint (rad, m), a priori `N(0, sd²)`, estimated with Φ and marginalised out of its posterior (Bayes only;
+    /// module docs). Empty (the default): none.
+    pub kinematic_offsets: Vec<KinematicOffset>,
+    /// The most iterations of the noise variances, correlation and tempering (Bayes; each a full posterior solve);
+    /// the result warns when they stop before settling (a relative change below 10⁻³).
+    pub max_noise_iterations: usize,
+}
+
+/// A joint whose measured angle may carry a constant error common to every trial of a session (one IMU's
+/// mounting on its segment, one database subject's way of holding a joint), with its a-priori size.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KinematicOffset {
+    /// A one-degree-of-freedom joint of the model.
+    pub joint: String,
+    /// A-priori standard deviation of the offset: rad (revolute), m (prismatic).
+    pub sd: f64,
+}
+
+/// The estimate of one [`KinematicOffset`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct OffsetEstimate {
+    pub joint: String,
+    /// Posterior mean and σ, rad (revolute) or m (prismatic).
+    pub value: f64,
+    pub sd: f64,
+    pub prior_sd: f64,
 }
 
 /// Which rows share one noise variance (and one lag-1 correlation) in the Bayesian estimator.
@@ -218,6 +250,8 @@ impl Default for SessionOptions {
             dispersion: true,
             prior_conflict: true,
             shared_kinematic_error: SHARED_KINEMATIC_ERROR,
+            kinematic_offsets: Vec::new(),
+            max_noise_iterations: MAX_NOISE_ITERATIONS,
         }
     }
 }
@@ -309,6 +343,8 @@ pub struct SessionResult {
     /// residual statistics — are in its axes, moments about its origin. The trials' offsets and drifts are
     /// reported back in world axes about the world origin.
     pub frame: SessionFrame,
+    /// The shared kinematic offsets' estimates ([`SessionOptions::kinematic_offsets`], same order).
+    pub kinematic_offsets: Vec<OffsetEstimate>,
 }
 
 /// Channel data folded so far.
@@ -690,6 +726,80 @@ fn prepare_kinematics(
     Ok(PreparedKinematics { trajectory, fs, fc_kin, fc_reg, edge })
 }
 
+/// A [`KinematicOffset`] of a-priori σ `sd` (rad, m) for every one-degree-of-freedom joint of `model`, in the
+/// model's joint order.
+pub fn every_joint_offset(model: &Model, sd: f64) -> Vec<KinematicOffset> {
+    model
+        .joints()
+        .iter()
+        .filter(|j| matches!(j.kind, JointKind::Revolute { .. } | JointKind::Prismatic { .. }))
+        .map(|j| KinematicOffset { joint: j.name.clone(), sd })
+        .collect()
+}
+
+/// The configuration coordinate of each [`SessionOptions::kinematic_offsets`] joint.
+fn shared_offset_coordinates(model: &Model, options: &SessionOptions) -> Result<Vec<usize>> {
+    let mut out = Vec::with_capacity(options.kinematic_offsets.len());
+    for o in &options.kinematic_offsets {
+        if !(o.sd.is_finite() && o.sd > 0.0) {
+            return Err(Error::invalid(
+                format!("kinematic offset of joint {}", o.joint),
+                format!("its a-priori σ must be > 0, found {}", o.sd),
+            ));
+        }
+        let joint = model.joints().iter().find(|j| j.name == o.joint).ok_or_else(|| {
+            Error::invalid(format!("kinematic offset of joint {}", o.joint), "the model has no joint of that name")
+        })?;
+        match joint.kind {
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {}
+            _ => {
+                return Err(Error::invalid(
+                    format!("kinematic offset of joint {}", o.joint),
+                    "only one-degree-of-freedom joints (revolute, prismatic) take an offset",
+                ));
+            }
+        }
+        if out.contains(&joint.q_index) {
+            return Err(Error::invalid(format!("kinematic offset of joint {}", o.joint), "listed twice"));
+        }
+        out.push(joint.q_index);
+    }
+    Ok(out)
+}
+
+/// ∂F/∂δ_j of every sample of `seg`: the change of the wrench (the prior's body `phi0`) per unit constant offset
+/// of configuration coordinate `coords[j]`, velocities and accelerations held (an offset does not move them). By
+/// central differences; `out[j][6 i + c]`.
+#[allow(clippy::too_many_arguments)]
+fn offset_sensitivities(
+    model: &Model,
+    layout: &ParameterLayout,
+    ws: &mut DynamicsWorkspace,
+    seg: &Trajectory,
+    coords: &[usize],
+    phi0: &[f64],
+    gravity: &Vector3<f64>,
+) -> Result<Vec<Vec<f64>>> {
+    const STEP: f64 = 1e-5;
+    let m = seg.len();
+    let mut out = vec![vec![0.0; 6 * m]; coords.len()];
+    let mut q = vec![0.0; seg.nq];
+    for i in 0..m {
+        let (q0, v, a) = seg.sample(i);
+        for (j, &c) in coords.iter().enumerate() {
+            q.copy_from_slice(q0);
+            q[c] = q0[c] + STEP;
+            let up = wrench_of_parameters(model, layout, ws, &q, v, a, phi0, gravity)?;
+            q[c] = q0[c] - STEP;
+            let down = wrench_of_parameters(model, layout, ws, &q, v, a, phi0, gravity)?;
+            for ch in 0..6 {
+                out[j][6 * i + ch] = (up[ch] - down[ch]) / (2.0 * STEP);
+            }
+        }
+    }
+    Ok(out)
+}
+
 fn window(traj: &Trajectory, lo: usize, hi: usize) -> Result<Trajectory> {
     let mut out =
         Trajectory { time: Vec::new(), nq: traj.nq, nv: traj.nv, q: Vec::new(), v: Vec::new(), a: Vec::new() };
@@ -768,9 +878,19 @@ fn identify_in_frame(
     }
     let prior_model = prior_body_model(model, &layout, options)?;
     let k = options.offsets.columns();
-    let ncols = k + p + 1;
+    let shared = shared_offset_coordinates(model, options)?;
+    if !shared.is_empty() && options.estimator != Estimator::Bayes {
+        return Err(Error::invalid(
+            "session identification",
+            "shared kinematic offsets need the Bayesian estimator (their prior keeps them apart from Φ)",
+        ));
+    }
+    // The columns after the offsets: Φ, then the shared kinematic offsets δ; then the wrench.
+    let pe = p + shared.len();
+    let ncols = k + pe + 1;
     let mut acc: Vec<ChannelAcc> =
-        (0..6).map(|_| ChannelAcc { r: DMatrix::zeros(p + 1, p + 1), rows: 0, sum: 0.0, sum_sq: 0.0 }).collect();
+        (0..6).map(|_| ChannelAcc { r: DMatrix::zeros(pe + 1, pe + 1), rows: 0, sum: 0.0, sum_sq: 0.0 }).collect();
+    let mut dws = DynamicsWorkspace::new(model);
     let mut nuisance: Vec<[Option<NuisanceRows>; 6]> = Vec::new();
     // Seconds spent: kinematics and cutoffs, regressor, parallel filter and decimation, folding.
     let mut timing = [0.0f64; 4];
@@ -819,6 +939,12 @@ fn identify_in_frame(
             let m = seg.len();
             let clock = std::time::Instant::now();
             let y = stack_base_regressor(model, &layout, &seg, &options.gravity, options.threads)?;
+            let g = match &options.prior {
+                Some(prior) if !shared.is_empty() => {
+                    offset_sensitivities(model, &layout, &mut dws, &seg, &shared, &prior.mean, &options.gravity)?
+                }
+                _ => Vec::new(),
+            };
             timing[1] += clock.elapsed().as_secs_f64();
             let clock = std::time::Instant::now();
             let keep: Vec<usize> = (0..m).step_by(decimation).collect();
@@ -855,8 +981,12 @@ fn identify_in_frame(
                     }
                     put(k + j, &filt(&series)?);
                 }
+                for (j, gj) in g.iter().enumerate() {
+                    let series: Vec<f64> = (0..m).map(|i| gj[6 * i + c]).collect();
+                    put(k + p + j, &filt(&series)?);
+                }
                 let f: Vec<f64> = (s0..s1).map(|i| wrench.values[i][c]).collect();
-                put(k + p, &filt(&f)?);
+                put(k + pe, &filt(&f)?);
                 blocks[c].extend_from_slice(&blk);
             }
             trial_rows += keep.len();
@@ -881,7 +1011,7 @@ fn identify_in_frame(
                 off += rows * ncols;
                 r0 += rows;
             }
-            let fcol = b.column(k + p);
+            let fcol = b.column(k + pe);
             acc[c].sum += fcol.sum() / sqrt_w;
             acc[c].sum_sq += fcol.norm_squared() / trial.weight;
             acc[c].rows += trial_rows;
@@ -890,7 +1020,7 @@ fn identify_in_frame(
                 let top = eliminate_leading(&mut b, k);
                 kept[c] = Some(NuisanceRows { top });
             }
-            let mut rest = b.view((k, k), (trial_rows - k.min(trial_rows), p + 1)).into_owned();
+            let mut rest = b.view((k, k), (trial_rows - k.min(trial_rows), pe + 1)).into_owned();
             fold_rows(&mut acc[c].r, &mut rest);
         }
         blocks.clear();
@@ -1138,6 +1268,9 @@ pub const PRIOR_CONFLICT_Z: f64 = 1.0;
 /// below its channel's on its own, yet one whose kinematics do not explain its wrench gets its own, larger one.
 pub const NOISE_POOLING_ROWS: f64 = 10.0;
 
+/// The default [`SessionOptions::max_noise_iterations`].
+pub const MAX_NOISE_ITERATIONS: usize = 80;
+
 #[allow(clippy::too_many_arguments)]
 fn solve_bayes(
     model: &Model,
@@ -1153,9 +1286,17 @@ fn solve_bayes(
     let _ = model;
     let p = layout.len();
     let k = options.offsets.columns();
+    // The unknowns θ = [Φ | δ]: the standard parameters and the shared kinematic offsets.
+    let nd = options.kinematic_offsets.len();
+    let pe = p + nd;
     let prior = options.prior.as_ref().expect("checked by the caller");
-    // Prior square-root rows: Σ_b = L Lᵀ, rows L⁻¹ on body b's columns, right-hand side L⁻¹ Φ₀.
-    let mut prior_rows = DMatrix::zeros(p, p + 1);
+    let mut prior_theta = prior.mean.clone();
+    prior_theta.resize(pe, 0.0);
+    // Prior square-root rows: Σ_b = L Lᵀ, rows L⁻¹ on body b's columns, right-hand side L⁻¹ Φ₀; δ_j ~ N(0, sd_j²).
+    let mut prior_rows = DMatrix::zeros(pe, pe + 1);
+    for (j, o) in options.kinematic_offsets.iter().enumerate() {
+        prior_rows[(p + j, p + j)] = 1.0 / o.sd;
+    }
     for (b, blk) in prior.blocks.iter().enumerate() {
         let chol = blk.cholesky().ok_or_else(|| {
             Error::invalid(format!("prior of body {}", layout.body_names[b]), "covariance is not positive definite")
@@ -1167,18 +1308,18 @@ fn solve_bayes(
             for c in 0..10 {
                 prior_rows[(10 * b + r, 10 * b + c)] = linv[(r, c)];
             }
-            prior_rows[(10 * b + r, p)] = rhs[r];
+            prior_rows[(10 * b + r, pe)] = rhs[r];
         }
     }
     let mass_row = options.measured_mass.map(|(m, s)| {
-        let mut row = DMatrix::zeros(1, p + 1);
+        let mut row = DMatrix::zeros(1, pe + 1);
         for b in 0..layout.bodies.len() {
             row[(0, 10 * b)] = 1.0 / s;
         }
-        row[(0, p)] = m / s;
+        row[(0, pe)] = m / s;
         row
     });
-    let groups = noise_groups(acc, nuisance, raw_rows, k, p, options.noise);
+    let groups = noise_groups(acc, nuisance, raw_rows, k, pe, options.noise);
     let ng = groups.len();
     let var_f: Vec<f64> = (0..6)
         .map(|c| {
@@ -1194,7 +1335,7 @@ fn solve_bayes(
     let mut sigma2: Vec<f64> = groups
         .iter()
         .map(|g| {
-            let e2 = g.misfit(k, p, &prior.mean, 0.0, f64::INFINITY);
+            let e2 = g.misfit(k, pe, &prior_theta, 0.0, f64::INFINITY);
             (e2 / g.rows.max(1) as f64).max(1e-6 * var_f[g.channel]).max(floor[g.channel])
         })
         .collect();
@@ -1206,9 +1347,9 @@ fn solve_bayes(
         let (mut num, mut den, mut n) = (0.0, 0.0, 0.0);
         for &t in &g.trials {
             let b = &raw_rows[t][c];
-            let mut e: DVector<f64> = b.column(k + p) - b.columns(k, p) * DVector::from_column_slice(phi);
+            let mut e: DVector<f64> = b.column(k + pe) - b.columns(k, pe) * DVector::from_column_slice(phi);
             if let Some(top) = &nuisance[t][c] {
-                let o = offsets_at(&top.top, k, p, phi, 1.0 / var, options.offset_sd[c]);
+                let o = offsets_at(&top.top, k, pe, phi, 1.0 / var, options.offset_sd[c]);
                 e -= b.columns(0, k) * DVector::from_column_slice(&o);
             }
             for i in 0..e.len() {
@@ -1233,7 +1374,7 @@ fn solve_bayes(
             blocks.push(&group.rest * inv);
             at += group.rest.nrows();
             for (_, top) in &group.tops {
-                if let Some(rows) = offset_rows(top, k, p, inv, options.offset_sd[group.channel]) {
+                if let Some(rows) = offset_rows(top, k, pe, inv, options.offset_sd[group.channel]) {
                     at += rows.nrows();
                     blocks.push(rows);
                 }
@@ -1245,16 +1386,17 @@ fn solve_bayes(
             blocks.push(r.clone());
         }
         let total: usize = blocks.iter().map(|b| b.nrows()).sum();
-        let mut m = DMatrix::zeros(total, p + 1);
+        let mut m = DMatrix::zeros(total, pe + 1);
         let mut r0 = 0;
         for b in blocks {
-            m.view_mut((r0, 0), (b.nrows(), p + 1)).copy_from(&b);
+            m.view_mut((r0, 0), (b.nrows(), pe + 1)).copy_from(&b);
             r0 += b.nrows();
         }
         (m, ranges)
     };
     let mut iterations = 0;
-    let (mut phi, mut r_inv, mut r_post);
+    let mut last_change: f64;
+    let (mut theta, mut r_inv, mut r_post);
     let mut temper = 1.0f64;
     // The further tempering that keeps the estimate within the tables' published spread (prior–data conflict).
     let mut conflict = 1.0f64;
@@ -1267,15 +1409,15 @@ fn solve_bayes(
         let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * scale)).collect();
         let (m, ranges) = build(&var);
         r_post = triangular_factor(m.clone());
-        let (x, inv) = solve_triangular(&r_post, p)?;
-        phi = x;
+        let (x, inv) = solve_triangular(&r_post, pe)?;
+        theta = x;
         r_inv = inv;
         // γ_g = tr(Ψ_g Σ Ψ_gᵀ) = ‖Ψ_g R⁻¹‖²_F, plus the offsets' own degrees of freedom.
         let mut e2 = vec![0.0; ng];
         let mut dof = vec![0.0; ng];
         for (g, group) in groups.iter().enumerate() {
             let c = group.channel;
-            let psi = m.rows(ranges[g].start, ranges[g].len()).columns(0, p).into_owned();
+            let psi = m.rows(ranges[g].start, ranges[g].len()).columns(0, pe).into_owned();
             let mut gamma = (psi * &r_inv).norm_squared();
             let inv2 = 1.0 / var[g];
             for (_, top) in &group.tops {
@@ -1289,7 +1431,7 @@ fn solve_bayes(
                     gamma += (gm * ai).trace();
                 }
             }
-            e2[g] = group.misfit(k, p, &phi, inv2, options.offset_sd[c]);
+            e2[g] = group.misfit(k, pe, &theta, inv2, options.offset_sd[c]);
             dof[g] = (group.rows as f64 - gamma).max(1.0);
         }
         // The channel's pooled variance, and each group's leaning on it (a no-op for one group per channel).
@@ -1309,7 +1451,7 @@ fn solve_bayes(
         }
         if options.correlation {
             let sums: Vec<(f64, f64, f64)> =
-                groups.iter().enumerate().map(|(g, gr)| lag1_sums(gr, &phi, var[g])).collect();
+                groups.iter().enumerate().map(|(g, gr)| lag1_sums(gr, &theta, var[g])).collect();
             let mut pooled = [(0.0f64, 0.0f64); 6];
             for (g, group) in groups.iter().enumerate() {
                 pooled[group.channel].0 += sums[g].0;
@@ -1334,19 +1476,20 @@ fn solve_bayes(
             // (the parameters the data determine). Kinematics in error the same way along a trial (a borrowed
             // repetition) make it many times larger: the data are then tempered by γ / D (a quasi-likelihood
             // dispersion with the trials as independent clusters).
-            let x = DVector::from_column_slice(&phi);
-            let mut scores = vec![DVector::<f64>::zeros(p); n_trials];
+            let x = DVector::from_column_slice(&theta);
+            let mut scores = vec![DVector::<f64>::zeros(pe); n_trials];
             let mut gamma_data = 0.0;
             for (g, group) in groups.iter().enumerate() {
                 let rows = m.rows(ranges[g].start, ranges[g].len());
-                let a = rows.columns(0, p);
-                let r: DVector<f64> = rows.column(p) - a * &x;
+                let a = rows.columns(0, pe);
+                let r: DVector<f64> = rows.column(pe) - a * &x;
                 // Undo this pass's tempering (rows scale by √τ): the dispersion is that of the untempered rows.
                 scores[group.trials[0]] += a.transpose() * r / scale;
                 gamma_data += (a * &r_inv).norm_squared() / scale;
             }
             let d: f64 = scores.iter().map(|s| (r_inv.transpose() * s).norm_squared()).sum();
             let dispersion = (d / gamma_data.max(1e-12)).max(1.0);
+            log::trace!("session: raw dispersion {:.4}, γ {:.1}", d / gamma_data.max(1e-12), gamma_data);
             overdispersion = dispersion;
             // The kinematic error's part shared by all trials does not average out over them: with a shared
             // variance `shared_kinematic_error` times the part that varies between trials (the excess the
@@ -1365,10 +1508,11 @@ fn solve_bayes(
             // covariance is Σ₀ − Σ_post). An estimate further from the tables than their published spread allows
             // is taken as the kinematics' error, not the subject's exceptionality: the data are tempered until
             // m² ≤ γ (m² falls about as τ², γ as τ, so the ratio about as τ).
-            let x = DVector::from_column_slice(&phi);
-            let lp = prior_rows.columns(0, p);
-            let m2 = (lp * &x - prior_rows.column(p)).norm_squared();
-            let gamma_prior = (p as f64 - (lp * &r_inv).norm_squared()).max(1e-9);
+            // Φ's rows and columns only: the tables' spreads say nothing of the kinematic offsets.
+            let x = DVector::from_column_slice(&theta[..p]);
+            let lp = prior_rows.view((0, 0), (p, p));
+            let m2 = (lp * &x - prior_rows.view((0, pe), (p, 1))).norm_squared();
+            let gamma_prior = (p as f64 - (lp * r_inv.rows(0, p)).norm_squared()).max(1e-9);
             let ratio = m2 / gamma_prior;
             // m² fluctuates by at most √(2γ) about γ: only a distance beyond PRIOR_CONFLICT_Z of those is a conflict.
             let threshold = 1.0 + PRIOR_CONFLICT_Z * (2.0 / gamma_prior).sqrt();
@@ -1376,26 +1520,49 @@ fn solve_bayes(
             change = change.max((next / conflict).ln().abs());
             conflict = next;
         }
-        if change < 1e-3 || iterations >= 80 {
+        last_change = change;
+        if change < 1e-3 || iterations >= options.max_noise_iterations.max(1) {
             break;
         }
     }
     log::debug!("session: data tempering {temper:?} × prior conflict {conflict:?} after {iterations} iterations");
+    for (j, o) in options.kinematic_offsets.iter().enumerate() {
+        log::debug!(
+            "session: kinematic offset {} {:.2}° (prior σ {:.2}°)",
+            o.joint,
+            theta[p + j].to_degrees(),
+            o.sd.to_degrees()
+        );
+    }
     let conflict_tempering = conflict;
     let temper = temper * conflict;
     // Final solve at the converged variances.
     let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * temper)).collect();
     let (m, _) = build(&var);
     r_post = triangular_factor(m);
-    let (x, inv) = solve_triangular(&r_post, p)?;
-    phi = x;
+    let (x, inv) = solve_triangular(&r_post, pe)?;
+    theta = x;
     r_inv = inv;
-    let cov = &r_inv * r_inv.transpose();
-    // Physical consistency: the MAP over consistent bodies minimises ‖R Φ − z‖² (the whole posterior folded in R).
+    let cov_theta = &r_inv * r_inv.transpose();
+    let cov = cov_theta.view((0, 0), (p, p)).into_owned();
+    let mut phi = theta[..p].to_vec();
+    // Physical consistency: the MAP over consistent bodies minimises ‖R Φ − z‖² (the whole posterior folded in R;
+    // with shared offsets, Φ's marginal posterior: the offsets follow Φ at their conditional MAP).
     let mut constraint_active = false;
     if options.consistent && !all_consistent(&phi, layout) {
-        phi = consistent_map(&r_post, p, &phi, &prior.mean)?;
+        let marginal = if nd == 0 { r_post.clone() } else { marginal_factor(&cov, &phi)? };
+        phi = consistent_map(&marginal, p, &phi, &prior.mean)?;
         constraint_active = true;
+        if nd > 0 {
+            // δ at its conditional MAP given the consistent Φ: R₂₂ δ = z₂ − R₂₁ Φ (R upper triangular on [Φ | δ]).
+            let r22 = r_post.view((p, p), (nd, nd)).into_owned();
+            let rhs = r_post.view((p, pe), (nd, 1)).into_owned()
+                - r_post.view((p, 0), (nd, p)) * DVector::from_column_slice(&phi);
+            let d = crate::linalg::solve_upper_triangular(&r22, &DMatrix::from_column_slice(nd, 1, rhs.as_slice()))?;
+            theta = phi.iter().copied().chain(d.iter().copied()).collect();
+        } else {
+            theta = phi.clone();
+        }
     }
     // Offsets, noise and correlation per trial at the estimate.
     for (g, group) in groups.iter().enumerate() {
@@ -1405,7 +1572,7 @@ fn solve_bayes(
             summaries[t].residual_correlation[c] = rho[g];
         }
         for (t, top) in &group.tops {
-            let o = offsets_at(top, k, p, &phi, 1.0 / var[g], options.offset_sd[c]);
+            let o = offsets_at(top, k, pe, &theta, 1.0 / var[g], options.offset_sd[c]);
             summaries[*t].offset[c] = o[0];
             if k >= 2 {
                 summaries[*t].drift.get_or_insert([0.0; 6])[c] = o[1];
@@ -1423,7 +1590,7 @@ fn solve_bayes(
             s += w * sigma2[g];
             r += w * rho[g];
             n += w;
-            channel_misfit[c] += group.misfit(k, p, &phi, 1.0 / var[g], options.offset_sd[c]);
+            channel_misfit[c] += group.misfit(k, pe, &theta, 1.0 / var[g], options.offset_sd[c]);
         }
         noise_sd[c] = (s / n.max(1.0)).sqrt();
         residual_correlation[c] = r / n.max(1.0);
@@ -1436,6 +1603,12 @@ fn solve_bayes(
     let sv = crate::linalg::svd(&r_post.view((0, 0), (p, p)).into_owned())?.singular_values;
     let condition_number = sv[0] / sv[sv.len() - 1];
     let mut warnings = Vec::new();
+    if last_change >= 1e-3 {
+        warnings.push(format!(
+            "the noise variances and the data tempering did not settle in {iterations} iterations (last relative \
+             change {last_change:.2e}): the estimate is that of the last iteration"
+        ));
+    }
     if constraint_active {
         warnings.push(
             "the unconstrained MAP had a physically impossible body; the estimate is the MAP over consistent bodies"
@@ -1473,6 +1646,17 @@ fn solve_bayes(
         conflict_tempering,
         overdispersion,
         frame: SessionFrame::world(),
+        kinematic_offsets: options
+            .kinematic_offsets
+            .iter()
+            .enumerate()
+            .map(|(j, o)| OffsetEstimate {
+                joint: o.joint.clone(),
+                value: theta[p + j],
+                sd: cov_theta[(p + j, p + j)].sqrt(),
+                prior_sd: o.sd,
+            })
+            .collect(),
     })
 }
 
@@ -1552,6 +1736,7 @@ fn solve_ols(
         conflict_tempering: 1.0,
         overdispersion: 1.0,
         frame: SessionFrame::world(),
+        kinematic_offsets: Vec::new(),
     })
 }
 
@@ -1640,6 +1825,19 @@ fn consistent_map(r_post: &DMatrix<f64>, p: usize, phi_map: &[f64], prior_mean: 
         })
         .collect();
     super::identify::consistent_quadratic(&ata, &atb, z.norm_squared(), &start)
+}
+
+/// A square-root factor `[R | R Φ̂]` of Φ's marginal posterior `N(Φ̂, cov)` (for [`consistent_map`]).
+fn marginal_factor(cov: &DMatrix<f64>, phi: &[f64]) -> Result<DMatrix<f64>> {
+    let p = phi.len();
+    let info = cov.clone().try_inverse().ok_or_else(|| Error::invalid("posterior", "singular covariance"))?;
+    let info = 0.5 * (&info + info.transpose());
+    let l = info.cholesky().ok_or_else(|| Error::invalid("posterior", "information not positive definite"))?.l();
+    let mut out = DMatrix::zeros(p, p + 1);
+    let rt = l.transpose();
+    out.view_mut((0, 0), (p, p)).copy_from(&rt);
+    out.view_mut((0, p), (p, 1)).copy_from(&(&rt * DVector::from_column_slice(phi)));
+    Ok(out)
 }
 
 /// Segment quantities and their σ by the delta method (the Jacobian of (m, c, I_c) with respect to the ten

@@ -32,6 +32,8 @@ pub struct LadderInput<'a> {
     /// True trajectories of motions not identified on (unseen wrench, whole-body CoM), on the subject's model.
     pub unseen: &'a [Trajectory],
     pub recognize: crate::recognition::recognize::RecognizeOptions,
+    /// [`MethodOptions::joint_offset_sd`] for every rung that identifies (own motion capture included).
+    pub joint_offset_sd: Option<f64>,
 }
 
 /// One rung: its label, its scores, and what identification said of its data.
@@ -45,6 +47,13 @@ pub struct Rung {
     pub method: Option<MethodResult>,
     /// The session result (own motion capture).
     pub session: Option<SessionResult>,
+}
+
+impl Rung {
+    /// The session estimator's result behind the rung (`None` for the tables).
+    pub fn session_result(&self) -> Option<&SessionResult> {
+        self.session.as_ref().or(self.method.as_ref().map(|m| &m.session))
+    }
 }
 
 /// Runs every rung the input allows. `progress(rung label)` is called before each.
@@ -73,8 +82,11 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
             .clone()
             .ok_or_else(|| Error::invalid("evaluation ladder", "the estimator gave no standard parameters"))
     };
-    let mut options =
-        MethodOptions { subject: Some(input.subject.clone()), ..MethodOptions::new(input.recognize.clone()) };
+    let mut options = MethodOptions {
+        subject: Some(input.subject.clone()),
+        joint_offset_sd: input.joint_offset_sd,
+        ..MethodOptions::new(input.recognize.clone())
+    };
     let mut rungs = Vec::new();
     let clock = std::time::Instant::now();
     let mut progress = |label: &str| {
@@ -143,7 +155,10 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
             .zip(files)
             .map(|(r, f)| SessionTrial { name: &r.name, trajectory: f, wrench: &r.wrench, weight: 1.0 })
             .collect();
-        let opts = session_options(&model, Some(&tables), Some(input.subject.mass))?;
+        let mut opts = session_options(&model, Some(&tables), Some(input.subject.mass))?;
+        if let Some(sd) = options.joint_offset_sd {
+            opts.kinematic_offsets = crate::dynamics::session::every_joint_offset(&model, sd);
+        }
         let r = identify_session(&model, &trials, &opts)?;
         let phi = standard(&r)?;
         rungs.push(Rung {

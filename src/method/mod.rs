@@ -180,6 +180,10 @@ pub struct MethodOptions {
     /// so that the pelvis's height and sway follow from the subject's own legs, not the database subject's.
     /// Not done for a recording whose vertical force falls below 10 % of its mean (the subject left the plates).
     pub stance_feet: Vec<String>,
+    /// Model a constant error of every one-degree-of-freedom joint's angle, the same in all recordings, a priori
+    /// `N(0, sd²)` (rad): estimated with the parameters and marginalised
+    /// ([`crate::dynamics::session::SessionOptions::kinematic_offsets`]). `None` (the default): not modelled.
+    pub joint_offset_sd: Option<f64>,
 }
 
 /// `builtin:human`'s sole frames.
@@ -197,6 +201,7 @@ impl MethodOptions {
             backend: Backend::cpu(),
             place_on_plates: true,
             stance_feet: DEFAULT_STANCE_FEET.iter().map(|s| s.to_string()).collect(),
+            joint_offset_sd: None,
         }
     }
 }
@@ -391,7 +396,10 @@ pub fn identify_without_mocap(
     }
     let layout = ParameterLayout::new(&model)?;
     let tables = options.subject.as_ref().map(|_| layout.model_parameters(&model));
-    let session_options = session_options(&model, tables.as_deref(), options.subject.as_ref().map(|s| s.mass))?;
+    let mut session_options = session_options(&model, tables.as_deref(), options.subject.as_ref().map(|s| s.mass))?;
+    if let Some(sd) = options.joint_offset_sd {
+        session_options.kinematic_offsets = crate::dynamics::session::every_joint_offset(&model, sd);
+    }
     // The database subject stood elsewhere on the plates than this one: move each borrowed movement to where the
     // measured moments put it (with the tables' body; without tables there is no body to place).
     if let Some(t) = tables.as_ref().filter(|_| options.place_on_plates) {

@@ -179,6 +179,9 @@ pub struct SessionSettings {
     pub regressor_cutoff: Cutoff,
     /// Gravity in world axes, m/s².
     pub gravity: Vector3<f64>,
+    /// A-priori σ of a constant offset of every one-degree-of-freedom joint shared by all trials, rad
+    /// ([`crate::dynamics::session::every_joint_offset`]); `None`: not modelled.
+    pub joint_offset_sd: Option<f64>,
 }
 
 impl Default for SessionSettings {
@@ -193,6 +196,7 @@ impl Default for SessionSettings {
             kinematics_cutoff: Cutoff::Auto,
             regressor_cutoff: Cutoff::Auto,
             gravity: Vector3::new(0.0, 0.0, -9.81),
+            joint_offset_sd: None,
         }
     }
 }
@@ -270,6 +274,10 @@ impl SessionSettings {
             kinematics_cutoff: self.kinematics_cutoff,
             regressor_cutoff: self.regressor_cutoff,
             gravity: self.gravity,
+            kinematic_offsets: self
+                .joint_offset_sd
+                .map(|sd| crate::dynamics::session::every_joint_offset(model, sd))
+                .unwrap_or_default(),
             ..Default::default()
         })
     }
@@ -418,6 +426,11 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
         },
         "noise_sd": result.noise_sd,
         "residual_lag1_correlation": result.residual_correlation,
+        // The correction to add to each measured joint coordinate (rad for a revolute joint, m for a prismatic
+        // one), its posterior σ and its prior σ (`--joint-offset-sd`); empty when not modelled.
+        "kinematic_offsets": result.kinematic_offsets.iter().map(|o| json!({
+            "joint": o.joint, "value": o.value, "sd": o.sd, "prior_sd": o.prior_sd,
+        })).collect::<Vec<_>>(),
         "segments": result.segments.iter().map(|s| json!({
             "body": s.body,
             "mass": s.mass, "mass_sd": s.mass_sd,
