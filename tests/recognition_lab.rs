@@ -584,6 +584,45 @@ fn the_pipeline_identifies_a_session_of_recordings_together() {
     let rec: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("recognition.json")).unwrap()).unwrap();
     assert_eq!(rec["recordings"].as_array().unwrap().len(), 3);
+    let shifts = |rec: &serde_json::Value| -> Vec<f64> {
+        rec["recordings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|r| {
+                r["placement_shift_m"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    assert!(shifts(&rec).iter().any(|x| x.abs() > 1e-4), "no recording was placed on the plates: {:?}", shifts(&rec));
+    assert!(id["session"]["kinematic_offsets"].as_array().unwrap().is_empty());
+    // Kept where the database subject stood, and with every joint's shared offset modelled.
+    let kept = s3.join("pipeline_session_kept");
+    let o = dynid(&[
+        "pipeline",
+        "--db",
+        db.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--session",
+        manifest.to_str().unwrap(),
+        "--subject-mass",
+        "75",
+        "--subject-height",
+        "1.80",
+        "--no-place-on-plates",
+        "--joint-offset-sd",
+        "3",
+        "--out",
+        kept.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(kept.join("recognition.json")).unwrap()).unwrap();
+    assert!(shifts(&rec).iter().all(|x| *x == 0.0), "{:?}", shifts(&rec));
+    let id: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(kept.join("identification.json")).unwrap()).unwrap();
+    assert_eq!(id["session"]["kinematic_offsets"].as_array().unwrap().len(), 30);
     let bad = s3.join("session_bad.csv");
     std::fs::write(&bad, "file\nS3/warmup/rep01/M1\n").unwrap();
     let o = dynid(&[
