@@ -132,6 +132,14 @@ fn the_ladder_scores_every_rung_against_the_truth() {
         );
         let c = s.within_2_sigma.unwrap();
         assert!((0.8..=1.0).contains(&c), "{}: ±2σ holds {c}", r.label);
+        // The per-body errors are what the means are made of.
+        let e = &s.segments;
+        let n = e.per_body.len() as f64;
+        assert_eq!(e.per_body.len(), 15);
+        assert!((e.per_body.iter().map(|b| b.mass_kg.abs()).sum::<f64>() / n - e.mass_mean_kg).abs() < 1e-12);
+        assert!((e.per_body.iter().map(|b| b.com_mm).sum::<f64>() / n - e.com_mean_mm).abs() < 1e-9);
+        assert!((e.per_body.iter().map(|b| b.inertia_percent).sum::<f64>() / n - e.inertia_mean_percent).abs() < 1e-9);
+        assert_eq!(e.per_body[0].body, "pelvis");
         assert!(s.unseen_wrench_nrms.iter().all(|x| x.is_finite()) && s.whole_body_com_mm.is_finite());
     }
     let (tables, rec, suit, own) = (&rungs[0].score, &rungs[1], &rungs[3], &rungs[4]);
@@ -265,6 +273,13 @@ fn the_cli_runs_the_ladder_and_a_session_with_imus() {
     assert_eq!(j["rungs"].as_array().unwrap().len(), 5);
     assert_eq!(j["rungs"][4]["rung"], "own motion capture");
     assert!(j["rungs"][1]["unseen_wrench_nrms"].as_array().unwrap().len() == 6);
+    assert_eq!(j["rungs"][0]["per_body"].as_array().unwrap().len(), 15);
+    assert!(j["rungs"][0]["overdispersion"].is_null(), "the tables have no session");
+    for r in &j["rungs"].as_array().unwrap()[1..] {
+        assert!(r["overdispersion"].as_f64().unwrap() >= 1.0, "{r}");
+        let (t, c) = (r["data_tempering"].as_f64().unwrap(), r["conflict_tempering"].as_f64().unwrap());
+        assert!(0.0 < t && t <= c && c <= 1.0, "{r}");
+    }
     assert!(out.join("ladder.json").is_file());
     // Without the subject's anthropometry the ladder has no tables to start from.
     let o = dynid(&[

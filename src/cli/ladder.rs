@@ -63,6 +63,10 @@ fn score_json(label: &str, s: &TruthScore, tempering: Option<f64>) -> Value {
         "unseen_wrench_nrms": s.unseen_wrench_nrms.iter().map(|x| finite(*x)).collect::<Vec<_>>(),
         "within_2_sigma": s.within_2_sigma,
         "data_tempering": tempering,
+        "per_body": e.per_body.iter().map(|b| json!({
+            "body": b.body, "mass_error_kg": b.mass_kg, "com_error_mm": b.com_mm,
+            "inertia_error_percent": b.inertia_percent,
+        })).collect::<Vec<_>>(),
     })
 }
 

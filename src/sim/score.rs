@@ -24,6 +24,20 @@ pub struct SegmentErrors {
     pub inertia_mean_percent: f64,
     /// (total mass − true total mass) / true total mass, percent.
     pub total_mass_error_percent: f64,
+    /// Each body's errors, layout order.
+    pub per_body: Vec<BodyError>,
+}
+
+/// One body's errors against the truth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyError {
+    pub body: String,
+    /// Estimated − true mass, kg.
+    pub mass_kg: f64,
+    /// Distance between the centres of mass, mm.
+    pub com_mm: f64,
+    /// ‖I − I_true‖_F / ‖I_true‖_F (inertia about the centre of mass), percent.
+    pub inertia_percent: f64,
 }
 
 fn body(phi: &[f64], b: usize) -> Result<crate::model::Inertia> {
@@ -39,6 +53,7 @@ pub fn segment_errors(layout: &ParameterLayout, phi: &[f64], truth: &[f64]) -> R
     let total_true: f64 = (0..nb).map(|b| truth[10 * b]).sum();
     let total: f64 = (0..nb).map(|b| phi[10 * b]).sum();
     let (mut mm, mut mx, mut cm, mut cx, mut im) = (0.0, 0.0f64, 0.0, 0.0f64, 0.0);
+    let mut per_body = Vec::with_capacity(nb);
     for b in 0..nb {
         let (e, t) = (body(phi, b)?, body(truth, b)?);
         let dm = (e.mass - t.mass).abs();
@@ -47,7 +62,14 @@ pub fn segment_errors(layout: &ParameterLayout, phi: &[f64], truth: &[f64]) -> R
         let dc = 1e3 * (e.com - t.com).norm();
         cm += dc;
         cx = cx.max(dc);
-        im += 100.0 * (e.inertia_com - t.inertia_com).norm() / t.inertia_com.norm();
+        let di = 100.0 * (e.inertia_com - t.inertia_com).norm() / t.inertia_com.norm();
+        im += di;
+        per_body.push(BodyError {
+            body: layout.body_names[b].clone(),
+            mass_kg: e.mass - t.mass,
+            com_mm: dc,
+            inertia_percent: di,
+        });
     }
     let n = nb as f64;
     Ok(SegmentErrors {
@@ -59,6 +81,7 @@ pub fn segment_errors(layout: &ParameterLayout, phi: &[f64], truth: &[f64]) -> R
         com_max_mm: cx,
         inertia_mean_percent: im / n,
         total_mass_error_percent: 100.0 * (total - total_true) / total_true,
+        per_body,
     })
 }
 
