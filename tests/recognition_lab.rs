@@ -556,21 +556,14 @@ fn the_pipeline_identifies_a_session_of_recordings_together() {
     let manifest = s3.join("session.csv");
     std::fs::write(&manifest, list).unwrap();
     let (db, model) = (s1.join("s1.db"), s1.join("S1.urdf"));
-    let o = dynid(&[
-        "pipeline",
-        "--db",
-        db.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "--session",
-        manifest.to_str().unwrap(),
-        "--subject-mass",
-        "75",
-        "--subject-height",
-        "1.80",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let pipeline = |manifest: &Path, out: &Path, extra: &[&str]| {
+        let mut args = vec!["pipeline", "--db", db.to_str().unwrap(), "--model", model.to_str().unwrap()];
+        args.extend(["--session", manifest.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        args.extend(extra);
+        dynid(&args)
+    };
+    let subject = ["--subject-mass", "75", "--subject-height", "1.80"];
+    let o = pipeline(&manifest, &out, &subject);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for f in ["recognition.json", "identification.json", "subject.urdf", "report/index.html", "report/segments.png"] {
         assert!(out.join(f).exists(), "{f}");
@@ -598,24 +591,7 @@ fn the_pipeline_identifies_a_session_of_recordings_together() {
     assert!(id["session"]["kinematic_offsets"].as_array().unwrap().is_empty());
     // Kept where the database subject stood, and with every joint's shared offset modelled.
     let kept = s3.join("pipeline_session_kept");
-    let o = dynid(&[
-        "pipeline",
-        "--db",
-        db.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "--session",
-        manifest.to_str().unwrap(),
-        "--subject-mass",
-        "75",
-        "--subject-height",
-        "1.80",
-        "--no-place-on-plates",
-        "--joint-offset-sd",
-        "3",
-        "--out",
-        kept.to_str().unwrap(),
-    ]);
+    let o = pipeline(&manifest, &kept, &[&subject[..], &["--no-place-on-plates", "--joint-offset-sd", "3"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rec: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(kept.join("recognition.json")).unwrap()).unwrap();
@@ -625,17 +601,7 @@ fn the_pipeline_identifies_a_session_of_recordings_together() {
     assert_eq!(id["session"]["kinematic_offsets"].as_array().unwrap().len(), 30);
     let bad = s3.join("session_bad.csv");
     std::fs::write(&bad, "file\nS3/warmup/rep01/M1\n").unwrap();
-    let o = dynid(&[
-        "pipeline",
-        "--db",
-        db.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "--session",
-        bad.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = pipeline(&bad, &out, &[]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("session_bad.csv") && err.contains("line 1"), "{err}");

@@ -48,6 +48,16 @@ fn options(tables: &Model) -> SessionOptions {
     SessionOptions { prior: Some(prior), measured_mass: Some((70.0, 0.1)), ..Default::default() }
 }
 
+/// `w` with white plate noise: 2 N on the forces, 0.5 N·m on the moments.
+fn with_plate_noise(mut w: WrenchSeries, rng: &mut Rng) -> WrenchSeries {
+    for x in &mut w.values {
+        for (c, v) in x.iter_mut().enumerate() {
+            *v += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
+        }
+    }
+    w
+}
+
 fn rel_rms(a: &WrenchSeries, b: &WrenchSeries) -> f64 {
     let mut num = 0.0;
     let mut den = 0.0;
@@ -298,12 +308,7 @@ fn kinematics_that_do_not_explain_the_wrench_are_tempered_toward_the_tables() {
     let (mut measured, mut wrong, mut wrenches) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..4u64 {
         let traj = smooth_trajectory(&truth, 5.0, 100.0, 300 + k, 0.5);
-        let mut w = wrench_of(&truth, &traj);
-        for x in &mut w.values {
-            for (c, v) in x.iter_mut().enumerate() {
-                *v += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
-            }
-        }
+        let w = with_plate_noise(wrench_of(&truth, &traj), &mut rng);
         wrenches.push(w);
         measured.push(exact_file(traj));
         // The same kind of movement, not the same one: a small difference from the measured motion.
@@ -500,12 +505,7 @@ fn constant_joint_errors_shared_by_all_trials_are_estimated_and_marginalised() {
     let (mut exact, mut biased, mut wrenches) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..4u64 {
         let traj = smooth_trajectory(&truth, 5.0, 100.0, 500 + k, 0.5);
-        let mut w = wrench_of(&truth, &traj);
-        for x in &mut w.values {
-            for (c, v) in x.iter_mut().enumerate() {
-                *v += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
-            }
-        }
+        let w = with_plate_noise(wrench_of(&truth, &traj), &mut rng);
         wrenches.push(w);
         let mut b = traj.clone();
         for i in 0..b.len() {
@@ -587,12 +587,7 @@ fn an_iteration_stopped_before_it_settles_is_reported() {
     let mut rng = Rng::new(11);
     let truth = subject(&tables, &mut rng);
     let traj = smooth_trajectory(&truth, 5.0, 100.0, 31, 0.5);
-    let mut w = wrench_of(&truth, &traj);
-    for x in &mut w.values {
-        for (c, v) in x.iter_mut().enumerate() {
-            *v += if c < 3 { 2.0 } else { 0.5 } * rng.normal();
-        }
-    }
+    let w = with_plate_noise(wrench_of(&truth, &traj), &mut rng);
     let file = exact_file(traj);
     let trials = [SessionTrial { name: "a", trajectory: &file, wrench: &w, weight: 1.0 }];
     let settled = identify_session(&tables, &trials, &options(&tables)).unwrap();
