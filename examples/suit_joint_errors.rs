@@ -1,7 +1,9 @@
 //! Where the IMU suit's kinematics go wrong (issue #16's diagnosis): recognises and IMU-corrects every rep-1
 //! recording of a synthetic-lab subject recorded with `--imu-set suit` (`dynid::method::identify_without_mocap`),
 //! then compares with the lab's truth (`truth.csv`): per joint the IMUs determine, RMS error, error at the first
-//! sample and RMS once that start offset is removed (Euler angles: a shoulder near its gimbal lock reads tens of
+//! sample and RMS once that start offset is removed, and the error's parts — its mean over the session (what a
+//! session-wide joint offset can model), the recordings' means about it, what varies within a recording — (Euler
+//! angles: a shoulder near its gimbal lock reads tens of
 //! degrees on massless links while the arm is right); per segment, the world orientation error with the true base,
 //! split into heading and inclination, over the motion and at the start; with TRUTH_URDF, the suit rung's segment
 //! masses, CoMs and inertias against the tables' and the truth; and what identification sees (the spliced,
@@ -46,6 +48,8 @@ fn main() -> anyhow::Result<()> {
     let (mut ws_true, mut ws_est) = (dynid::model::Workspace::new(model), dynid::model::Workspace::new(model));
     // joint -> (sum sq error, n, sum sq of initial errors, motions, sum sq of offset-removed error)
     let mut acc: BTreeMap<String, [f64; 5]> = BTreeMap::new();
+    // joint -> per recording (mean error, samples, sum of squares about that mean): the error's parts.
+    let mut parts: BTreeMap<String, Vec<(f64, f64, f64)>> = BTreeMap::new();
     for (dir, r) in dirs.iter().zip(&result.recordings) {
         let Some(imu) = &r.imu else { continue };
         let truth = read_trajectory(&dir.join("truth.csv"), model, &TrajectoryReadOptions::default())?.trajectory;
@@ -91,6 +95,10 @@ fn main() -> anyhow::Result<()> {
                 truth.q[(p - 1) * truth.nq + qi] * (1.0 - u) + truth.q[p * truth.nq + qi] * u
             };
             let e0 = s.q[0][c] - at(s.time[0]);
+            let errs: Vec<f64> = s.time.iter().enumerate().map(|(k, &t)| s.q[k][c] - at(t)).collect();
+            let mean = errs.iter().sum::<f64>() / errs.len().max(1) as f64;
+            let within = errs.iter().map(|x| (x - mean).powi(2)).sum::<f64>();
+            parts.entry(name.clone()).or_default().push((mean, errs.len() as f64, within));
             let e = acc.entry(name.clone()).or_default();
             e[2] += e0 * e0;
             e[3] += 1.0;
@@ -120,6 +128,16 @@ fn main() -> anyhow::Result<()> {
         (all[1] / n).sqrt() * deg,
         (all[2] / n).sqrt() * deg
     );
+    // What a constant offset per joint can model: the mean error over the session (shared by every recording),
+    // the recordings' means about it, and what varies within a recording.
+    println!("\n{:<20} {:>14} {:>16} {:>16}", "joint", "session mean °", "per recording °", "within rec. °");
+    for (name, rs) in &parts {
+        let n: f64 = rs.iter().map(|r| r.1).sum();
+        let shared = rs.iter().map(|r| r.0 * r.1).sum::<f64>() / n.max(1.0);
+        let between = (rs.iter().map(|r| (r.0 - shared).powi(2) * r.1).sum::<f64>() / n.max(1.0)).sqrt();
+        let within = (rs.iter().map(|r| r.2).sum::<f64>() / n.max(1.0)).sqrt();
+        println!("{name:<20} {:>14.2} {:>16.2} {:>16.2}", shared * deg, between * deg, within * deg);
+    }
     println!(
         "\n{:<20} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}",
         "body", "orient.°", "heading°", "inclin.°", "start°", "st.head°", "st.incl°"
