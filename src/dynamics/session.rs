@@ -1550,7 +1550,7 @@ fn solve_bayes(
     // with shared offsets, Φ's marginal posterior: the offsets follow Φ at their conditional MAP).
     let mut constraint_active = false;
     if options.consistent && !all_consistent(&phi, layout) {
-        let marginal = if nd == 0 { r_post.clone() } else { marginal_factor(&cov, &phi)? };
+        let marginal = if nd == 0 { r_post.clone() } else { marginal_factor(&r_post, p, nd) };
         phi = consistent_map(&marginal, p, &phi, &prior.mean)?;
         constraint_active = true;
         if nd > 0 {
@@ -1827,17 +1827,18 @@ fn consistent_map(r_post: &DMatrix<f64>, p: usize, phi_map: &[f64], prior_mean: 
     super::identify::consistent_quadratic(&ata, &atb, z.norm_squared(), &start)
 }
 
-/// A square-root factor `[R | R Φ̂]` of Φ's marginal posterior `N(Φ̂, cov)` (for [`consistent_map`]).
-fn marginal_factor(cov: &DMatrix<f64>, phi: &[f64]) -> Result<DMatrix<f64>> {
-    let p = phi.len();
-    let info = cov.clone().try_inverse().ok_or_else(|| Error::invalid("posterior", "singular covariance"))?;
-    let info = 0.5 * (&info + info.transpose());
-    let l = info.cholesky().ok_or_else(|| Error::invalid("posterior", "information not positive definite"))?.l();
-    let mut out = DMatrix::zeros(p, p + 1);
-    let rt = l.transpose();
-    out.view_mut((0, 0), (p, p)).copy_from(&rt);
-    out.view_mut((0, p), (p, 1)).copy_from(&(&rt * DVector::from_column_slice(phi)));
-    Ok(out)
+/// A square-root factor `[R_m | z_m]` (p × (p + 1)) of Φ's marginal posterior from the joint factor `r_post` on
+/// `[Φ | δ | z]` (upper triangular, p + nd columns before z): its rows folded again with δ's columns first, so that
+/// the trailing block is what is left of Φ once δ is eliminated. `‖R_m Φ − z_m‖²` is the joint misfit minimised
+/// over δ, up to a constant: orthogonal throughout, no inverse of the covariance (for [`consistent_map`]).
+fn marginal_factor(r_post: &DMatrix<f64>, p: usize, nd: usize) -> DMatrix<f64> {
+    let pe = p + nd;
+    let n = r_post.nrows();
+    let mut m = DMatrix::zeros(n, pe + 1);
+    m.view_mut((0, 0), (n, nd)).copy_from(&r_post.view((0, p), (n, nd)));
+    m.view_mut((0, nd), (n, p)).copy_from(&r_post.view((0, 0), (n, p)));
+    m.view_mut((0, pe), (n, 1)).copy_from(&r_post.view((0, pe), (n, 1)));
+    triangular_factor(m).view((nd, nd), (p, p + 1)).into_owned()
 }
 
 /// Segment quantities and their σ by the delta method (the Jacobian of (m, c, I_c) with respect to the ten
@@ -1950,4 +1951,36 @@ fn prior_body_model(model: &Model, layout: &ParameterLayout, options: &SessionOp
         m = m.with_inertia(b, Some(sp.to_inertia()?))?;
     }
     Ok(Some(m))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The marginal factor gives Φ's marginal posterior: its information is the inverse of the joint covariance's
+    /// Φ block, and its solution the joint solution's Φ part (the top-left block, Φ's posterior given δ, is not).
+    #[test]
+    fn the_marginal_factor_is_the_marginal_posterior() {
+        let (p, nd) = (5, 3);
+        let pe = p + nd;
+        let mut x = 0.37f64;
+        let mut next = || {
+            x = (x * 9301.0 + 0.4927).fract();
+            x - 0.5
+        };
+        let rows = DMatrix::from_fn(40, pe + 1, |_, _| next());
+        let r = triangular_factor(rows);
+        let (theta, r_inv) = solve_triangular(&r, pe).unwrap();
+        let cov = (&r_inv * r_inv.transpose()).view((0, 0), (p, p)).into_owned();
+        let want = cov.try_inverse().unwrap();
+        let m = marginal_factor(&r, p, nd);
+        let info = m.view((0, 0), (p, p)).transpose() * m.view((0, 0), (p, p));
+        assert!((&info - &want).norm() < 1e-9 * want.norm(), "{info} against {want}");
+        let conditional = r.view((0, 0), (p, p)).transpose() * r.view((0, 0), (p, p));
+        assert!((&conditional - &want).norm() > 1e-3 * want.norm(), "the test cannot tell the two apart");
+        let (phi, _) = solve_triangular(&m, p).unwrap();
+        for i in 0..p {
+            assert!((phi[i] - theta[i]).abs() < 1e-10, "{phi:?} against {theta:?}");
+        }
+    }
 }
