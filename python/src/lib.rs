@@ -13,7 +13,7 @@
 use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::identify::Method;
 use dynid::dynamics::session::{
-    Cutoff, Offsets, SessionOptions, SessionResult, SessionTrial, identify_session_with_progress,
+    Cutoff, DataWeight, Offsets, SessionOptions, SessionResult, SessionTrial, identify_session_with_progress,
 };
 use dynid::io::csv::{self, TrajectoryFile, TrajectoryReadOptions, WrenchReadOptions, WrenchSeries};
 use dynid::method::session::{self as msession, SessionSettings};
@@ -459,7 +459,7 @@ fn joint_offset_sd_rad(deg: Option<f64>) -> PyResult<Option<f64>> {
 #[pyo3(signature = (
     model, trials, method = None, prior = None, prior_spread = 1.0, subject_mass = None, mass_sigma = 0.1,
     offsets = None, kinematics_cutoff = None, cutoff = None, gravity = (0.0, 0.0, -9.81), ignore_extra_columns = false,
-    length_unit = "m", joint_offset_sd = None
+    length_unit = "m", joint_offset_sd = None, max_data_weight = None, data_weight = None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn identify(
@@ -478,6 +478,8 @@ fn identify(
     ignore_extra_columns: bool,
     length_unit: &str,
     joint_offset_sd: Option<f64>,
+    max_data_weight: Option<f64>,
+    data_weight: Option<f64>,
 ) -> PyResult<Identification> {
     let m = &model.inner;
     let length_unit = csv::LengthUnit::parse(length_unit).py()?;
@@ -508,6 +510,7 @@ fn identify(
         regressor_cutoff: parse_cutoff(cutoff, "cutoff")?,
         gravity: Vector3::new(gravity.0, gravity.1, gravity.2),
         joint_offset_sd: joint_offset_sd_rad(joint_offset_sd)?,
+        data_weight: DataWeight::choose(data_weight, max_data_weight, 1.0, ["data_weight", "max_data_weight"]).py()?,
         ..SessionSettings::default()
     };
     let options = settings.options(m, &model.spec, prior_params.as_deref()).py()?;
@@ -977,7 +980,8 @@ impl Database {
     /// model (`model`, default the spec stored in the database).
     #[pyo3(signature = (recordings, subject_mass = None, subject_height = None, subject_sex = "male", model = None,
                         floating_base = false, eps = None, elastic = None, series = None, imu_sensors = None,
-                        imu_mirror = false, backend = "cpu", joint_offset_sd = None))]
+                        imu_mirror = false, backend = "cpu", joint_offset_sd = None, max_data_weight = None,
+                        data_weight = None))]
     #[allow(clippy::too_many_arguments)]
     fn identify(
         &self,
@@ -995,6 +999,8 @@ impl Database {
         imu_mirror: bool,
         backend: &str,
         joint_offset_sd: Option<f64>,
+        max_data_weight: Option<f64>,
+        data_weight: Option<f64>,
     ) -> PyResult<Identification> {
         use dynid::method::{ImuSetup, MethodOptions, Recording, Subject, identify_without_mocap};
         let db = &self.inner;
@@ -1072,6 +1078,13 @@ impl Database {
         options.subject = subject;
         options.backend = backend_named(backend)?;
         options.joint_offset_sd = joint_offset_sd_rad(joint_offset_sd)?;
+        options.data_weight = DataWeight::choose(
+            data_weight,
+            max_data_weight,
+            dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT,
+            ["data_weight", "max_data_weight"],
+        )
+        .py()?;
         if let Some(s) = sensors {
             let mut setup = ImuSetup::new(s);
             setup.mirror = imu_mirror;

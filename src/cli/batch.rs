@@ -65,6 +65,8 @@ pub struct BatchArgs {
     /// Machine-readable output: this shard's finished rows and failures.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    weight: super::DataWeightArgs,
 }
 
 type Row = dynid::method::batch::BatchRow;
@@ -105,6 +107,7 @@ fn analyse(
     model: &dynid::model::Model,
     row: &Row,
     eps: super::EpsArg,
+    data_weight: dynid::dynamics::session::DataWeight,
     report: Option<&Path>,
 ) -> Result<Value> {
     let (eps, matching, tuned) = super::resolve_eps(db, eps, None, row.series.as_deref())?;
@@ -122,6 +125,7 @@ fn analyse(
         }
     };
     let options = MethodOptions {
+        data_weight,
         series: row.series.clone(),
         subject: row.anthropometry.clone(),
         backend: backend.clone(),
@@ -183,7 +187,8 @@ fn stage_and_publish(
     stage: &Path,
 ) -> Result<()> {
     let staged_report = stage.join("report");
-    let v = analyse(db, backend, model, row, args.eps, (!args.no_report).then_some(staged_report.as_path()))?;
+    let weight = args.weight.resolve(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT)?;
+    let v = analyse(db, backend, model, row, args.eps, weight, (!args.no_report).then_some(staged_report.as_path()))?;
     let staged_json = stage.join("result.json");
     std::fs::write(&staged_json, serde_json::to_string_pretty(&v)?)
         .with_context(|| format!("writing {}", staged_json.display()))?;

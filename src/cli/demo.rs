@@ -224,6 +224,7 @@ fn subject_part(
         unseen: &unseen,
         recognize: RecognizeOptions { eps: 0.05, ..Default::default() },
         joint_offset_sd: None,
+        data_weight: dynid::dynamics::session::DataWeight::AtMost(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT),
     };
     let t = std::time::Instant::now();
     let rungs = run_ladder(&input, &mut |_| {})?;

@@ -72,6 +72,8 @@ pub struct IdentifyArgs {
     /// with the parameters and marginalised out of their σ (bayes; docs/identification.md, "Shared joint offsets").
     #[arg(long, value_name = "DEG")]
     joint_offset_sd: Option<f64>,
+    #[command(flatten)]
+    weight: super::DataWeightArgs,
     /// Regularisation weight λ of method `prior` (default: chosen by blocked cross-validation).
     #[arg(long)]
     lambda: Option<f64>,
@@ -150,6 +152,7 @@ fn settings(args: &IdentifyArgs, method: Method) -> Result<SessionSettings> {
         regressor_cutoff: if args.no_filter { Cutoff::Off } else { parse_cutoff(args.cutoff.as_deref(), "--cutoff")? },
         gravity: parse_gravity(&args.read.gravity)?,
         joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
+        data_weight: args.weight.resolve(1.0)?,
     })
 }
 
@@ -165,6 +168,9 @@ pub fn identify_command(args: &IdentifyArgs) -> Result<()> {
     let session = args.trials.is_some() || method == Method::Bayes;
     if session {
         return session_command(args, &model, &layout, prior, prior_source, method);
+    }
+    if args.weight.data_weight.is_some() || args.weight.max_data_weight.is_some() {
+        bail!("--data-weight and --max-data-weight weigh a session's data against its prior: use --method bayes");
     }
     single_trial_command(args, &model, prior, prior_source, method)
 }

@@ -25,6 +25,7 @@ pub struct LadderArgs<'a> {
     pub recognize: dynid::recognition::recognize::RecognizeOptions,
     /// rad.
     pub joint_offset_sd: Option<f64>,
+    pub data_weight: dynid::dynamics::session::DataWeight,
     pub out: Option<&'a Path>,
     pub json: bool,
 }
@@ -79,6 +80,21 @@ pub fn rungs_json(rungs: &[Rung]) -> Vec<Value> {
             if let Some(s) = r.session_result() {
                 v["overdispersion"] = json!(s.overdispersion);
                 v["conflict_tempering"] = json!(s.conflict_tempering);
+                v["data_weight_bounded"] = json!(s.data_weight_bounded);
+                // How far the data narrowed each segment's spread: 1 = the prior's, 0 = known exactly.
+                if let Some(rows) = v["per_body"].as_array_mut() {
+                    for row in rows {
+                        let Some(seg) = s.segments.iter().find(|g| row["body"].as_str() == Some(g.body.as_str()))
+                        else {
+                            continue;
+                        };
+                        let ratio = |a: f64, b: f64| if b > 0.0 { json!(a / b) } else { Value::Null };
+                        row["mass_sd_over_prior"] = ratio(seg.mass_sd, seg.prior_mass_sd);
+                        let (num, den) =
+                            (0..3).fold((0.0, 0.0), |(n, d), k| (n + seg.inertia_sd[k], d + seg.prior_inertia_sd[k]));
+                        row["inertia_sd_over_prior"] = ratio(num, den);
+                    }
+                }
             }
             v
         })
@@ -146,6 +162,7 @@ pub fn ladder(args: &LadderArgs) -> Result<()> {
         unseen: &unseen,
         recognize: args.recognize.clone(),
         joint_offset_sd: args.joint_offset_sd,
+        data_weight: args.data_weight,
     };
     let spin = super::spinner("evaluation ladder");
     let rungs = run_ladder(&input, &mut |label| spin.set_message(format!("evaluation ladder: {label}")));

@@ -217,3 +217,31 @@ pub fn joint_offset_sd(deg: Option<f64>) -> anyhow::Result<Option<f64>> {
         d => Ok(d.map(f64::to_radians)),
     }
 }
+
+/// How much a session's data weigh against the subject's tables (`DataWeight`): shared by the commands that
+/// identify a session.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct DataWeightArgs {
+    /// The most the session's data may weigh against the subject's tables, in (0, 1]: the weight the trials'
+    /// dispersion gives is held at or below it. Default 0.1 for kinematics without motion capture (pipeline,
+    /// batch, eval identify --session, recognize --identify: the weight measured for the synthetic lab's IMU
+    /// suit), 1 (no bound) for `identify` (docs/identification.md, "The data weight of borrowed kinematics").
+    #[arg(long, value_name = "W")]
+    pub max_data_weight: Option<f64>,
+    /// Weigh the data exactly W in (0, 1], the dispersion not estimated: to measure what a kinematic source's data
+    /// are worth on a subject whose reference is known (a sweep of W; the same docs).
+    #[arg(long, value_name = "W", conflicts_with = "max_data_weight")]
+    pub data_weight: Option<f64>,
+}
+
+impl DataWeightArgs {
+    /// The weight asked for, `AtMost(default_max)` when neither flag is given; a W outside (0, 1] is refused.
+    pub fn resolve(&self, default_max: f64) -> anyhow::Result<dynid::dynamics::session::DataWeight> {
+        Ok(dynid::dynamics::session::DataWeight::choose(
+            self.data_weight,
+            self.max_data_weight,
+            default_max,
+            ["--data-weight", "--max-data-weight"],
+        )?)
+    }
+}

@@ -83,6 +83,8 @@ pub struct PipelineArgs {
     /// with the parameters and marginalised out of their σ (bayes; docs/identification.md, "Shared joint offsets").
     #[arg(long, value_name = "DEG")]
     joint_offset_sd: Option<f64>,
+    #[command(flatten)]
+    weight: super::DataWeightArgs,
     /// Output directory (recognition.json, identification.json, wrench_measured.csv and wrench_reconstructed.csv —
     /// both on the filtered samples the identification used —, with --imu-sensors identification_imu.json and
     /// imu_joints.csv, and report/ with the plots and index.html).
@@ -139,6 +141,7 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         backend: Backend::cpu(),
         place_on_plates: !args.no_place_on_plates,
         joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
+        data_weight: args.weight.resolve(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT)?,
         stance_feet: args
             .stance_feet
             .iter()

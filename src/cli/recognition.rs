@@ -272,6 +272,10 @@ pub struct EvalIdentifyArgs {
     /// with the parameters and marginalised out of their σ (bayes; docs/identification.md, "Shared joint offsets").
     #[arg(long, value_name = "DEG")]
     joint_offset_sd: Option<f64>,
+    /// With --session: the data weight of the rungs without motion capture (own motion capture: estimated, no
+    /// bound).
+    #[command(flatten)]
+    weight: super::DataWeightArgs,
 }
 
 #[derive(Args)]
@@ -889,9 +893,13 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
             imu_sensors: args.imu_sensors.as_deref(),
             recognize: options_from(&args.scoring, &Database::open(&args.db)?, None)?.0,
             joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
+            data_weight: args.weight.resolve(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT)?,
             out: args.out.as_deref(),
             json: args.json,
         });
+    }
+    if args.joint_offset_sd.is_some() || args.weight.data_weight.is_some() || args.weight.max_data_weight.is_some() {
+        bail!("--joint-offset-sd, --data-weight and --max-data-weight apply to the session ladder: add --session");
     }
     use dynid::dynamics::ParameterLayout;
     use dynid::dynamics::identify::{IdentifyOptions, Method};

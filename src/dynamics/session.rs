@@ -26,6 +26,11 @@
 //!   [`DISPERSION_NOISE_Z`] = 2 of its sampling spread `√(2/γ)`). Kinematics that explain the wrench as the
 //!   noise model says (own motion capture: D = 1) are not tempered; borrowed ones (D ≈ 30–70 on the synthetic
 //!   lab) are tempered about n times more than by their dispersion alone, leaving the tables nearly as they are;
+//! - the dispersion can only lower the data's weight: an error the trials share is invisible to it, so it cannot
+//!   certify kinematics better than they are. A kinematic source whose accuracy was measured (on a subject with
+//!   motion capture, `docs/identification.md`, "The data weight of borrowed kinematics") states the most its
+//!   data may weigh, [`SessionOptions::max_data_weight`] (1 by default: no bound); the dispersion's tempering is
+//!   held at or below it ([`SessionResult::data_weight_bounded`]);
 //! - prior–data conflict: the tables' published spreads are trusted over the kinematics. Under the model the
 //!   estimate's distance from the prior mean in the prior's metric, `m² = ‖L₀⁻¹(Φ̂ − Φ₀)‖²`, has expectation
 //!   `γ = p − tr(Σ₀⁻¹ Σ_post)` and a standard deviation of at most `√(2γ)`; when it exceeds
@@ -180,6 +185,11 @@ pub struct SessionOptions {
     pub data_scale: f64,
     /// Estimate the trials' overdispersion and temper the data by it (Bayes with [`NoiseModel::PerTrial`]).
     pub dispersion: bool,
+    /// The most the data may weigh against the prior, in (0, 1] (Bayes): the tempering the dispersion estimates
+    /// is held at or below it, and without the dispersion (one trial, or [`Self::dispersion`] off) the data weigh
+    /// it. The stated accuracy of a kinematic source (module docs); 1 (the default): no bound. The prior–data
+    /// conflict may temper further.
+    pub max_data_weight: f64,
     /// Temper the data further when the estimate lies further from the prior than the prior's spread allows
     /// (Bayes; module docs).
     pub prior_conflict: bool,
@@ -194,6 +204,61 @@ pub struct SessionOptions {
     /// The most iterations of the noise variances, correlation and tempering (Bayes; each a full posterior solve);
     /// the result warns when they stop before settling (a relative change below 10⁻³).
     pub max_noise_iterations: usize,
+}
+
+/// How much a session's data weigh against the prior: a user's choice that sets [`SessionOptions::dispersion`]
+/// and [`SessionOptions::max_data_weight`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DataWeight {
+    /// Estimated from the trials' dispersion, at most this (in (0, 1]; 1: no bound).
+    AtMost(f64),
+    /// Exactly this, the dispersion not estimated (in (0, 1]): to measure what a kinematic source's data are
+    /// worth on a subject whose reference is known (docs/identification.md, "The data weight of borrowed
+    /// kinematics"). The prior–data conflict may still temper further.
+    Fixed(f64),
+}
+
+impl DataWeight {
+    /// The weight's value, whichever kind.
+    pub fn value(&self) -> f64 {
+        match *self {
+            DataWeight::AtMost(w) | DataWeight::Fixed(w) => w,
+        }
+    }
+
+    /// A user's choice: `fixed` when given, else `AtMost(at_most)`, else `AtMost(default_max)`; a weight outside
+    /// (0, 1] is refused, named as the user gave it (`names`: how the fixed and the bound are called, e.g. the
+    /// CLI's flags).
+    ///
+    /// # Errors
+    /// A weight that is not in (0, 1]; both a fixed weight and a bound.
+    pub fn choose(fixed: Option<f64>, at_most: Option<f64>, default_max: f64, names: [&str; 2]) -> Result<Self> {
+        let check = |name: &str, w: f64| {
+            if w.is_finite() && w > 0.0 && w <= 1.0 {
+                Ok(w)
+            } else {
+                Err(Error::invalid(
+                    format!("{name} {w}"),
+                    "must be in (0, 1] (the data's weight against the prior; 1: the plain posterior)",
+                ))
+            }
+        };
+        match (fixed, at_most) {
+            (Some(_), Some(_)) => Err(Error::invalid(
+                format!("{} and {}", names[0], names[1]),
+                "give one: a fixed weight, or a bound on the estimated one",
+            )),
+            (Some(w), None) => Ok(DataWeight::Fixed(check(names[0], w)?)),
+            (None, Some(w)) => Ok(DataWeight::AtMost(check(names[1], w)?)),
+            (None, None) => Ok(DataWeight::AtMost(check(names[1], default_max)?)),
+        }
+    }
+
+    /// Sets `options`' dispersion and bound (checked when the session is identified).
+    pub fn apply(&self, options: &mut SessionOptions) {
+        options.max_data_weight = self.value();
+        options.dispersion = matches!(self, DataWeight::AtMost(_));
+    }
 }
 
 /// A joint whose measured angle may carry a constant error common to every trial of a session (one IMU's
@@ -248,6 +313,7 @@ impl Default for SessionOptions {
             noise: NoiseModel::PerTrial,
             data_scale: 1.0,
             dispersion: true,
+            max_data_weight: 1.0,
             prior_conflict: true,
             shared_kinematic_error: SHARED_KINEMATIC_ERROR,
             kinematic_offsets: Vec::new(),
@@ -338,6 +404,9 @@ pub struct SessionResult {
     pub conflict_tempering: f64,
     /// The trials' overdispersion D (module docs; 1 when not estimated or not above the noise model's).
     pub overdispersion: f64,
+    /// Whether [`SessionOptions::max_data_weight`] held the data's weight below what the dispersion gave (or,
+    /// without the dispersion, set it below 1).
+    pub data_weight_bounded: bool,
     /// The frame the estimator worked in ([`super::session_frame`]): the per-channel figures — [`Self::noise_sd`],
     /// [`Self::residual_correlation`], the trials' `noise_sd` and `residual_correlation`, the identification's
     /// residual statistics — are in its axes, moments about its origin. The trials' offsets and drifts are
@@ -870,6 +939,21 @@ fn identify_in_frame(
     {
         return Err(Error::invalid("measured mass", format!("needs a mass > 0 kg and a σ > 0 kg, found {m} ± {s}")));
     }
+    if !(options.max_data_weight.is_finite() && options.max_data_weight > 0.0 && options.max_data_weight <= 1.0) {
+        return Err(Error::invalid(
+            "max_data_weight",
+            format!(
+                "must be in (0, 1] (the most the data may weigh against the prior), found {}",
+                options.max_data_weight
+            ),
+        ));
+    }
+    if options.max_data_weight < 1.0 && options.estimator != Estimator::Bayes {
+        return Err(Error::invalid(
+            "max_data_weight",
+            "bounds the data's weight against a prior: it needs the Bayesian estimator",
+        ));
+    }
     if options.offset_sd.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
         return Err(Error::invalid(
             "offset_sd",
@@ -1397,7 +1481,8 @@ fn solve_bayes(
     let mut iterations = 0;
     let mut last_change: f64;
     let (mut theta, mut r_inv, mut r_post);
-    let mut temper = 1.0f64;
+    let mut temper = options.max_data_weight;
+    let mut data_weight_bounded = options.max_data_weight < 1.0;
     // The further tempering that keeps the estimate within the tables' published spread (prior–data conflict).
     let mut conflict = 1.0f64;
     let mut overdispersion = 1.0f64;
@@ -1498,7 +1583,9 @@ fn solve_bayes(
             // effect of one cluster holding every trial).
             let excess = (dispersion - 1.0 - DISPERSION_NOISE_Z * (2.0 / gamma_data.max(1e-12)).sqrt()).max(0.0);
             let shared = options.shared_kinematic_error * n_trials as f64 * excess;
-            let next = (1.0 / (dispersion + shared)).clamp(1e-6, 1.0);
+            let unbounded = (1.0 / (dispersion + shared)).clamp(1e-6, 1.0);
+            data_weight_bounded = unbounded > options.max_data_weight;
+            let next = unbounded.min(options.max_data_weight);
             change = change.max((next / temper).ln().abs());
             temper = next;
         }
@@ -1645,6 +1732,7 @@ fn solve_bayes(
         data_tempering: temper,
         conflict_tempering,
         overdispersion,
+        data_weight_bounded,
         frame: SessionFrame::world(),
         kinematic_offsets: options
             .kinematic_offsets
@@ -1735,6 +1823,7 @@ fn solve_ols(
         data_tempering: 1.0,
         conflict_tempering: 1.0,
         overdispersion: 1.0,
+        data_weight_bounded: false,
         frame: SessionFrame::world(),
         kinematic_offsets: Vec::new(),
     })

@@ -3,8 +3,10 @@
 //! *own motion capture*, every rung identified by the same session estimator on the same tables and scored in the
 //! same metrics ([`TruthScore`]).
 
-use super::{ImuSetup, MethodOptions, MethodResult, Recording, Subject, identify_without_mocap, session_options};
-use crate::dynamics::session::{SessionResult, SessionTrial, identify_session};
+use super::{
+    ImuSetup, MethodOptions, MethodResult, Recording, Subject, identify_without_mocap, kinematics_session_options,
+};
+use crate::dynamics::session::{DataWeight, SessionResult, SessionTrial, identify_session};
 use crate::dynamics::{ParameterLayout, base_parameters};
 use crate::io::csv::TrajectoryFile;
 use crate::model::{Model, Trajectory};
@@ -34,6 +36,8 @@ pub struct LadderInput<'a> {
     pub recognize: crate::recognition::recognize::RecognizeOptions,
     /// [`MethodOptions::joint_offset_sd`] for every rung that identifies (own motion capture included).
     pub joint_offset_sd: Option<f64>,
+    /// [`MethodOptions::data_weight`] for the rungs without motion capture (own motion capture: estimated, no bound).
+    pub data_weight: DataWeight,
 }
 
 /// One rung: its label, its scores, and what identification said of its data.
@@ -85,6 +89,7 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
     let mut options = MethodOptions {
         subject: Some(input.subject.clone()),
         joint_offset_sd: input.joint_offset_sd,
+        data_weight: input.data_weight,
         ..MethodOptions::new(input.recognize.clone())
     };
     let mut rungs = Vec::new();
@@ -155,10 +160,9 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
             .zip(files)
             .map(|(r, f)| SessionTrial { name: &r.name, trajectory: f, wrench: &r.wrench, weight: 1.0 })
             .collect();
-        let mut opts = session_options(&model, Some(&tables), Some(input.subject.mass))?;
-        if let Some(sd) = options.joint_offset_sd {
-            opts.kinematic_offsets = crate::dynamics::session::every_joint_offset(&model, sd);
-        }
+        // The subject's own kinematics: no bound on their data's weight.
+        let opts =
+            kinematics_session_options(&model, Some(&tables), Some(input.subject.mass), options.joint_offset_sd, None)?;
         let r = identify_session(&model, &trials, &opts)?;
         let phi = standard(&r)?;
         rungs.push(Rung {

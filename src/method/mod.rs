@@ -17,7 +17,7 @@ use crate::compute::Backend;
 use crate::dynamics::ParameterLayout;
 use crate::dynamics::prior::{GaussianPrior, Variability};
 use crate::dynamics::session::{
-    Estimator, Offsets, SessionOptions, SessionResult, SessionTrial, identify_session_with_progress,
+    DataWeight, Estimator, Offsets, SessionOptions, SessionResult, SessionTrial, identify_session_with_progress,
 };
 use crate::imu::ImuRecording;
 use crate::imu::body::SensorPlacement;
@@ -184,7 +184,19 @@ pub struct MethodOptions {
     /// `N(0, sd²)` (rad): estimated with the parameters and marginalised
     /// ([`crate::dynamics::session::SessionOptions::kinematic_offsets`]). `None` (the default): not modelled.
     pub joint_offset_sd: Option<f64>,
+    /// How much the borrowed (and IMU-corrected) kinematics' data may weigh against the subject's tables
+    /// ([`DataWeight`]; with the subject's tables only). Default: estimated, at most
+    /// [`BORROWED_KINEMATICS_MAX_WEIGHT`].
+    pub data_weight: DataWeight,
 }
+
+/// The most the data of borrowed kinematics weigh against the subject's tables by default: the trials' dispersion
+/// can lower the weight but cannot see an error every trial shares, so it cannot tell kinematics as good as they
+/// seem from kinematics wrong the same way throughout. Measured, not fitted to a truth: on the synthetic lab's S2
+/// (seed 2), a fixed-weight sweep of recognition + the 15-sensor suit scored against S2's own motion-capture
+/// estimate put the best weight at 0.1 (docs/identification.md, "The data weight of borrowed kinematics"). A
+/// lab's own kinematic source is measured the same way (`dynid eval identify --session --data-weight W`).
+pub const BORROWED_KINEMATICS_MAX_WEIGHT: f64 = 0.1;
 
 /// `builtin:human`'s sole frames.
 pub const DEFAULT_STANCE_FEET: [&str; 2] = ["l_sole", "r_sole"];
@@ -202,6 +214,7 @@ impl MethodOptions {
             place_on_plates: true,
             stance_feet: DEFAULT_STANCE_FEET.iter().map(|s| s.to_string()).collect(),
             joint_offset_sd: None,
+            data_weight: DataWeight::AtMost(BORROWED_KINEMATICS_MAX_WEIGHT),
         }
     }
 }
@@ -292,6 +305,25 @@ pub fn session_options(model: &Model, tables: Option<&[f64]>, measured_mass: Opt
         },
         None => SessionOptions { estimator: Estimator::Ols, offsets: Offsets::None, ..Default::default() },
     })
+}
+
+/// [`session_options`] for kinematics on `model`, with every joint's shared offset modelled (a priori σ
+/// `joint_offset_sd`, rad) and the data's `weight` (with tables only: without, the estimator is least squares).
+pub(crate) fn kinematics_session_options(
+    model: &Model,
+    tables: Option<&[f64]>,
+    measured_mass: Option<f64>,
+    joint_offset_sd: Option<f64>,
+    weight: Option<DataWeight>,
+) -> Result<SessionOptions> {
+    let mut options = session_options(model, tables, measured_mass)?;
+    if let Some(sd) = joint_offset_sd {
+        options.kinematic_offsets = crate::dynamics::session::every_joint_offset(model, sd);
+    }
+    if let (Some(w), Some(_)) = (weight, tables) {
+        w.apply(&mut options);
+    }
+    Ok(options)
 }
 
 /// Recognises every recording against `db`, aligns the closest repetition's trajectory (read into the subject's
@@ -396,10 +428,13 @@ pub fn identify_without_mocap(
     }
     let layout = ParameterLayout::new(&model)?;
     let tables = options.subject.as_ref().map(|_| layout.model_parameters(&model));
-    let mut session_options = session_options(&model, tables.as_deref(), options.subject.as_ref().map(|s| s.mass))?;
-    if let Some(sd) = options.joint_offset_sd {
-        session_options.kinematic_offsets = crate::dynamics::session::every_joint_offset(&model, sd);
-    }
+    let session_options = kinematics_session_options(
+        &model,
+        tables.as_deref(),
+        options.subject.as_ref().map(|s| s.mass),
+        options.joint_offset_sd,
+        Some(options.data_weight),
+    )?;
     // The database subject stood elsewhere on the plates than this one: move each borrowed movement to where the
     // measured moments put it (with the tables' body; without tables there is no body to place).
     if let Some(t) = tables.as_ref().filter(|_| options.place_on_plates) {

@@ -12,8 +12,8 @@
 use crate::dynamics::identify::{ChannelStats, Method, channel_stats};
 use crate::dynamics::prior::{GaussianPrior, Variability};
 use crate::dynamics::session::{
-    Cutoff, DEFAULT_OFFSET_SD, Estimator, NoiseModel, Offsets, SessionOptions, SessionResult, predict_standard,
-    session_kinematics,
+    Cutoff, DEFAULT_OFFSET_SD, DataWeight, Estimator, NoiseModel, Offsets, SessionOptions, SessionResult,
+    predict_standard, session_kinematics,
 };
 use crate::dynamics::{ParameterLayout, StandardParams};
 use crate::io::csv::{TrajectoryFile, WrenchSeries};
@@ -182,6 +182,9 @@ pub struct SessionSettings {
     /// A-priori σ of a constant offset of every one-degree-of-freedom joint shared by all trials, rad
     /// ([`crate::dynamics::session::every_joint_offset`]); `None`: not modelled.
     pub joint_offset_sd: Option<f64>,
+    /// How much the data weigh against the prior (bayes); default estimated with no bound
+    /// (`DataWeight::AtMost(1.0)`): the kinematics are the subject's own.
+    pub data_weight: DataWeight,
 }
 
 impl Default for SessionSettings {
@@ -197,6 +200,7 @@ impl Default for SessionSettings {
             regressor_cutoff: Cutoff::Auto,
             gravity: Vector3::new(0.0, 0.0, -9.81),
             joint_offset_sd: None,
+            data_weight: DataWeight::AtMost(1.0),
         }
     }
 }
@@ -261,7 +265,7 @@ impl SessionSettings {
         if self.offset_sd.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
             return Err(Error::invalid("offset sigma", format!("{:?}: expected values > 0", self.offset_sd)));
         }
-        Ok(SessionOptions {
+        let mut options = SessionOptions {
             estimator,
             prior: gaussian,
             measured_mass: if estimator == Estimator::Bayes { mass.map(|m| (m, self.mass_sigma)) } else { None },
@@ -279,7 +283,9 @@ impl SessionSettings {
                 .map(|sd| crate::dynamics::session::every_joint_offset(model, sd))
                 .unwrap_or_default(),
             ..Default::default()
-        })
+        };
+        self.data_weight.apply(&mut options);
+        Ok(options)
     }
 }
 
@@ -402,7 +408,7 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
         "estimator": {
             "name": match result.estimator { Estimator::Bayes => "bayes", Estimator::Ols => "ols" },
             "assumptions": match result.estimator {
-                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: Gaussian per trial and channel after decimation (AR(1) correlation), variance by evidence maximisation leaning on the channel's pooled value; the data tempered by the trials' overdispersion (trials as independent clusters) and, beyond one σ of the statistic, by the prior–data conflict (the estimate kept within the tables' published spread); plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
+                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: Gaussian per trial and channel after decimation (AR(1) correlation), variance by evidence maximisation leaning on the channel's pooled value; the data tempered by the trials' overdispersion (trials as independent clusters; at most data_weight's bound) and, beyond one σ of the statistic, by the prior–data conflict (the estimate kept within the tables' published spread); plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
                 Estimator::Ols => "least squares on the base parameters, equal channel weights, flat plate offsets per trial and channel; σ from the residual variance",
             },
             "offsets": options.offsets.name(),
@@ -413,6 +419,11 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
             "data_tempering": result.data_tempering,
             "prior_conflict_tempering": result.conflict_tempering,
             "overdispersion": result.overdispersion,
+            "data_weight": if options.dispersion {
+                json!({"estimated": true, "at_most": options.max_data_weight, "bounded": result.data_weight_bounded})
+            } else {
+                json!({"estimated": false, "fixed": options.max_data_weight})
+            },
             "shared_kinematic_error": options.shared_kinematic_error,
             "consistency_constraint_active": result.constraint_active,
         },
