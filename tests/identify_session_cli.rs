@@ -242,3 +242,58 @@ fn joint_offsets_are_reported_per_joint_and_a_bad_sigma_is_refused() {
         assert!(e.contains("--joint-offset-sd") && e.contains("> 0"), "{e}");
     }
 }
+
+/// `--data-weight W` weighs the session's data exactly W (the JSON says so, the tempering is at most W);
+/// `--max-data-weight W` bounds the estimated weight; a W outside (0, 1], both flags at once, or either flag on
+/// a method that weighs no data against a prior, are refused naming the flag.
+#[test]
+fn the_data_weight_is_fixed_or_bounded_as_asked_and_a_bad_weight_is_refused() {
+    let dir = tmpdir("session-cli-data-weight");
+    session(&dir);
+    let (trials, out) = (dir.join("trials.csv"), dir.join("id.json"));
+    let run = |extra: &[&str]| {
+        let mut args = vec!["identify", "--model", SPEC, "--trials", p(&trials)];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", p(&out)]);
+        dynid(&args)
+    };
+    let read = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("id.json")).unwrap()).unwrap()
+    };
+    ok(&run(&[]));
+    let free = read();
+    let free_weight = &free["session"]["estimator"]["data_weight"];
+    assert_eq!(free_weight["estimated"], true, "{free_weight}");
+    assert_eq!(free_weight["at_most"], 1.0, "identify's own kinematics are not bounded: {free_weight}");
+    assert!(free["session"]["estimator"]["data_tempering"].as_f64().unwrap() > 0.2);
+
+    ok(&run(&["--data-weight", "0.2"]));
+    let fixed = read();
+    let e = &fixed["session"]["estimator"];
+    assert_eq!(e["data_weight"]["estimated"], false, "{e}");
+    assert_eq!(e["data_weight"]["fixed"], 0.2, "{e}");
+    let t = e["data_tempering"].as_f64().unwrap();
+    assert!(t <= 0.2 + 1e-12 && t > 0.0, "tempering {t} with the data weighed 0.2");
+    assert_eq!(e["overdispersion"], 1.0, "a fixed weight estimates no dispersion: {e}");
+
+    ok(&run(&["--max-data-weight", "0.05"]));
+    let bounded = read();
+    let e = &bounded["session"]["estimator"];
+    assert_eq!(e["data_weight"]["at_most"], 0.05, "{e}");
+    assert_eq!(e["data_weight"]["bounded"], true, "exact kinematics weigh more than 0.05: {e}");
+    assert!(e["data_tempering"].as_f64().unwrap() <= 0.05 + 1e-12, "{e}");
+
+    for (flag, bad) in [("--data-weight", "0"), ("--data-weight", "1.5"), ("--max-data-weight", "nan")] {
+        let out = run(&[flag, bad]);
+        assert!(!out.status.success(), "{flag} {bad} accepted");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains(flag) && e.contains("(0, 1]"), "{e}");
+    }
+    let out = run(&["--data-weight", "0.2", "--max-data-weight", "0.5"]);
+    assert!(!out.status.success(), "both flags accepted");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
+    let out = run(&["--method", "ols", "--data-weight", "0.2"]);
+    assert!(!out.status.success(), "a data weight with least squares accepted");
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("max_data_weight") && e.contains("Bayesian"), "{e}");
+}

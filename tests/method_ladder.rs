@@ -108,6 +108,7 @@ fn the_ladder_scores_every_rung_against_the_truth() {
         unseen: &unseen,
         recognize: Default::default(),
         joint_offset_sd: None,
+        data_weight: dynid::dynamics::session::DataWeight::AtMost(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT),
     };
     let mut seen = Vec::new();
     let rungs = run_ladder(&input, &mut |l| seen.push(l.to_string())).unwrap();
@@ -279,8 +280,35 @@ fn the_cli_runs_the_ladder_and_a_session_with_imus() {
         assert!(r["overdispersion"].as_f64().unwrap() >= 1.0, "{r}");
         let (t, c) = (r["data_tempering"].as_f64().unwrap(), r["conflict_tempering"].as_f64().unwrap());
         assert!(0.0 < t && t <= c && c <= 1.0, "{r}");
+        assert!(r["data_weight_bounded"].is_boolean(), "{r}");
+        for b in r["per_body"].as_array().unwrap() {
+            let ratio = b["inertia_sd_over_prior"].as_f64().unwrap();
+            assert!(ratio > 0.0 && ratio <= 1.0 + 1e-9, "the data widened a segment's spread: {b}");
+        }
+    }
+    // The rungs without motion capture weigh at most the method's bound; own motion capture is not bounded.
+    for r in &j["rungs"].as_array().unwrap()[1..4] {
+        let (t, c) = (r["data_tempering"].as_f64().unwrap(), r["conflict_tempering"].as_f64().unwrap());
+        assert!(t <= dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT * c + 1e-12, "{r}");
     }
     assert!(out.join("ladder.json").is_file());
+    // The session ladder's weight flags are refused without --session (they would be ignored).
+    let o = dynid(&[
+        "eval",
+        "identify",
+        "--db",
+        &db,
+        "--model",
+        &model,
+        "--queries",
+        &s2("rep1.csv"),
+        "--truth",
+        &s2("S2.urdf"),
+        "--data-weight",
+        "0.1",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("add --session"), "{}", String::from_utf8_lossy(&o.stderr));
     // Without the subject's anthropometry the ladder has no tables to start from.
     let o = dynid(&[
         "eval",

@@ -606,3 +606,84 @@ fn an_iteration_stopped_before_it_settles_is_reported() {
         stopped.identification.warnings
     );
 }
+
+/// [`SessionOptions::max_data_weight`]: a bound above the weight the dispersion gives changes nothing; a bound
+/// below it is a fixed weight (the same estimate as `DataWeight::Fixed` of that value); a smaller weight keeps
+/// the estimate nearer the tables and widens its σ; a weight outside (0, 1], or one with least squares, is refused.
+#[test]
+fn a_bound_on_the_data_weight_holds_the_weight_below_it() {
+    use dynid::dynamics::session::DataWeight;
+    let tables = tables();
+    let layout = ParameterLayout::new(&tables).unwrap();
+    let mut rng = Rng::new(77);
+    let truth = subject(&tables, &mut rng);
+    let t0 = layout.model_parameters(&tables);
+    let (mut files, mut wrenches) = (Vec::new(), Vec::new());
+    for k in 0..3u64 {
+        let traj = smooth_trajectory(&truth, 4.0, 100.0, 500 + k, 0.5);
+        wrenches.push(with_plate_noise(wrench_of(&truth, &traj), &mut rng));
+        files.push(exact_file(traj));
+    }
+    let names = ["a", "b", "c"];
+    let trials: Vec<SessionTrial> = (0..3)
+        .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
+        .collect();
+    let run = |w: DataWeight| {
+        let mut o = options(&tables);
+        w.apply(&mut o);
+        identify_session(&tables, &trials, &o).unwrap()
+    };
+    let phi = |r: &dynid::dynamics::session::SessionResult| r.identification.standard.clone().unwrap();
+    let free = run(DataWeight::AtMost(1.0));
+    assert!(free.data_tempering > 0.5, "exact kinematics tempered: {}", free.data_tempering);
+    assert!(!free.data_weight_bounded);
+    // A bound the dispersion does not reach.
+    let loose = run(DataWeight::AtMost((free.data_tempering * 1.5).min(1.0)));
+    assert!(!loose.data_weight_bounded || free.data_tempering * 1.5 >= 1.0);
+    for (a, b) in phi(&loose).iter().zip(phi(&free)) {
+        assert!((a - b).abs() <= 1e-6 * (1.0 + b.abs()), "a loose bound moved the estimate: {a} vs {b}");
+    }
+    // A bound the dispersion exceeds is a fixed weight.
+    let bounded = run(DataWeight::AtMost(0.05));
+    let fixed = run(DataWeight::Fixed(0.05));
+    assert!(bounded.data_weight_bounded, "exact kinematics weigh more than 0.05");
+    assert!((bounded.data_tempering - 0.05 * bounded.conflict_tempering).abs() < 1e-12);
+    assert!((fixed.data_tempering - 0.05 * fixed.conflict_tempering).abs() < 1e-12);
+    assert_eq!(fixed.overdispersion, 1.0, "a fixed weight estimates no dispersion");
+    for (a, b) in phi(&bounded).iter().zip(phi(&fixed)) {
+        assert!((a - b).abs() <= 1e-6 * (1.0 + b.abs()), "bounded {a} vs fixed {b}");
+    }
+    // Less weight: nearer the tables (in the prior's metric), wider σ.
+    let l0 = options(&tables).prior.unwrap().covariance().cholesky().expect("a positive-definite prior").l();
+    let distance = |r: &dynid::dynamics::session::SessionResult| {
+        let d = nalgebra::DVector::from_iterator(t0.len(), phi(r).iter().zip(&t0).map(|(a, b)| a - b));
+        l0.solve_lower_triangular(&d).unwrap().norm()
+    };
+    let (d_small, d_mid, d_full) =
+        (distance(&run(DataWeight::Fixed(0.01))), distance(&fixed), distance(&run(DataWeight::Fixed(1.0))));
+    eprintln!("distance from the tables (prior σ): weight 0.01 {d_small:.3}, 0.05 {d_mid:.3}, 1 {d_full:.3}");
+    assert!(d_small < d_mid && d_mid < d_full, "{d_small} {d_mid} {d_full}");
+    let small = run(DataWeight::Fixed(0.01));
+    let full = run(DataWeight::Fixed(1.0));
+    let mut ratios: Vec<f64> =
+        (0..small.base_cov.nrows()).map(|i| (small.base_cov[(i, i)] / full.base_cov[(i, i)]).sqrt()).collect();
+    ratios.sort_by(|a, b| a.total_cmp(b));
+    let median = ratios[ratios.len() / 2];
+    eprintln!("base σ at weight 0.01 over weight 1: median {median:.2}");
+    assert!(ratios[0] >= 1.0 - 1e-6, "a σ shrank with less weight: {}", ratios[0]);
+    assert!(median > 1.2 && median <= 10.0 + 1e-6, "median σ ratio {median} (at most √100 = 10)");
+    // Refusals.
+    for bad in [0.0, 1.5, f64::NAN] {
+        let e = identify_session(&tables, &trials, &SessionOptions { max_data_weight: bad, ..options(&tables) })
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("max_data_weight") && e.contains("(0, 1]"), "{e}");
+    }
+    let ols = SessionOptions { estimator: Estimator::Ols, prior: None, max_data_weight: 0.5, ..options(&tables) };
+    let e = identify_session(&tables, &trials, &ols).unwrap_err().to_string();
+    assert!(e.contains("Bayesian"), "{e}");
+    assert_eq!(DataWeight::choose(None, None, 0.1, ["f", "m"]).unwrap(), DataWeight::AtMost(0.1));
+    assert_eq!(DataWeight::choose(Some(0.3), None, 0.1, ["f", "m"]).unwrap(), DataWeight::Fixed(0.3));
+    assert!(DataWeight::choose(Some(0.3), Some(0.5), 0.1, ["f", "m"]).is_err());
+    assert!(DataWeight::choose(None, Some(2.0), 0.1, ["f", "m"]).unwrap_err().to_string().contains("m 2"));
+}

@@ -115,6 +115,25 @@ def test_joint_offsets_match_cli(cli, lab, tmp_path):
         dynid.identify(model, trials=lab / "trials.csv", joint_offset_sd=0.0)
 
 
+def test_data_weight_matches_cli(cli, lab, tmp_path):
+    model = dynid.Model.load(HUMAN)
+    res = dynid.identify(model, trials=lab / "trials.csv", data_weight=0.2)
+    cli.run("identify", "--model", HUMAN, "--trials", lab / "trials.csv", "--data-weight", "0.2",
+            "--out", tmp_path / "id.json")
+    whole = __import__("json").loads((tmp_path / "id.json").read_text())
+    ref = whole["session"]
+    ours = res.to_dict()["session"]
+    assert ours["estimator"]["data_weight"] == {"estimated": False, "fixed": 0.2} == ref["estimator"]["data_weight"]
+    flat = lambda d: [x for b in d["standard_parameters"] for x in b["values"]]  # noqa: E731
+    np.testing.assert_allclose(flat(res.to_dict()), flat(whole), rtol=1e-9, atol=1e-12)
+    assert ours["estimator"]["data_tempering"] == pytest.approx(ref["estimator"]["data_tempering"], rel=1e-12)
+    bounded = dynid.identify(model, trials=lab / "trials.csv", max_data_weight=0.05)
+    assert bounded.to_dict()["session"]["estimator"]["data_tempering"] <= 0.05 + 1e-12
+    for kw in ({"data_weight": 0.0}, {"max_data_weight": 1.5}, {"data_weight": 0.2, "max_data_weight": 0.5}):
+        with pytest.raises(ValueError, match="data_weight"):
+            dynid.identify(model, trials=lab / "trials.csv", **kw)
+
+
 def test_dict_trials_equal_path_trials(lab):
     model = dynid.Model.load(HUMAN)
     paths = trials_of(lab)
