@@ -12,6 +12,9 @@
 //!   recognition, to 0.5 %) on segment masses (mean, max), CoMs (mean, max), whole-body CoM, base parameters
 //!   within 10 % and the unseen wrench; on inertias, no worse than the rung below or than own motion capture.
 //!
+//! And on a third subject (S2 with lab seed 4), whose suit error every trial shares: no harm on segment masses
+//! and CoMs with the method's bound on the data's weight.
+//!
 //! Measured (2026-12-21): S3's suit is better than recognition on every metric, inertias included (13.96 %
 //! against 14.00); S2's suit on every metric but inertias, 11.49 % against recognition's 11.08 — the tables'
 //! 11.06 — where own motion capture, with the true motion, has 11.48: S2's data move the inertias away from the
@@ -39,7 +42,7 @@ fn record(root: &Path, subject: &str, seed: u64, repetitions: usize, suit: bool)
     } else {
         c.imu_errors = None;
     }
-    let dir = root.join(subject);
+    let dir = root.join(format!("{subject}-seed{seed}"));
     record_lab(&c, &dir, &mut |_, _| {}).unwrap();
     dir
 }
@@ -171,19 +174,45 @@ fn no_rung_without_motion_capture_does_harm_on_whole_sessions() {
     builder.model(urdf.display().to_string(), dynid::model::fingerprint(&db_model));
     builder.write(&db_path).unwrap();
     let db = Database::open(&db_path).unwrap();
-    let (s2, s3) = std::thread::scope(|scope| {
+    let (s2, s3, s2_seed4) = std::thread::scope(|scope| {
         let a = scope.spawn(|| record(&root, "S2", 2, 2, true));
         let b = scope.spawn(|| record(&root, "S3", 3, 2, true));
-        (a.join().unwrap(), b.join().unwrap())
+        let c = scope.spawn(|| record(&root, "S2", 4, 2, true));
+        (a.join().unwrap(), b.join().unwrap(), c.join().unwrap())
     });
     let subject2 = Subject { mass: 58.0, height: 1.63, sex: "female".into() };
     let subject3 = Subject { mass: 75.0, height: 1.80, sex: "male".into() };
-    let (r2, r3) = std::thread::scope(|scope| {
+    let subject2_seed4 = subject2.clone();
+    let (r2, r3, r4) = std::thread::scope(|scope| {
         let a = scope.spawn(|| ladder(&db, &db_model, &s2, subject2, "S2"));
         let b = scope.spawn(|| ladder(&db, &db_model, &s3, subject3, "S3"));
-        (a.join().unwrap(), b.join().unwrap())
+        let c = scope.spawn(|| ladder(&db, &db_model, &s2_seed4, subject2_seed4, "S2"));
+        (a.join().unwrap(), b.join().unwrap(), c.join().unwrap())
     });
     let _ = std::fs::remove_dir_all(&root);
     check("S2", &r2);
     check("S3", &r3);
+    check_bounded_weight_mends_a_shared_error("S2 seed 4", &r4);
+}
+
+/// S2 with lab seed 4 (docs/identification.md, findings 11 and 13): its suit's kinematics are wrong the same way
+/// in every trial, so the dispersion trusts them (0.37 of their precision) and the suit did harm (segment masses
+/// 0.439 % BM against the tables' 0.375). With the method's bound on the data's weight the suit does no harm on
+/// segment masses and CoMs. (Its unseen fz stays worse than the tables', as own motion capture's does: the lab
+/// weighs the subject exactly, so the tables' total mass is the truth's.)
+fn check_bounded_weight_mends_a_shared_error(name: &str, rungs: &[Rung]) {
+    let (t, suit) = (&rungs[0].score, &rungs[3]);
+    assert_eq!(suit.label, "recognition + suit");
+    let s = &suit.score;
+    eprintln!(
+        "{name}: suit mass {:.3} %BM (tables {:.3}), CoM {:.2} mm (tables {:.2}), weight {:?}",
+        s.segments.mass_mean_percent_body,
+        t.segments.mass_mean_percent_body,
+        s.segments.com_mean_mm,
+        t.segments.com_mean_mm,
+        suit.data_tempering
+    );
+    assert!(suit.session_result().unwrap().data_weight_bounded, "{name}: the bound did not act");
+    assert!(s.segments.mass_mean_percent_body <= 1.05 * t.segments.mass_mean_percent_body, "{name}: segment masses");
+    assert!(s.segments.com_mean_mm <= 1.05 * t.segments.com_mean_mm, "{name}: segment CoMs");
 }
