@@ -589,6 +589,10 @@ fn the_pipeline_identifies_a_session_of_recordings_together() {
     };
     assert!(shifts(&rec).iter().any(|x| x.abs() > 1e-4), "no recording was placed on the plates: {:?}", shifts(&rec));
     assert!(id["session"]["kinematic_offsets"].as_array().unwrap().is_empty());
+    // Borrowed kinematics weigh at most the method's bound.
+    let weight = &id["session"]["estimator"]["data_weight"];
+    assert_eq!(weight["at_most"], dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT, "{weight}");
+    assert!(id["session"]["estimator"]["data_tempering"].as_f64().unwrap() <= 0.1 + 1e-12);
     // Kept where the database subject stood, and with every joint's shared offset modelled.
     let kept = s3.join("pipeline_session_kept");
     let o = pipeline(&manifest, &kept, &[&subject[..], &["--no-place-on-plates", "--joint-offset-sd", "3"]].concat());
@@ -599,6 +603,10 @@ fn the_pipeline_identifies_a_session_of_recordings_together() {
     let id: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(kept.join("identification.json")).unwrap()).unwrap();
     assert_eq!(id["session"]["kinematic_offsets"].as_array().unwrap().len(), 30);
+    // A data weight needs the subject's tables to weigh against.
+    let o = pipeline(&manifest, &kept, &["--data-weight", "0.1"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--subject-mass"), "{}", String::from_utf8_lossy(&o.stderr));
     let bad = s3.join("session_bad.csv");
     std::fs::write(&bad, "file\nS3/warmup/rep01/M1\n").unwrap();
     let o = pipeline(&bad, &out, &[]);

@@ -224,8 +224,8 @@ pub fn joint_offset_sd(deg: Option<f64>) -> anyhow::Result<Option<f64>> {
 pub struct DataWeightArgs {
     /// The most the session's data may weigh against the subject's tables, in (0, 1]: the weight the trials'
     /// dispersion gives is held at or below it. Default 0.1 for kinematics without motion capture (pipeline,
-    /// batch, eval identify --session, recognize --identify: the weight measured for the synthetic lab's IMU
-    /// suit), 1 (no bound) for `identify` (docs/identification.md, "The data weight of borrowed kinematics").
+    /// batch, eval identify --session: the weight measured for the synthetic lab's IMU suit), 1 (no bound) for
+    /// `identify` (docs/identification.md, finding 13, "The data weight of borrowed kinematics"). Bayes only.
     #[arg(long, value_name = "W")]
     pub max_data_weight: Option<f64>,
     /// Weigh the data exactly W in (0, 1], the dispersion not estimated: to measure what a kinematic source's data

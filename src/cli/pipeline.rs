@@ -133,6 +133,12 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         (Some(mass), Some(height)) => Some(Subject { mass, height, sex: args.subject_sex.clone() }),
         _ => None,
     };
+    if subject.is_none() && (args.weight.data_weight.is_some() || args.weight.max_data_weight.is_some()) {
+        anyhow::bail!(
+            "--data-weight and --max-data-weight weigh the data against the subject's tables: give --subject-mass and \
+             --subject-height (without them the session is least squares on the database's model)"
+        );
+    }
     let mut options = MethodOptions {
         recognize: RecognizeOptions { eps, weights: None, matching },
         series: args.series.clone(),
