@@ -244,7 +244,7 @@ fn joint_offsets_are_reported_per_joint_and_a_bad_sigma_is_refused() {
 }
 
 /// `--data-weight W` weighs the session's data exactly W (the JSON says so, the tempering is at most W);
-/// `--max-data-weight W` bounds the estimated weight; a W outside (0, 1], both flags at once, or either flag on
+/// `--max-data-weight W` bounds the estimated weight; `--prior-conflict` is off unless given; a W outside (0, 1], both flags at once, or either flag on
 /// a method that weighs no data against a prior, are refused naming the flag.
 #[test]
 fn the_data_weight_is_fixed_or_bounded_as_asked_and_a_bad_weight_is_refused() {
@@ -266,6 +266,10 @@ fn the_data_weight_is_fixed_or_bounded_as_asked_and_a_bad_weight_is_refused() {
     assert_eq!(free_weight["estimated"], true, "{free_weight}");
     assert_eq!(free_weight["at_most"], 1.0, "identify's own kinematics are not bounded: {free_weight}");
     assert!(free["session"]["estimator"]["data_tempering"].as_f64().unwrap() > 0.2);
+    // Nor tempered by the prior–data conflict unless asked (kinematics that are not the subject's own).
+    assert_eq!(free["session"]["estimator"]["prior_conflict"], false);
+    ok(&run(&["--prior-conflict"]));
+    assert_eq!(read()["session"]["estimator"]["prior_conflict"], true);
 
     ok(&run(&["--data-weight", "0.2"]));
     let fixed = read();

@@ -687,3 +687,66 @@ fn a_bound_on_the_data_weight_holds_the_weight_below_it() {
     assert!(DataWeight::choose(Some(0.3), Some(0.5), 0.1, ["f", "m"]).is_err());
     assert!(DataWeight::choose(None, Some(2.0), 0.1, ["f", "m"]).unwrap_err().to_string().contains("m 2"));
 }
+
+/// The prior–data conflict is evaluated after the noise variances and the dispersion have settled, with them
+/// held: switching it on leaves the noise and the dispersion as they were and only tempers the data further
+/// (data tempering = the dispersion's × the conflict's). On a subject drawn twice as far from the tables as their
+/// spreads, with exact kinematics, it pulls the estimate toward the tables and away from the truth — why
+/// `dynid identify`, whose kinematics are the subject's own, leaves it off.
+#[test]
+fn the_prior_conflict_acts_after_the_noise_and_the_dispersion_have_settled() {
+    let tables = tables();
+    let layout = ParameterLayout::new(&tables).unwrap();
+    let mut rng = Rng::new(2024);
+    let t = layout.model_parameters(&tables);
+    let mut bodies: Vec<[f64; 10]> = (0..layout.bodies.len())
+        .map(|b| {
+            draw_body(&t[10 * b..10 * b + 10], &Variability::published().scaled(2.0), &mut || rng.normal()).unwrap()
+        })
+        .collect();
+    let total: f64 = bodies.iter().map(|b| b[0]).sum();
+    let mut truth = tables.clone();
+    for (k, b) in bodies.iter_mut().enumerate() {
+        for x in b.iter_mut() {
+            *x *= 70.0 / total;
+        }
+        truth = truth
+            .with_inertia(layout.bodies[k], Some(dynid::dynamics::StandardParams(*b).to_inertia().unwrap()))
+            .unwrap();
+    }
+    let tl = layout.model_parameters(&truth);
+    let (mut files, mut wrenches) = (Vec::new(), Vec::new());
+    for k in 0..4u64 {
+        let traj = smooth_trajectory(&truth, 4.0, 100.0, 700 + k, 0.5);
+        wrenches.push(with_plate_noise(wrench_of(&truth, &traj), &mut rng));
+        files.push(exact_file(traj));
+    }
+    let names = ["a", "b", "c", "d"];
+    let trials: Vec<SessionTrial> = (0..4)
+        .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
+        .collect();
+    let on = identify_session(&tables, &trials, &SessionOptions { prior_conflict: true, ..options(&tables) }).unwrap();
+    let off =
+        identify_session(&tables, &trials, &SessionOptions { prior_conflict: false, ..options(&tables) }).unwrap();
+    eprintln!(
+        "conflict on: tempering {:.4} (conflict {:.4}); off: {:.4}; dispersion {:.3} / {:.3}",
+        on.data_tempering, on.conflict_tempering, off.data_tempering, on.overdispersion, off.overdispersion
+    );
+    assert!(on.conflict_tempering < 1.0, "a subject twice as far as the spreads drew no conflict");
+    assert_eq!(off.conflict_tempering, 1.0);
+    assert_eq!(on.noise_sd, off.noise_sd, "the conflict moved the noise");
+    assert_eq!(on.overdispersion, off.overdispersion, "the conflict moved the dispersion");
+    assert!((on.data_tempering - off.data_tempering * on.conflict_tempering).abs() < 1e-12);
+    let mass_error = |r: &dynid::dynamics::session::SessionResult| {
+        let p = r.identification.standard.as_ref().unwrap();
+        (0..15).map(|b| (p[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0
+    };
+    let tables_error =
+        (0..15).map(|b| (t[10 * b] * 70.0 / t.iter().step_by(10).sum::<f64>() - tl[10 * b]).abs()).sum::<f64>() / 15.0;
+    eprintln!(
+        "segment mass error kg: tables {tables_error:.3}, conflict on {:.3}, off {:.3}",
+        mass_error(&on),
+        mass_error(&off)
+    );
+    assert!(mass_error(&off) < mass_error(&on), "exact kinematics: the conflict helped");
+}

@@ -459,7 +459,7 @@ fn joint_offset_sd_rad(deg: Option<f64>) -> PyResult<Option<f64>> {
 #[pyo3(signature = (
     model, trials, method = None, prior = None, prior_spread = 1.0, subject_mass = None, mass_sigma = 0.1,
     offsets = None, kinematics_cutoff = None, cutoff = None, gravity = (0.0, 0.0, -9.81), ignore_extra_columns = false,
-    length_unit = "m", joint_offset_sd = None, max_data_weight = None, data_weight = None
+    length_unit = "m", joint_offset_sd = None, max_data_weight = None, data_weight = None, prior_conflict = false
 ))]
 #[allow(clippy::too_many_arguments)]
 fn identify(
@@ -480,6 +480,7 @@ fn identify(
     joint_offset_sd: Option<f64>,
     max_data_weight: Option<f64>,
     data_weight: Option<f64>,
+    prior_conflict: bool,
 ) -> PyResult<Identification> {
     let m = &model.inner;
     let length_unit = csv::LengthUnit::parse(length_unit).py()?;
@@ -511,6 +512,7 @@ fn identify(
         gravity: Vector3::new(gravity.0, gravity.1, gravity.2),
         joint_offset_sd: joint_offset_sd_rad(joint_offset_sd)?,
         data_weight: DataWeight::choose(data_weight, max_data_weight, 1.0, ["data_weight", "max_data_weight"]).py()?,
+        prior_conflict,
         ..SessionSettings::default()
     };
     let options = settings.options(m, &model.spec, prior_params.as_deref()).py()?;

@@ -127,6 +127,9 @@ def test_data_weight_matches_cli(cli, lab, tmp_path):
     flat = lambda d: [x for b in d["standard_parameters"] for x in b["values"]]  # noqa: E731
     np.testing.assert_allclose(flat(res.to_dict()), flat(whole), rtol=1e-9, atol=1e-12)
     assert ours["estimator"]["data_tempering"] == pytest.approx(ref["estimator"]["data_tempering"], rel=1e-12)
+    assert ours["estimator"]["prior_conflict"] is False
+    asked = dynid.identify(model, trials=lab / "trials.csv", prior_conflict=True)
+    assert asked.to_dict()["session"]["estimator"]["prior_conflict"] is True
     bounded = dynid.identify(model, trials=lab / "trials.csv", max_data_weight=0.05)
     assert bounded.to_dict()["session"]["estimator"]["data_tempering"] <= 0.05 + 1e-12
     for kw in ({"data_weight": 0.0}, {"max_data_weight": 1.5}, {"data_weight": 0.2, "max_data_weight": 0.5}):

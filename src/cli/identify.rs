@@ -74,6 +74,11 @@ pub struct IdentifyArgs {
     joint_offset_sd: Option<f64>,
     #[command(flatten)]
     weight: super::DataWeightArgs,
+    /// Temper the data further when the estimate lies further from the prior than its spread allows (bayes): for
+    /// kinematics that are not the subject's own (IMU-reconstructed, borrowed), as the method does; off by default
+    /// (docs/identification.md, finding 14).
+    #[arg(long)]
+    prior_conflict: bool,
     /// Regularisation weight λ of method `prior` (default: chosen by blocked cross-validation).
     #[arg(long)]
     lambda: Option<f64>,
@@ -153,6 +158,7 @@ fn settings(args: &IdentifyArgs, method: Method) -> Result<SessionSettings> {
         gravity: parse_gravity(&args.read.gravity)?,
         joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
         data_weight: args.weight.resolve(1.0)?,
+        prior_conflict: args.prior_conflict,
     })
 }
 

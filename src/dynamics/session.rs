@@ -35,8 +35,13 @@
 //!   estimate's distance from the prior mean in the prior's metric, `m² = ‖L₀⁻¹(Φ̂ − Φ₀)‖²`, has expectation
 //!   `γ = p − tr(Σ₀⁻¹ Σ_post)` and a standard deviation of at most `√(2γ)`; when it exceeds
 //!   `γ (1 + z √(2/γ))` ([`PRIOR_CONFLICT_Z`] = 1) the data are tempered further until it does not
-//!   ([`SessionResult::conflict_tempering`]). A subject truly further from the tables than the published spreads
-//!   (an athlete, an amputee) is therefore pulled toward them: widen the prior (`--prior-spread`) for such subjects;
+//!   ([`SessionResult::conflict_tempering`]); it is evaluated once the noise variances, their correlation and
+//!   the dispersion have settled, with them held (the conflict's pull toward the tables is not the data's misfit).
+//!   A subject truly further from the tables than the published spreads (an athlete, an amputee) is therefore
+//!   pulled toward them: widen the prior (`--prior-spread`) for such subjects. When the directions that carry the
+//!   distance are those the data determine best, tempering hardly shortens it and the data are tempered far
+//!   (own motion capture of one synthetic subject: 0.001) — so it is meant for kinematics that are not the
+//!   subject's own ([`SessionOptions::prior_conflict`]; `dynid identify` leaves it off by default);
 //! - optionally ([`SessionOptions::kinematic_offsets`], none by default), a constant error δ_j of listed joints'
 //!   measured angles shared by **every** trial, a priori `N(0, sd_j²)`: the rows gain `G δ` with `G = ∂F/∂q` of
 //!   the prior's body at the measured kinematics (first order in δ; velocities and accelerations do not move with
@@ -191,7 +196,8 @@ pub struct SessionOptions {
     /// conflict may temper further.
     pub max_data_weight: f64,
     /// Temper the data further when the estimate lies further from the prior than the prior's spread allows
-    /// (Bayes; module docs).
+    /// (Bayes; module docs): for kinematics that are not the subject's own (borrowed, IMU-reconstructed); on by
+    /// default here and in the method, off by default in `dynid identify`.
     pub prior_conflict: bool,
     /// The variance of the kinematic error common to all trials, as a multiple of the part that varies between
     /// them (which the overdispersion measures); 0 treats the trials' kinematic errors as independent (module
@@ -1488,6 +1494,7 @@ fn solve_bayes(
     let mut overdispersion = 1.0f64;
     let n_trials = raw_rows.len();
     let by_trial = options.dispersion && options.noise == NoiseModel::PerTrial && n_trials >= 2;
+    let mut conflict_stage = false;
     loop {
         iterations += 1;
         let scale = temper * conflict;
@@ -1497,99 +1504,105 @@ fn solve_bayes(
         let (x, inv) = solve_triangular(&r_post, pe)?;
         theta = x;
         r_inv = inv;
-        // γ_g = tr(Ψ_g Σ Ψ_gᵀ) = ‖Ψ_g R⁻¹‖²_F, plus the offsets' own degrees of freedom.
-        let mut e2 = vec![0.0; ng];
-        let mut dof = vec![0.0; ng];
-        for (g, group) in groups.iter().enumerate() {
-            let c = group.channel;
-            let psi = m.rows(ranges[g].start, ranges[g].len()).columns(0, pe).into_owned();
-            let mut gamma = (psi * &r_inv).norm_squared();
-            let inv2 = 1.0 / var[g];
-            for (_, top) in &group.tops {
-                let tn = top.view((0, 0), (k, k)).into_owned();
-                let gm = tn.transpose() * &tn * inv2;
-                let mut a = gm.clone();
-                for i in 0..k {
-                    a[(i, i)] += 1.0 / options.offset_sd[c].powi(2);
-                }
-                if let Some(ai) = a.try_inverse() {
-                    gamma += (gm * ai).trace();
-                }
-            }
-            e2[g] = group.misfit(k, pe, &theta, inv2, options.offset_sd[c]);
-            dof[g] = (group.rows as f64 - gamma).max(1.0);
-        }
-        // The channel's pooled variance, and each group's leaning on it (a no-op for one group per channel).
-        let mut pooled = [(0.0f64, 0.0f64); 6];
-        for (g, group) in groups.iter().enumerate() {
-            pooled[group.channel].0 += e2[g];
-            pooled[group.channel].1 += dof[g];
-        }
         let mut change: f64 = 0.0;
-        for (g, group) in groups.iter().enumerate() {
-            let c = group.channel;
-            let s2c = pooled[c].0 / pooled[c].1.max(1.0);
-            let nu = if options.noise == NoiseModel::PerTrial { NOISE_POOLING_ROWS } else { 0.0 };
-            let next = ((e2[g] + nu * s2c) / (dof[g] + nu)).max(floor[c]);
-            change = change.max((next / sigma2[g]).ln().abs());
-            sigma2[g] = next;
-        }
-        if options.correlation {
-            let sums: Vec<(f64, f64, f64)> =
-                groups.iter().enumerate().map(|(g, gr)| lag1_sums(gr, &theta, var[g])).collect();
+        // The noise, its correlation and the dispersion first, at the data's own fit; then, with them held, the
+        // prior–data conflict. Iterated together, the conflict's pull toward the tables showed in the trials'
+        // scores as a common misfit, the dispersion took it for overdispersion and the weight collapsed (own
+        // motion capture of a subject far from the tables: 0.12 → 0.005, the tables' misfit then setting the noise).
+        if !conflict_stage {
+            // γ_g = tr(Ψ_g Σ Ψ_gᵀ) = ‖Ψ_g R⁻¹‖²_F, plus the offsets' own degrees of freedom.
+            let mut e2 = vec![0.0; ng];
+            let mut dof = vec![0.0; ng];
+            for (g, group) in groups.iter().enumerate() {
+                let c = group.channel;
+                let psi = m.rows(ranges[g].start, ranges[g].len()).columns(0, pe).into_owned();
+                let mut gamma = (psi * &r_inv).norm_squared();
+                let inv2 = 1.0 / var[g];
+                for (_, top) in &group.tops {
+                    let tn = top.view((0, 0), (k, k)).into_owned();
+                    let gm = tn.transpose() * &tn * inv2;
+                    let mut a = gm.clone();
+                    for i in 0..k {
+                        a[(i, i)] += 1.0 / options.offset_sd[c].powi(2);
+                    }
+                    if let Some(ai) = a.try_inverse() {
+                        gamma += (gm * ai).trace();
+                    }
+                }
+                e2[g] = group.misfit(k, pe, &theta, inv2, options.offset_sd[c]);
+                dof[g] = (group.rows as f64 - gamma).max(1.0);
+            }
+            // The channel's pooled variance, and each group's leaning on it (a no-op for one group per channel).
             let mut pooled = [(0.0f64, 0.0f64); 6];
             for (g, group) in groups.iter().enumerate() {
-                pooled[group.channel].0 += sums[g].0;
-                pooled[group.channel].1 += sums[g].1;
+                pooled[group.channel].0 += e2[g];
+                pooled[group.channel].1 += dof[g];
             }
             for (g, group) in groups.iter().enumerate() {
-                let (num, den, n) = sums[g];
-                let (pn, pd) = pooled[group.channel];
-                let rho_c = if pd > 0.0 { pn / pd } else { 0.0 };
-                let own = if den > 0.0 { num / den } else { rho_c };
+                let c = group.channel;
+                let s2c = pooled[c].0 / pooled[c].1.max(1.0);
                 let nu = if options.noise == NoiseModel::PerTrial { NOISE_POOLING_ROWS } else { 0.0 };
-                let r = ((n * own + nu * rho_c) / (n + nu).max(1e-300)).clamp(0.0, 0.95);
-                let next_kappa = (1.0 + r) / (1.0 - r);
-                change = change.max((next_kappa / kappa[g]).ln().abs());
-                kappa[g] = next_kappa;
-                rho[g] = r;
+                let next = ((e2[g] + nu * s2c) / (dof[g] + nu)).max(floor[c]);
+                change = change.max((next / sigma2[g]).ln().abs());
+                sigma2[g] = next;
+            }
+            if options.correlation {
+                let sums: Vec<(f64, f64, f64)> =
+                    groups.iter().enumerate().map(|(g, gr)| lag1_sums(gr, &theta, var[g])).collect();
+                let mut pooled = [(0.0f64, 0.0f64); 6];
+                for (g, group) in groups.iter().enumerate() {
+                    pooled[group.channel].0 += sums[g].0;
+                    pooled[group.channel].1 += sums[g].1;
+                }
+                for (g, group) in groups.iter().enumerate() {
+                    let (num, den, n) = sums[g];
+                    let (pn, pd) = pooled[group.channel];
+                    let rho_c = if pd > 0.0 { pn / pd } else { 0.0 };
+                    let own = if den > 0.0 { num / den } else { rho_c };
+                    let nu = if options.noise == NoiseModel::PerTrial { NOISE_POOLING_ROWS } else { 0.0 };
+                    let r = ((n * own + nu * rho_c) / (n + nu).max(1e-300)).clamp(0.0, 0.95);
+                    let next_kappa = (1.0 + r) / (1.0 - r);
+                    change = change.max((next_kappa / kappa[g]).ln().abs());
+                    kappa[g] = next_kappa;
+                    rho[g] = r;
+                }
+            }
+            if by_trial {
+                // Overdispersion between trials: each trial's score s_t = Σ_g Ψ_gᵀ r_g (whitened rows at the
+                // estimate) has, under the noise model, covariance H_t, so Σ_t s_tᵀ H_post⁻¹ s_t should be about γ
+                // (the parameters the data determine). Kinematics in error the same way along a trial (a borrowed
+                // repetition) make it many times larger: the data are then tempered by γ / D (a quasi-likelihood
+                // dispersion with the trials as independent clusters).
+                let x = DVector::from_column_slice(&theta);
+                let mut scores = vec![DVector::<f64>::zeros(pe); n_trials];
+                let mut gamma_data = 0.0;
+                for (g, group) in groups.iter().enumerate() {
+                    let rows = m.rows(ranges[g].start, ranges[g].len());
+                    let a = rows.columns(0, pe);
+                    let r: DVector<f64> = rows.column(pe) - a * &x;
+                    // Undo this pass's tempering (rows scale by √τ): the dispersion is that of the untempered rows.
+                    scores[group.trials[0]] += a.transpose() * r / scale;
+                    gamma_data += (a * &r_inv).norm_squared() / scale;
+                }
+                let d: f64 = scores.iter().map(|s| (r_inv.transpose() * s).norm_squared()).sum();
+                let dispersion = (d / gamma_data.max(1e-12)).max(1.0);
+                log::trace!("session: raw dispersion {:.4}, γ {:.1}", d / gamma_data.max(1e-12), gamma_data);
+                overdispersion = dispersion;
+                // The kinematic error's part shared by all trials does not average out over them: with a shared
+                // variance `shared_kinematic_error` times the part that varies between trials (the excess the
+                // dispersion measures, counted only beyond its own sampling spread), the session estimate's error
+                // variance is that of one trial's worth of it, n_trials times the dispersion's share (the design
+                // effect of one cluster holding every trial).
+                let excess = (dispersion - 1.0 - DISPERSION_NOISE_Z * (2.0 / gamma_data.max(1e-12)).sqrt()).max(0.0);
+                let shared = options.shared_kinematic_error * n_trials as f64 * excess;
+                let unbounded = (1.0 / (dispersion + shared)).clamp(1e-6, 1.0);
+                data_weight_bounded = unbounded > options.max_data_weight;
+                let next = unbounded.min(options.max_data_weight);
+                change = change.max((next / temper).ln().abs());
+                temper = next;
             }
         }
-        if by_trial {
-            // Overdispersion between trials: each trial's score s_t = Σ_g Ψ_gᵀ r_g (whitened rows at the
-            // estimate) has, under the noise model, covariance H_t, so Σ_t s_tᵀ H_post⁻¹ s_t should be about γ
-            // (the parameters the data determine). Kinematics in error the same way along a trial (a borrowed
-            // repetition) make it many times larger: the data are then tempered by γ / D (a quasi-likelihood
-            // dispersion with the trials as independent clusters).
-            let x = DVector::from_column_slice(&theta);
-            let mut scores = vec![DVector::<f64>::zeros(pe); n_trials];
-            let mut gamma_data = 0.0;
-            for (g, group) in groups.iter().enumerate() {
-                let rows = m.rows(ranges[g].start, ranges[g].len());
-                let a = rows.columns(0, pe);
-                let r: DVector<f64> = rows.column(pe) - a * &x;
-                // Undo this pass's tempering (rows scale by √τ): the dispersion is that of the untempered rows.
-                scores[group.trials[0]] += a.transpose() * r / scale;
-                gamma_data += (a * &r_inv).norm_squared() / scale;
-            }
-            let d: f64 = scores.iter().map(|s| (r_inv.transpose() * s).norm_squared()).sum();
-            let dispersion = (d / gamma_data.max(1e-12)).max(1.0);
-            log::trace!("session: raw dispersion {:.4}, γ {:.1}", d / gamma_data.max(1e-12), gamma_data);
-            overdispersion = dispersion;
-            // The kinematic error's part shared by all trials does not average out over them: with a shared
-            // variance `shared_kinematic_error` times the part that varies between trials (the excess the
-            // dispersion measures, counted only beyond its own sampling spread), the session estimate's error
-            // variance is that of one trial's worth of it, n_trials times the dispersion's share (the design
-            // effect of one cluster holding every trial).
-            let excess = (dispersion - 1.0 - DISPERSION_NOISE_Z * (2.0 / gamma_data.max(1e-12)).sqrt()).max(0.0);
-            let shared = options.shared_kinematic_error * n_trials as f64 * excess;
-            let unbounded = (1.0 / (dispersion + shared)).clamp(1e-6, 1.0);
-            data_weight_bounded = unbounded > options.max_data_weight;
-            let next = unbounded.min(options.max_data_weight);
-            change = change.max((next / temper).ln().abs());
-            temper = next;
-        }
-        if options.prior_conflict {
+        if conflict_stage {
             // Prior–data conflict: under the model, the posterior mean's distance from the prior mean in the
             // prior's metric, m² = ‖L₀⁻¹(Φ̂ − Φ₀)‖², has expectation γ = p − tr(Σ₀⁻¹ Σ_post) (its prior-predictive
             // covariance is Σ₀ − Σ_post). An estimate further from the tables than their published spread allows
@@ -1603,12 +1616,18 @@ fn solve_bayes(
             let ratio = m2 / gamma_prior;
             // m² fluctuates by at most √(2γ) about γ: only a distance beyond PRIOR_CONFLICT_Z of those is a conflict.
             let threshold = 1.0 + PRIOR_CONFLICT_Z * (2.0 / gamma_prior).sqrt();
+            log::trace!("session: prior conflict m²/γ {ratio:.4} (threshold {threshold:.4}), γ {gamma_prior:.2}");
             let next = (conflict * threshold / ratio.max(1e-12)).clamp(1e-6, 1.0);
             change = change.max((next / conflict).ln().abs());
             conflict = next;
         }
         last_change = change;
-        if change < 1e-3 || iterations >= options.max_noise_iterations.max(1) {
+        let out_of_iterations = iterations >= options.max_noise_iterations.max(1);
+        if change < 1e-3 && !conflict_stage && options.prior_conflict && !out_of_iterations {
+            conflict_stage = true;
+            continue;
+        }
+        if change < 1e-3 || out_of_iterations {
             break;
         }
     }

@@ -160,9 +160,11 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
             .zip(files)
             .map(|(r, f)| SessionTrial { name: &r.name, trajectory: f, wrench: &r.wrench, weight: 1.0 })
             .collect();
-        // The subject's own kinematics: no bound on their data's weight.
-        let opts =
+        // The subject's own kinematics: no bound on their data's weight and no prior-conflict tempering, as
+        // `dynid identify --trials` (docs/identification.md, finding 14).
+        let mut opts =
             kinematics_session_options(&model, Some(&tables), Some(input.subject.mass), options.joint_offset_sd, None)?;
+        opts.prior_conflict = false;
         let r = identify_session(&model, &trials, &opts)?;
         let phi = standard(&r)?;
         rungs.push(Rung {

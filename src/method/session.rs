@@ -185,6 +185,9 @@ pub struct SessionSettings {
     /// How much the data weigh against the prior (bayes); default estimated with no bound
     /// (`DataWeight::AtMost(1.0)`): the kinematics are the subject's own.
     pub data_weight: DataWeight,
+    /// Temper the data further when the estimate lies further from the tables than their spread allows
+    /// ([`SessionOptions::prior_conflict`]); default off: the kinematics are the subject's own.
+    pub prior_conflict: bool,
 }
 
 impl Default for SessionSettings {
@@ -201,6 +204,7 @@ impl Default for SessionSettings {
             gravity: Vector3::new(0.0, 0.0, -9.81),
             joint_offset_sd: None,
             data_weight: DataWeight::AtMost(1.0),
+            prior_conflict: false,
         }
     }
 }
@@ -285,6 +289,7 @@ impl SessionSettings {
             ..Default::default()
         };
         self.data_weight.apply(&mut options);
+        options.prior_conflict = self.prior_conflict;
         Ok(options)
     }
 }
@@ -408,7 +413,7 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
         "estimator": {
             "name": match result.estimator { Estimator::Bayes => "bayes", Estimator::Ols => "ols" },
             "assumptions": match result.estimator {
-                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: Gaussian per trial and channel after decimation (AR(1) correlation), variance by evidence maximisation leaning on the channel's pooled value; the data tempered by the trials' overdispersion (trials as independent clusters; at most data_weight's bound) and, beyond one σ of the statistic, by the prior–data conflict (the estimate kept within the tables' published spread); plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
+                Estimator::Bayes => "MAP over physically consistent bodies; prior: anthropometric tables with published inter-individual spreads (Gaussian, bodies independent), the weighed mass as a measurement; noise: Gaussian per trial and channel after decimation (AR(1) correlation), variance by evidence maximisation leaning on the channel's pooled value; the data tempered by the trials' overdispersion (trials as independent clusters; at most data_weight's bound) and, with prior_conflict, beyond one σ of the statistic by the prior–data conflict (the estimate kept within the tables' published spread); plate offsets per trial and channel with a zero-mean Gaussian prior; σ: Laplace (inverse posterior precision)",
                 Estimator::Ols => "least squares on the base parameters, equal channel weights, flat plate offsets per trial and channel; σ from the residual variance",
             },
             "offsets": options.offsets.name(),
@@ -417,6 +422,7 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
             "noise_iterations": result.iterations,
             "noise_model": match options.noise { NoiseModel::PerTrial => "per trial and channel", NoiseModel::PerChannel => "per channel" },
             "data_tempering": result.data_tempering,
+            "prior_conflict": options.prior_conflict,
             "prior_conflict_tempering": result.conflict_tempering,
             "overdispersion": result.overdispersion,
             "data_weight": if options.dispersion {
