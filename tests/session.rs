@@ -749,4 +749,10 @@ fn the_prior_conflict_acts_after_the_noise_and_the_dispersion_have_settled() {
         mass_error(&off)
     );
     assert!(mass_error(&off) < mass_error(&on), "exact kinematics: the conflict helped");
+    // The result says the data were all but discarded, and why.
+    let warned = |r: &dynid::dynamics::session::SessionResult| {
+        r.identification.warnings.iter().any(|w| w.contains("prior–data conflict weighed the data"))
+    };
+    assert!(warned(&on), "{:?}", on.identification.warnings);
+    assert!(!warned(&off), "{:?}", off.identification.warnings);
 }

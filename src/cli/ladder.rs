@@ -207,7 +207,8 @@ pub fn print_ladder(doc: &Value) {
             .map(|a| a.iter().map(|x| format!("{:.3}", x.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" "))
             .unwrap_or_default();
         let cov = r["within_2_sigma"].as_f64().map(|c| format!("{:.0} %", 100.0 * c)).unwrap_or_else(|| "-".into());
-        let temper = r["data_tempering"].as_f64().map(|c| format!("{c:.3}")).unwrap_or_else(|| "-".into());
+        let bounded = if r["data_weight_bounded"] == true { "*" } else { "" };
+        let temper = r["data_tempering"].as_f64().map(|c| format!("{c:.3}{bounded}")).unwrap_or_else(|| "-".into());
         println!(
             "{:<27} {:>6.3} ({:>5.2}) {:>5.1} ({:>5.1}) {:>8.1} {:>6.1}% {:>5.1}mm {:>6} {:>6}  {nrms}",
             r["rung"].as_str().unwrap_or(""),
@@ -221,5 +222,8 @@ pub fn print_ladder(doc: &Value) {
             cov,
             temper
         );
+    }
+    if doc["rungs"].as_array().unwrap_or(&empty).iter().any(|r| r["data_weight_bounded"] == true) {
+        println!("* the data's weight held at its bound (--max-data-weight; the dispersion alone gave more)");
     }
 }

@@ -1358,6 +1358,9 @@ pub const PRIOR_CONFLICT_Z: f64 = 1.0;
 /// below its channel's on its own, yet one whose kinematics do not explain its wrench gets its own, larger one.
 pub const NOISE_POOLING_ROWS: f64 = 10.0;
 
+/// A prior–data conflict tempering below which the result warns that the data were all but discarded.
+pub const CONFLICT_WARNING: f64 = 1e-2;
+
 /// The default [`SessionOptions::max_noise_iterations`].
 pub const MAX_NOISE_ITERATIONS: usize = 80;
 
@@ -1713,6 +1716,14 @@ fn solve_bayes(
         warnings.push(format!(
             "the noise variances and the data tempering did not settle in {iterations} iterations (last relative \
              change {last_change:.2e}): the estimate is that of the last iteration"
+        ));
+    }
+    if conflict_tempering < CONFLICT_WARNING {
+        warnings.push(format!(
+            "the prior–data conflict weighed the data {conflict_tempering:.1e}: where the data determine the subject \
+             best, it lies further from the prior than the prior's spread allows, so the estimate is nearly the \
+             prior's. With the subject's own kinematics leave the conflict off; for an exceptional subject widen \
+             the prior (--prior-spread)"
         ));
     }
     if constraint_active {
