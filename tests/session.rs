@@ -650,6 +650,7 @@ fn a_bound_on_the_data_weight_holds_the_weight_below_it() {
     assert!((bounded.data_tempering - 0.05 * bounded.conflict_tempering).abs() < 1e-12);
     assert!((fixed.data_tempering - 0.05 * fixed.conflict_tempering).abs() < 1e-12);
     assert_eq!(fixed.overdispersion, 1.0, "a fixed weight estimates no dispersion");
+    assert!(!fixed.data_weight_bounded, "a fixed weight is not a bound the dispersion met");
     for (a, b) in phi(&bounded).iter().zip(phi(&fixed)) {
         assert!((a - b).abs() <= 1e-6 * (1.0 + b.abs()), "bounded {a} vs fixed {b}");
     }
@@ -741,8 +742,7 @@ fn the_prior_conflict_acts_after_the_noise_and_the_dispersion_have_settled() {
         let p = r.identification.standard.as_ref().unwrap();
         (0..15).map(|b| (p[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0
     };
-    let tables_error =
-        (0..15).map(|b| (t[10 * b] * 70.0 / t.iter().step_by(10).sum::<f64>() - tl[10 * b]).abs()).sum::<f64>() / 15.0;
+    let tables_error = (0..15).map(|b| (t[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0;
     eprintln!(
         "segment mass error kg: tables {tables_error:.3}, conflict on {:.3}, off {:.3}",
         mass_error(&on),

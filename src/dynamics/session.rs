@@ -410,8 +410,8 @@ pub struct SessionResult {
     pub conflict_tempering: f64,
     /// The trials' overdispersion D (module docs; 1 when not estimated or not above the noise model's).
     pub overdispersion: f64,
-    /// Whether [`SessionOptions::max_data_weight`] held the data's weight below what the dispersion gave (or,
-    /// without the dispersion, set it below 1).
+    /// Whether [`SessionOptions::max_data_weight`] held the data's weight below what the dispersion gave (false
+    /// when the dispersion was not estimated: a fixed weight, one trial).
     pub data_weight_bounded: bool,
     /// The frame the estimator worked in ([`super::session_frame`]): the per-channel figures — [`Self::noise_sd`],
     /// [`Self::residual_correlation`], the trials' `noise_sd` and `residual_correlation`, the identification's
@@ -1491,7 +1491,7 @@ fn solve_bayes(
     let mut last_change: f64;
     let (mut theta, mut r_inv, mut r_post);
     let mut temper = options.max_data_weight;
-    let mut data_weight_bounded = options.max_data_weight < 1.0;
+    let mut data_weight_bounded = false;
     // The further tempering that keeps the estimate within the tables' published spread (prior–data conflict).
     let mut conflict = 1.0f64;
     let mut overdispersion = 1.0f64;
