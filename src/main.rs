@@ -61,31 +61,17 @@ enum Command {
     /// Identify inertial parameters from trajectories and the wrenches measured with them: one trial or a
     /// session; with a prior, segments with σ (MAP under the anthropometric tables), else base parameters.
     #[command(
-        after_help = "The wrench is the ground-on-body wrench in world axes, moments about the world origin (see docs/formats.md, \"Interchange formats\").\n\nExamples:\n  dynid identify --model builtin:human:mass=72,height=1.78 --trials trials.csv --out id.json --out-urdf subject.urdf\n  dynid identify --model builtin:human:mass=72,height=1.78 --trajectory walk.csv --wrench walk_wrench.csv --out id.json\n  dynid identify --model subject.urdf --floating-base --trajectory t.csv --wrench w.csv --method prior --prior builtin:human --validate t2.csv w2.csv --out id.json"
+        after_help = "The wrench is the ground-on-body wrench in world axes, moments about the world origin (see docs/formats.md, \"Interchange formats\").\n\nExamples:\n  dynid identify --model builtin:human:mass=72,height=1.78 --trials trials.csv --out id.json --out-urdf subject.urdf\n  dynid identify --model builtin:human:mass=72,height=1.78 --trajectory walk.csv --wrench walk_wrench.csv --out id.json\n  dynid identify --model subject.urdf --floating-base --trajectory t.csv --wrench w.csv --prior builtin:human --validate t2.csv w2.csv --out id.json\n  dynid identify --model builtin:human:mass=72,height=1.78 --trials trials.csv --holdout 5 --out id.json"
     )]
     Identify(cli::identify::IdentifyArgs),
-    /// Predict the wrench of a trajectory from identified parameters.
+    /// Predict the wrench of a trajectory from identified parameters, processed as identification processes a
+    /// trial; with --wrench, compared with the measurement beside the prior's body.
     #[command(
         after_help = "Examples:\n  dynid reconstruct --model builtin:human --params id.json --trajectory other.csv --out predicted.csv\n  \
-dynid reconstruct --model subject.urdf --floating-base --params id.json --trajectory t.csv --out p.csv --json"
+dynid reconstruct --model builtin:human:mass=72,height=1.78 --params id.json --trajectory t.csv --wrench w.csv --out p.csv\n  \
+dynid reconstruct --model subject.urdf --floating-base --params id.json --trajectory t.csv --wrench w.csv --prior lab.urdf --kinematics-cutoff 4 --cutoff 3 --out p.csv --json"
     )]
-    Reconstruct {
-        #[command(flatten)]
-        model: ModelOpt,
-        /// An identification JSON written by `dynid identify`.
-        #[arg(long)]
-        params: PathBuf,
-        #[arg(long)]
-        trajectory: PathBuf,
-        #[command(flatten)]
-        read: ReadArgs,
-        /// Output wrench CSV (written atomically).
-        #[arg(long)]
-        out: PathBuf,
-        /// Machine-readable output (what was written).
-        #[arg(long)]
-        json: bool,
-    },
+    Reconstruct(cli::reconstruct::ReconstructArgs),
     /// The synthetic laboratory: subjects, motion series, force plates, motion capture and IMUs with ground truth.
     #[command(
         subcommand,
@@ -352,66 +338,6 @@ fn read_trial(
     Ok((t, w))
 }
 
-fn reconstruct_command(
-    model_opt: &ModelOpt,
-    params: &std::path::Path,
-    trajectory: &std::path::Path,
-    read: &ReadArgs,
-    out: &std::path::Path,
-    json_output: bool,
-) -> Result<()> {
-    let model = load_model_opt(model_opt)?;
-    let gravity = parse_gravity(&read.gravity)?;
-    let text = std::fs::read_to_string(params).map_err(|e| dynid::Error::io(params, e))?;
-    let json: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: not an identification JSON: {e}", params.display()))?;
-    if json["format"] != "dynid-identification" {
-        anyhow::bail!("{}: not a dynid identification file (field \"format\")", params.display());
-    }
-    let fp = dynid::model::fingerprint(&model);
-    if json["model"]["fingerprint"].as_str() != Some(fp.as_str()) {
-        anyhow::bail!(
-            "{}: identified on model {:?} (fingerprint {}), not on {} (fingerprint {fp})",
-            params.display(),
-            json["model"]["name"],
-            json["model"]["fingerprint"],
-            model_opt.model
-        );
-    }
-    let bp = json["base_parameters"]
-        .as_array()
-        .ok_or_else(|| anyhow::anyhow!("{}: field base_parameters missing", params.display()))?;
-    let mut cols = Vec::new();
-    let mut values = Vec::new();
-    for (i, p) in bp.iter().enumerate() {
-        cols.push(
-            p["column"]
-                .as_str()
-                .ok_or_else(|| anyhow::anyhow!("{}: base_parameters[{i}].column missing", params.display()))?
-                .to_string(),
-        );
-        values.push(
-            p["value"]
-                .as_f64()
-                .ok_or_else(|| anyhow::anyhow!("{}: base_parameters[{i}].value is not a number", params.display()))?,
-        );
-    }
-    let opts = csv::TrajectoryReadOptions {
-        ignore_extra_columns: read.ignore_extra_columns,
-        length_unit: csv::LengthUnit::parse(&read.length_unit)?,
-        ..Default::default()
-    };
-    let traj = csv::read_trajectory(trajectory, &model, &opts)?;
-    let w = dynid::dynamics::trial::predict_wrench(&model, &traj.trajectory, &cols, &values, &gravity)?;
-    csv::write_wrench(out, &w)?;
-    if json_output {
-        cli::print_json(&serde_json::json!({"out": out.display().to_string(), "samples": w.len()}))?;
-    } else {
-        cli::status(format_args!("wrote {} ({} samples)", out.display(), w.len()));
-    }
-    Ok(())
-}
-
 /// `dynid model info --json`: the tree as data (masses kg, lengths m).
 fn model_info_json(m: &Model) -> serde_json::Value {
     serde_json::json!({
@@ -599,9 +525,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Batch(args) => cli::batch::batch_command(&args)?,
         Command::Pipeline(args) => cli::pipeline::pipeline_command(&args)?,
         Command::Imu(cmd) => cli::imu::imu_command(cmd)?,
-        Command::Reconstruct { model, params, trajectory, read, out, json } => {
-            reconstruct_command(&model, &params, &trajectory, &read, &out, json)?
-        }
+        Command::Reconstruct(args) => cli::reconstruct::reconstruct_command(&args)?,
         Command::Backend { check, backend, json } => {
             let b = match backend {
                 Some(name) => dynid::compute::Backend::from_name(&name)?,

@@ -93,45 +93,122 @@ fn identify_then_reconstruct_another_trial_noise_free() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The positions of a trajectory CSV only (its derivative columns dropped), as a motion-capture export gives them.
+fn positions_only(path: &std::path::Path) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let derivative = |h: &str| {
+        h.starts_with("d_")
+            || h.starts_with("dd_")
+            || (h.starts_with("base_") && !h.starts_with("base_p") && !h.starts_with("base_q"))
+    };
+    let keep: Vec<usize> = (0..header.len()).filter(|&i| !derivative(header[i])).collect();
+    let mut out = keep.iter().map(|&i| header[i]).collect::<Vec<_>>().join(",") + "\n";
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        out += &(keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(",") + "\n");
+    }
+    std::fs::write(path, out).unwrap();
+}
+
 #[test]
-fn prior_method_with_validation_and_a_urdf_without_prior() {
-    let dir = tmpdir("id-prior");
+fn one_trial_is_a_session_of_one_trial_and_the_old_methods_are_refused() {
+    let dir = tmpdir("id-one-trial");
     let spec = "builtin:human";
     let m = model::Model::load(spec, &Default::default()).unwrap();
-    let train = smooth_trajectory(&m, 6.0, 100.0, 3, 0.3);
-    let test = smooth_trajectory(&m, 4.0, 100.0, 4, 0.3);
+    let train = smooth_trajectory(&m, 30.0, 100.0, 3, 0.3);
+    let test = smooth_trajectory(&m, 10.0, 100.0, 4, 0.3);
+    write_trajectory(&dir.join("exact.csv"), &m, &train).unwrap();
+    write_trajectory(&dir.join("exact_test.csv"), &m, &test).unwrap();
     write_trajectory(&dir.join("train.csv"), &m, &train).unwrap();
-    write_wrench(&dir.join("train_w.csv"), &wrench_of(&m, &train)).unwrap();
     write_trajectory(&dir.join("test.csv"), &m, &test).unwrap();
+    write_wrench(&dir.join("train_w.csv"), &wrench_of(&m, &train)).unwrap();
     write_wrench(&dir.join("test_w.csv"), &wrench_of(&m, &test)).unwrap();
+    // Positions only, as a motion-capture export gives them: the derivatives are the session's to compute.
+    positions_only(&dir.join("train.csv"));
+    positions_only(&dir.join("test.csv"));
+    std::fs::write(
+        dir.join("trials.csv"),
+        format!("trajectory,wrench\n{},{}\n", p(&dir.join("train.csv")), p(&dir.join("train_w.csv"))),
+    )
+    .unwrap();
+    let run = |input: &[&str], method: &str, test: &str, out: &str| {
+        let mut args = vec!["identify", "--model", spec, "--method", method];
+        args.extend_from_slice(input);
+        let (t, w, o) = (dir.join(test), dir.join("test_w.csv"), dir.join(out));
+        args.extend_from_slice(&["--validate", p(&t), p(&w)]);
+        args.extend_from_slice(&["--out", p(&o)]);
+        let stdout = ok(&dynid(&args));
+        let mut json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&o).unwrap()).unwrap();
+        json.as_object_mut().unwrap().remove("seconds");
+        (stdout, json)
+    };
+    let (train_csv, train_w, trials_csv) = (dir.join("train.csv"), dir.join("train_w.csv"), dir.join("trials.csv"));
+    let one = ["--trajectory", p(&train_csv), "--wrench", p(&train_w)];
+    let rows = ["--trials", p(&trials_csv)];
+    for method in ["ols", "bayes"] {
+        let (stdout, a) = run(&one, method, "test.csv", &format!("{method}_one.json"));
+        let (_, b) = run(&rows, method, "test.csv", &format!("{method}_rows.json"));
+        assert_eq!(a, b, "{method}: --trajectory/--wrench and a one-row --trials differ");
+        assert!(stdout.contains("validation") && stdout.contains("prior"), "{stdout}");
+        let v = &a["validation"][0];
+        assert!(v["processing"]["kinematics_cutoff_hz"].as_f64().is_some(), "{v}");
+        // The prior's body beside it, on the same samples.
+        assert!(a["validation_baseline"].as_str().unwrap().contains("builtin:human"));
+        assert_eq!(v["baseline_residual"].as_array().unwrap().len(), 6);
+        println!(
+            "{method}, positions only: unseen nRMS {:?}",
+            (0..6).map(|c| v["residual"][c]["normalized_rms"].as_f64().unwrap()).collect::<Vec<_>>()
+        );
+    }
+    // Exact kinematics with their derivatives: OLS with the defaults predicts the unseen trial exactly (the
+    // parallel filter is applied to the prediction and the measurement alike).
+    let exact = dir.join("exact.csv");
+    let (_, a) = run(&["--trajectory", p(&exact), "--wrench", p(&train_w)], "ols", "exact_test.csv", "exact.json");
+    for c in 0..6 {
+        let v = &a["validation"][0]["residual"][c];
+        assert!(v["normalized_rms"].as_f64().unwrap() < 1e-6, "{v}");
+    }
+    // OLS on too few rows is refused, not answered.
+    let short = smooth_trajectory(&m, 5.0, 100.0, 5, 0.3);
+    write_trajectory(&dir.join("short.csv"), &m, &short).unwrap();
+    positions_only(&dir.join("short.csv"));
+    write_wrench(&dir.join("short_w.csv"), &wrench_of(&m, &short)).unwrap();
     let out = dynid(&[
         "identify",
         "--model",
         spec,
         "--trajectory",
-        p(&dir.join("train.csv")),
+        p(&dir.join("short.csv")),
         "--wrench",
-        p(&dir.join("train_w.csv")),
+        p(&dir.join("short_w.csv")),
         "--method",
-        "prior",
-        "--validate",
-        p(&dir.join("test.csv")),
-        p(&dir.join("test_w.csv")),
+        "ols",
         "--out",
-        p(&dir.join("id.json")),
+        p(&dir.join("x.json")),
     ]);
-    let stdout = ok(&out);
-    assert!(stdout.contains("validation"), "{stdout}");
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("id.json")).unwrap()).unwrap();
-    assert!(json["lambda"].as_f64().unwrap() >= 0.0);
-    assert!(json["prior"].as_str().unwrap().contains("builtin:human"));
-    assert!(json["dropped_samples"].as_u64().unwrap() > 0);
-    assert_eq!(json["filter"]["cutoff_hz"], 6.0);
-    let v = &json["validation"][0]["residual"];
-    for c in 0..6 {
-        assert!(v[c]["normalized_rms"].as_f64().unwrap() < 0.05, "{}", v[c]);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("the data do not determine them"), "{e}");
+    for old in ["prior", "consistent", "wls"] {
+        let out = dynid(&[
+            "identify",
+            "--model",
+            spec,
+            "--trajectory",
+            p(&dir.join("train.csv")),
+            "--wrench",
+            p(&dir.join("train_w.csv")),
+            "--method",
+            old,
+            "--out",
+            p(&dir.join("x.json")),
+        ]);
+        assert!(!out.status.success());
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains("single-trial methods are gone") && e.contains("--method bayes"), "{e}");
     }
-    assert_eq!(json["standard_parameters"].as_array().unwrap().len(), 15);
     // A URDF model has no prior unless one is given.
     dynid::model::write_urdf(&m, &dir.join("human.urdf")).unwrap();
     let out = dynid(&[
@@ -143,7 +220,7 @@ fn prior_method_with_validation_and_a_urdf_without_prior() {
         "--wrench",
         p(&dir.join("train_w.csv")),
         "--method",
-        "prior",
+        "bayes",
         "--out",
         p(&dir.join("x.json")),
     ]);
@@ -153,23 +230,5 @@ fn prior_method_with_validation_and_a_urdf_without_prior() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let out = dynid(&[
-        "identify",
-        "--model",
-        p(&dir.join("human.urdf")),
-        "--trajectory",
-        p(&dir.join("train.csv")),
-        "--wrench",
-        p(&dir.join("train_w.csv")),
-        "--method",
-        "consistent",
-        "--prior",
-        "builtin:human",
-        "--out",
-        p(&dir.join("c.json")),
-    ]);
-    ok(&out);
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("c.json")).unwrap()).unwrap();
-    assert!(json["standard_parameters"].as_array().unwrap().iter().all(|b| b["physically_consistent"] == true));
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -379,36 +379,98 @@ impl Identification {
         dynid::io::write_atomic(&path, text.as_bytes()).py()
     }
     /// The wrench (N × 6: fx, fy, fz, mx, my, mz; N, N·m, world axes about the origin) the identified
-    /// parameters predict for a trajectory (a path or a dict of columns): `dynid reconstruct`'s numbers.
-    #[pyo3(signature = (trajectory, ignore_extra_columns = false))]
+    /// parameters predict for a trajectory (a path or a dict of columns), processed as identification processes
+    /// a trial (`dynid reconstruct`'s numbers): positions without derivatives low-passed at `kinematics_cutoff`
+    /// (Hz, "auto": Winter's analysis of the positions, or False: as read) and differentiated, the ends the
+    /// differentiation spoils left out; `cutoff` (Hz) low-passes the prediction (default: none). With a measured
+    /// wrench, use `validate`.
+    #[pyo3(signature = (trajectory, kinematics_cutoff = None, cutoff = None, ignore_extra_columns = false))]
     fn predict<'py>(
         &self,
         py: Python<'py>,
         trajectory: &Bound<'py, PyAny>,
+        kinematics_cutoff: Option<&Bound<'py, PyAny>>,
+        cutoff: Option<&Bound<'py, PyAny>>,
         ignore_extra_columns: bool,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let options = TrajectoryReadOptions { ignore_extra_columns, ..Default::default() };
-        let file = if let Some(p) = as_path(trajectory)? {
-            py.detach(|| csv::read_trajectory(&p, &self.model, &options)).py()?
-        } else if let Ok(d) = trajectory.cast::<PyDict>() {
-            let text = dict_to_csv(d, "trajectory")?;
-            py.detach(|| csv::parse_trajectory(&text, "trajectory", &self.model, &options)).py()?
-        } else {
-            return Err(PyTypeError::new_err("predict: expected a path or a dict of columns"));
-        };
-        let id = &self.result.identification;
-        let w = py
+        let file =
+            read_trajectory_arg(trajectory, &self.model, "trajectory", ignore_extra_columns, Default::default())?;
+        let kin = parse_cutoff(kinematics_cutoff, "kinematics_cutoff")?;
+        let reg = cutoff.filter(|c| !c.is_none()).map(|c| parse_cutoff(Some(c), "cutoff")).transpose()?;
+        let phi = msession::prediction_parameters(&self.result);
+        let p = py
             .detach(|| {
-                dynid::dynamics::trial::predict_wrench(
+                msession::predict_recording(
                     &self.model,
-                    &file.trajectory,
-                    &id.base_columns,
-                    &id.base_values,
-                    &self.options.gravity,
+                    &phi,
+                    None,
+                    "trajectory",
+                    &file,
+                    None,
+                    kin,
+                    reg,
+                    self.options.gravity,
                 )
             })
             .py()?;
-        Ok(wrench_array(py, &w))
+        Ok(wrench_array(py, &WrenchSeries { time: p.time, values: p.identified }))
+    }
+    /// An unseen trial (trajectory and measured wrench: paths or dicts of columns) predicted by the identified
+    /// body and by the prior's (the tables; bayes) on the processing identification gives a trial — the kinematics
+    /// cutoff by the session's rule or `kinematics_cutoff`, the predicted and measured wrench through the same
+    /// parallel filter (`cutoff`, default the session's rule): `dynid identify --validate`'s figures. Returns a
+    /// dict: `residual`, `residual_offset_free`, `baseline_residual`, … (per channel `rms`, `normalized_rms`),
+    /// `rms_ratio_to_baseline`, `processing`, and the compared series `time`, `measured`, `identified`, `baseline`
+    /// (N × 6).
+    #[pyo3(signature = (trajectory, wrench, kinematics_cutoff = None, cutoff = None, ignore_extra_columns = false))]
+    fn validate<'py>(
+        &self,
+        py: Python<'py>,
+        trajectory: &Bound<'py, PyAny>,
+        wrench: &Bound<'py, PyAny>,
+        kinematics_cutoff: Option<&Bound<'py, PyAny>>,
+        cutoff: Option<&Bound<'py, PyAny>>,
+        ignore_extra_columns: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let file =
+            read_trajectory_arg(trajectory, &self.model, "trajectory", ignore_extra_columns, Default::default())?;
+        let measured = read_wrench_arg(wrench, "wrench", ignore_extra_columns, Default::default())?;
+        let kin = kinematics_cutoff
+            .filter(|c| !c.is_none())
+            .map(|c| parse_cutoff(Some(c), "kinematics_cutoff"))
+            .transpose()?;
+        let reg = cutoff.filter(|c| !c.is_none()).map(|c| parse_cutoff(Some(c), "cutoff")).transpose()?;
+        let phi = msession::prediction_parameters(&self.result);
+        let baseline = msession::baseline_parameters(&self.options);
+        // The identification's own processing unless told otherwise.
+        let mut options = self.options.clone();
+        if let Some(k) = kin {
+            options.kinematics_cutoff = k;
+        }
+        if let Some(r) = reg {
+            options.regressor_cutoff = r;
+        }
+        let p = py
+            .detach(|| {
+                dynid::dynamics::prediction::predict_unseen(
+                    &self.model,
+                    &phi,
+                    baseline.as_deref(),
+                    "trajectory",
+                    &file,
+                    &measured,
+                    &options,
+                )
+            })
+            .py()?;
+        let d = json_to_py(py, &msession::prediction_json(&p))?;
+        let d = d.cast_into::<PyDict>().map_err(|e| PyTypeError::new_err(e.to_string()))?;
+        d.set_item("time", numpy::PyArray1::from_vec(py, p.time.clone()))?;
+        let series = |v: &Vec<[f64; 6]>| wrench_array(py, &WrenchSeries { time: p.time.clone(), values: v.clone() });
+        d.set_item("measured", series(&p.measured))?;
+        d.set_item("identified", series(&p.identified))?;
+        d.set_item("baseline", p.baseline.as_ref().map(series))?;
+        Ok(d.into_any())
     }
     /// Writes the identified subject as URDF (the model's joints, the identified inertials; bayes only).
     fn to_urdf(&self, path: &Bound<'_, PyAny>) -> PyResult<()> {

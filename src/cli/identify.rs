@@ -3,15 +3,19 @@
 //!
 //! With a prior (a builtin's own tables, or `--prior`), the default method is `bayes`: the session estimator
 //! of `dynamics::session` (MAP over physically consistent bodies under the anthropometric prior, plate offsets
-//! estimated, noise estimated per channel, σ for every base parameter and segment). Without one, `ols`. The
-//! single-trial methods of earlier versions (`wls`, `prior` with cross-validated λ, `consistent`) remain for one
-//! trial.
+//! estimated, noise estimated per channel, σ for every base parameter and segment). Without one, `ols`. One trial
+//! is a session of one trial: the same estimator, defaults and answers as a one-row `--trials` file. The
+//! single-trial methods of earlier versions are gone from the command: `prior` and `consistent` are what bayes
+//! does (MAP under the tables' prior over physically consistent bodies), `wls` its per-channel noise weighting.
+//!
+//! Unseen trials (`--validate`, `--validate-trials`, `--holdout`) are predicted on the processing the session
+//! would give them, beside the prior's body ([`dynid::dynamics::prediction`]).
 
 use crate::{ModelOpt, ReadArgs, load_model_opt, parse_gravity, read_trial};
 use anyhow::{Result, bail};
 use clap::Args;
 use dynid::dynamics::ParameterLayout;
-use dynid::dynamics::identify::{IdentifyOptions, Method};
+use dynid::dynamics::identify::Method;
 use dynid::dynamics::session::{
     Cutoff, DEFAULT_OFFSET_SD, Estimator, Offsets, SessionOptions, SessionResult, SessionTrial,
     identify_session_with_progress, predict_standard, session_kinematics,
@@ -21,10 +25,12 @@ use dynid::model::Model;
 use serde_json::json;
 use std::path::PathBuf;
 
-pub use dynid::method::session::{
-    Prediction, identified_model, prediction_parameters, session_json, tempering_warning,
+use dynid::dynamics::prediction::{BodyFigures, PooledFigures, UnseenPrediction, predict_unseen};
+use dynid::method::session::{
+    HoldoutResult, HoldoutScheme, SessionSettings, TrialPaths, figures_line, floor_json, floor_line, holdout_json,
+    parse_cutoff, pooled_json, prediction_json, prior_for, read_trials_manifest,
 };
-use dynid::method::session::{SessionSettings, TrialPaths, parse_cutoff, prior_for, read_trials_manifest, stats_json};
+pub use dynid::method::session::{identified_model, prediction_parameters, session_json, tempering_warning};
 
 #[derive(Args)]
 pub struct IdentifyArgs {
@@ -40,9 +46,8 @@ pub struct IdentifyArgs {
     /// row, identified together (each trial filtered on its own, its own plate offsets).
     #[arg(long)]
     trials: Option<PathBuf>,
-    /// bayes (default with a prior: MAP under the anthropometric prior over physically consistent bodies),
-    /// ols (the report's pseudo-inverse; default without a prior); for one trial also wls, prior (λ by blocked
-    /// cross-validation) and consistent.
+    /// bayes (default with a prior: MAP under the anthropometric prior over physically consistent bodies, noise
+    /// weighted per channel) or ols (the report's pseudo-inverse; default without a prior).
     #[arg(long)]
     method: Option<String>,
     /// Prior model (a URDF with the same joints and bodies, e.g. a subject URDF of `sim lab`, or a builtin scaled
@@ -79,9 +84,6 @@ pub struct IdentifyArgs {
     /// (docs/identification.md, finding 14).
     #[arg(long)]
     prior_conflict: bool,
-    /// Regularisation weight λ of method `prior` (default: chosen by blocked cross-validation).
-    #[arg(long)]
-    lambda: Option<f64>,
     /// Cutoff of the parallel filter (regressor columns and wrench), Hz, or `auto` (Winter's residual analysis of
     /// the wrench, at most the kinematics cutoff). Method `prior`/`ols`/`wls`/`consistent` on one trial: the
     /// single low-pass of kinematics and wrench (default 6).
@@ -102,6 +104,10 @@ pub struct IdentifyArgs {
     /// Trials to predict, as a CSV like --trials.
     #[arg(long)]
     validate_trials: Option<PathBuf>,
+    /// Out-of-sample figures from the data themselves: K folds of whole trials (a session), or K contiguous time
+    /// blocks (one trial), each predicted by a fit that did not see it, beside the prior's body (default K = 5).
+    #[arg(long, value_name = "K", num_args = 0..=1, default_missing_value = "5")]
+    holdout: Option<usize>,
     #[command(flatten)]
     read: ReadArgs,
     /// Output identification JSON (written atomically).
@@ -171,14 +177,20 @@ pub fn identify_command(args: &IdentifyArgs) -> Result<()> {
         None if prior.is_some() => Method::Bayes,
         None => Method::Ols,
     };
-    let session = args.trials.is_some() || method == Method::Bayes;
-    if session {
-        return session_command(args, &model, &layout, prior, prior_source, method);
+    if let Method::Wls | Method::Prior | Method::Consistent = method {
+        bail!(
+            "--method {}: the single-trial methods are gone; one trial is identified as a session of one trial. \
+             Use --method bayes (MAP under the prior's tables over physically consistent bodies, noise weighted per \
+             channel: what prior, consistent and wls did) or --method ols",
+            method.name()
+        );
     }
-    if args.weight.data_weight.is_some() || args.weight.max_data_weight.is_some() {
-        bail!("--data-weight and --max-data-weight weigh a session's data against its prior: use --method bayes");
+    if let Some(k) = args.holdout
+        && k < 2
+    {
+        bail!("--holdout {k}: needs at least 2 folds");
     }
-    single_trial_command(args, &model, prior, prior_source, method)
+    session_command(args, &model, &layout, prior, prior_source, method)
 }
 
 type Loaded = (String, TrajectoryFile, WrenchSeries, f64);
@@ -221,9 +233,16 @@ fn load_validation(args: &IdentifyArgs, model: &Model) -> Result<Vec<Loaded>> {
         .collect()
 }
 
-pub fn predict_trial(model: &Model, phi: &[f64], trial: &Loaded, options: &SessionOptions) -> Result<Prediction> {
+/// An unseen trial predicted by `phi` and `baseline` on the processing the session gives it.
+pub fn predict_trial(
+    model: &Model,
+    phi: &[f64],
+    baseline: Option<&[f64]>,
+    trial: &Loaded,
+    options: &SessionOptions,
+) -> Result<UnseenPrediction> {
     let (name, file, wrench, _) = trial;
-    Ok(dynid::method::session::predict_trial(model, phi, name, file, wrench, options)?)
+    Ok(predict_unseen(model, phi, baseline, name, file, wrench, options)?)
 }
 
 fn session_command(
@@ -264,16 +283,54 @@ fn session_command(
             p
         }
     };
-    let predictions: Vec<Prediction> =
-        validation.iter().map(|v| predict_trial(model, &phi, v, &options)).collect::<Result<_>>()?;
+    let bar = crate::cli::progress_bar(validation.len(), "predicting unseen trials");
+    let mut predictions = Vec::with_capacity(validation.len());
+    for (k, v) in validation.iter().enumerate() {
+        predictions.push(predict_trial(model, &phi, prior.as_deref(), v, &options)?);
+        bar.set_position(k as u64 + 1);
+    }
+    bar.finish_and_clear();
+    let holdout = match args.holdout {
+        None => None,
+        Some(k) => {
+            let scheme = HoldoutScheme::for_trials(trials.len(), k);
+            let bar = crate::cli::progress_bar(k, "holdout fits");
+            let h = dynid::method::session::holdout(model, &trials, &options, prior.as_deref(), scheme, &mut |d, _| {
+                bar.set_position(d as u64)
+            });
+            bar.finish_and_clear();
+            Some(h?)
+        }
+    };
     let mut json = id.to_json(model, layout);
     json["prior"] = json!(prior_source);
     json["session"] = session_json(&result, &options);
     json["seconds"] = json!(seconds);
     json["gravity"] = json!([options.gravity.x, options.gravity.y, options.gravity.z]);
-    json["validation"] = json!(predictions.iter().map(|p| json!({
-        "trial": p.name, "samples": p.samples, "residual": stats_json(&p.raw), "residual_offset_free": stats_json(&p.offset_free),
-    })).collect::<Vec<_>>());
+    json["validation"] = json!(predictions.iter().map(prediction_json).collect::<Vec<_>>());
+    json["validation_baseline"] = json!(prior.as_ref().map(|_| prior_source.clone()));
+    let floor = if validation.is_empty() {
+        None
+    } else {
+        let unseen: Vec<SessionTrial> = validation
+            .iter()
+            .map(|(n, t, w, weight)| SessionTrial { name: n, trajectory: t, wrench: w, weight: *weight })
+            .collect();
+        let spin = crate::cli::spinner("the measurement's floor on the unseen trials (a fit to them)");
+        let floor = dynid::method::session::measurement_floor(model, &unseen, &options);
+        spin.finish_and_clear();
+        Some(floor?)
+    };
+    if !predictions.is_empty() {
+        let pooled = PooledFigures::pool(&predictions)?;
+        json["validation_pooled"] = pooled_json(&pooled);
+        if let Some(f) = &floor {
+            json["validation_pooled"]["floor"] = floor_json(f, &pooled.identified, pooled.baseline.as_ref());
+        }
+    }
+    if let Some(h) = &holdout {
+        json["holdout"] = holdout_json(h);
+    }
     if let Some(path) = &args.out_urdf {
         let subject = identified_model(model, layout, &phi)?;
         let text = dynid::model::to_urdf_string(&subject);
@@ -292,7 +349,7 @@ fn session_command(
         return Ok(());
     }
     if !crate::cli::quiet() {
-        print_session(&result, model, &predictions, seconds);
+        print_session(&result, model, &predictions, floor.as_ref(), holdout.as_ref(), seconds);
         println!("wrote {}", args.out.display());
         for p in [&args.out_urdf, &args.out_opensim].into_iter().flatten() {
             println!("wrote {}", p.display());
@@ -304,7 +361,14 @@ fn session_command(
     Ok(())
 }
 
-fn print_session(result: &SessionResult, model: &Model, predictions: &[Prediction], seconds: f64) {
+fn print_session(
+    result: &SessionResult,
+    model: &Model,
+    predictions: &[UnseenPrediction],
+    floor: Option<&BodyFigures>,
+    holdout: Option<&HoldoutResult>,
+    seconds: f64,
+) {
     let id = &result.identification;
     let rows: usize = result.trials.iter().map(|t| t.rows).sum();
     let samples: usize = result.trials.iter().map(|t| t.samples).sum();
@@ -366,147 +430,30 @@ fn print_session(result: &SessionResult, model: &Model, predictions: &[Predictio
         id.residual.iter().map(|c| format!("{} nRMS {:.4}", c.name, c.normalized_rms)).collect::<Vec<_>>().join(", ")
     );
     for p in predictions {
-        println!(
-            "validation {} (offset-free): {}",
-            p.name,
-            p.offset_free
-                .iter()
-                .map(|c| format!("{} nRMS {:.4}", c.name, c.normalized_rms))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+        println!("validation {} ({} samples; {}):", p.name, p.samples(), p.processing.describe());
+        println!("  RMS {}", figures_line(&p.identified_figures, p.baseline_figures.as_ref(), "prior"));
     }
-}
-
-fn single_trial_command(
-    args: &IdentifyArgs,
-    model: &Model,
-    prior: Option<Vec<f64>>,
-    prior_source: String,
-    method: Method,
-) -> Result<()> {
-    use dynid::dynamics::trial::{ParallelFilter, Trial, TrialOptions, identify_trial};
-    let model = model.clone();
-    let gravity = parse_gravity(&args.read.gravity)?;
-    if args.out_urdf.is_some() || args.out_opensim.is_some() {
-        let flag = if args.out_urdf.is_some() { "--out-urdf" } else { "--out-opensim" };
-        bail!(
-            "{flag}: method {} identifies base parameters only; use --method bayes for a subject URDF or segment table",
-            method.name()
-        );
-    }
-    let cutoff_hz = match args.cutoff.as_deref() {
-        None => None,
-        Some(s) => match parse_cutoff(Some(s), "--cutoff")? {
-            Cutoff::Hz(f) => Some(f),
-            _ => bail!(
-                "--cutoff auto: method {} uses one fixed cutoff; give it in Hz, or use --method bayes",
-                method.name()
-            ),
-        },
-    };
-    let filter = if args.no_filter {
-        None
-    } else {
-        Some(ParallelFilter {
-            cutoff_hz: cutoff_hz.unwrap_or(ParallelFilter::default().cutoff_hz),
-            ..Default::default()
-        })
-    };
-    let cutoff = filter.map(|f| f.cutoff_hz).unwrap_or(10.0);
-    if prior.is_none() && matches!(method, Method::Prior | Method::Consistent) {
-        bail!(
-            "--method {}: no prior was given for the URDF model {}; pass --prior MODEL (a URDF with the same joints, or a builtin such as builtin:human:mass=..,height=..)",
-            method.name(),
-            args.model.model
-        );
-    }
-    let (trajectory, wrench_path) = (args.trajectory.as_ref().expect("clap"), args.wrench.as_ref().expect("clap"));
-    let (traj, wrench) = read_trial(&model, trajectory, wrench_path, &args.read, cutoff)?;
-    if !args.validate.len().is_multiple_of(2) {
-        anyhow::bail!("--validate takes a trajectory CSV and a wrench CSV");
-    }
-    let mut validation_data = Vec::new();
-    for pair in args.validate.chunks(2) {
-        validation_data
-            .push((pair[0].display().to_string(), read_trial(&model, &pair[0], &pair[1], &args.read, cutoff)?));
-    }
-    let name = trajectory.display().to_string();
-    let trial = Trial { name: &name, trajectory: &traj, wrench: &wrench };
-    let validation: Vec<Trial> =
-        validation_data.iter().map(|(n, (t, w))| Trial { name: n, trajectory: t, wrench: w }).collect();
-    let options = TrialOptions {
-        gravity,
-        identify: IdentifyOptions { method, prior, lambda: args.lambda, ..Default::default() },
-        filter,
-        ..Default::default()
-    };
-    let spin = crate::cli::spinner(&format!("identifying ({})", method.name()));
-    let result = identify_trial(&model, &trial, &validation, &options);
-    spin.finish_and_clear();
-    let result = result?;
-    let id = &result.identification;
-    let mut json = id.to_json(&model, &result.layout);
-    json["prior"] = serde_json::json!(prior_source);
-    json["filter"] = match result.filter {
-        Some(f) => {
-            serde_json::json!({"type": "butterworth zero-phase low-pass (parallel filtering)", "cutoff_hz": f.cutoff_hz, "order": f.order})
-        }
-        None => serde_json::Value::Null,
-    };
-    json["dropped_samples"] = serde_json::json!(result.dropped_samples);
-    json["gravity"] = serde_json::json!([gravity.x, gravity.y, gravity.z]);
-    json["validation"] = serde_json::json!(result.validation.iter().map(|v| serde_json::json!({
-        "trial": v.name, "samples": v.samples,
-        "residual": v.residual.iter().map(|c| serde_json::json!({"channel": c.name, "rms": c.rms, "normalized_rms": c.normalized_rms})).collect::<Vec<_>>(),
-    })).collect::<Vec<_>>());
-    let text = serde_json::to_string_pretty(&json)?;
-    dynid::io::write_atomic(&args.out, text.as_bytes())?;
-    if args.json {
-        println!("{text}");
-    } else if !crate::cli::quiet() {
-        println!(
-            "identified {} base parameters of {} ({} samples, method {}, {} dropped by the filter)",
-            id.base_values.len(),
-            model.name(),
-            id.samples,
-            method.name(),
-            result.dropped_samples
-        );
-        if let Some(m) = id.total_mass {
+    if !predictions.is_empty() {
+        let pooled = PooledFigures::pool(predictions).expect("predictions");
+        if predictions.len() > 1 {
             println!(
-                "total mass {m:.3} kg; condition number of YB1 {:.3e}; {:.1} % identified (relative std <= 10 %)",
-                id.condition_number, id.identified_percent
+                "validation, {} trials pooled: RMS {}",
+                pooled.trials,
+                figures_line(&pooled.identified, pooled.baseline.as_ref(), "prior")
             );
         }
-        if let Some(l) = id.lambda {
-            println!("regularisation weight lambda = {l:.4e} (prior: {prior_source})");
-        }
-        println!(
-            "fit:        {}",
-            id.residual
-                .iter()
-                .map(|c| format!("{} nRMS {:.4}", c.name, c.normalized_rms))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        for v in &result.validation {
+        if let Some(f) = floor {
             println!(
-                "validation {}: {}",
-                v.name,
-                v.residual
-                    .iter()
-                    .map(|c| format!("{} nRMS {:.4}", c.name, c.normalized_rms))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                "  floor (the best body for these data, fitted to them; what plate errors and kinematic noise leave): {}",
+                floor_line(f, &pooled.identified, pooled.baseline.as_ref(), "prior")
             );
         }
-        println!("wrote {}", args.out.display());
     }
-    for w in &id.warnings {
-        log::warn!("{w}");
+    if let Some(h) = holdout {
+        println!("holdout ({}; {} samples):", h.scheme.describe(), h.pooled.samples);
+        println!("  RMS {}", figures_line(&h.pooled.identified, h.pooled.baseline.as_ref(), "prior"));
+        println!("  floor: {}", floor_line(&h.floor, &h.pooled.identified, h.pooled.baseline.as_ref(), "prior"));
     }
-    Ok(())
 }
 
 /// Measured and reconstructed wrench of trial `index` of a session result, on the samples identification used

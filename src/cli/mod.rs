@@ -9,6 +9,7 @@ pub mod imu;
 pub mod ladder;
 pub mod pipeline;
 pub mod recognition;
+pub mod reconstruct;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

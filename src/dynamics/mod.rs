@@ -13,6 +13,7 @@
 pub mod base;
 pub mod identify;
 pub mod params;
+pub mod prediction;
 pub mod prior;
 pub mod regressor;
 pub mod rnea;

@@ -752,12 +752,19 @@ fn prior_consistent_cutoff(
 
 /// The per-trial pre-processing, shared with prediction: smoothed kinematics (untrimmed), the cutoffs and the
 /// number of samples to drop at each end.
-struct PreparedKinematics {
-    trajectory: Trajectory,
-    fs: f64,
-    fc_kin: Option<f64>,
-    fc_reg: Option<f64>,
-    edge: usize,
+/// A trial's kinematics as the session processes them, with the processing chosen for it.
+#[derive(Clone, Debug)]
+pub struct PreparedKinematics {
+    /// Positions smoothed and differentiated at `fc_kin` (or as read), every sample (ends not trimmed).
+    pub trajectory: Trajectory,
+    /// The trial's sample rate, Hz.
+    pub fs: f64,
+    /// Cutoff of the positions before differentiation, Hz; `None`: used as read.
+    pub fc_kin: Option<f64>,
+    /// Cutoff of the parallel filter (regressor columns and wrench), Hz; `None`: no parallel filter.
+    pub fc_reg: Option<f64>,
+    /// Samples at each end spoilt by the differentiation's transient (left out of every comparison).
+    pub edge: usize,
 }
 
 fn prepare_kinematics(
@@ -1792,6 +1799,21 @@ fn solve_ols(
     let p = layout.len();
     let k = options.offsets.columns();
     let nb = base.len();
+    // Without a prior nothing else determines the parameters: fewer rows than unknowns is not an estimate.
+    let unknowns = nb + 6 * free_offsets;
+    if 6 * acc[0].rows < unknowns {
+        return Err(Error::invalid(
+            "ols",
+            format!(
+                "{} rows (6 channels × {} after the parallel filter keeps about 2·cutoff samples per second) for {nb} \
+                 base parameters{}: the data do not determine them. Give longer or more trials, a higher --cutoff, \
+                 or identify with a prior (bayes)",
+                6 * acc[0].rows,
+                acc[0].rows,
+                if free_offsets > 0 { format!(" and {} plate offsets", 6 * free_offsets) } else { String::new() }
+            ),
+        ));
+    }
     // Flat offsets absorb their rows, so only the folded factors remain; restrict to the base columns.
     let mut cols: Vec<usize> = base.independent.clone();
     cols.push(p);
@@ -2059,6 +2081,23 @@ pub fn session_kinematics(
     let prior_model = prior_body_model(model, &layout, options)?;
     let p = prepare_kinematics(model, file, wrench, name, options, prior_model.as_ref())?;
     Ok((p.trajectory, p.edge))
+}
+
+/// [`session_kinematics`] with the processing it chose: the cutoffs by the session's rule for this trial (the
+/// kinematics cutoff at which the prior's body best explains the wrench, with a prior), the rate and the edge.
+///
+/// # Errors
+/// Those of the session's per-trial preparation (times that disagree, a non-uniform rate, too few samples).
+pub fn prepared_kinematics(
+    model: &Model,
+    file: &TrajectoryFile,
+    wrench: &WrenchSeries,
+    name: &str,
+    options: &SessionOptions,
+) -> Result<PreparedKinematics> {
+    let layout = ParameterLayout::new(model)?;
+    let prior_model = prior_body_model(model, &layout, options)?;
+    prepare_kinematics(model, file, wrench, name, options, prior_model.as_ref())
 }
 
 /// The model with the prior mean's inertials, when there is a prior (for the kinematics-cutoff rule).
