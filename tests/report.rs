@@ -196,7 +196,12 @@ fn full_report_writes_every_file() {
         recognition: &rec,
         closest: Some(&closest),
         identification: Some(&id),
-        wrench: Some(WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
+        wrench: Some(WrenchComparison {
+            measured: &measured,
+            reconstructed: &reconstructed,
+            baseline: Some(&measured),
+            caption: Some("seen: test data; no filter"),
+        }),
         joints: Some(JointAngles {
             title: "Joint angles from the IMUs (S2/lunge_rep1)",
             time: &time,
@@ -223,6 +228,13 @@ fn full_report_writes_every_file() {
     for p in &files.plots {
         check_png(&out.join(format!("{p}.png")));
     }
+    // The wrench figure's caption says what the data are and their processing.
+    let index = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(index.contains("seen: test data; no filter"), "{index}");
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["wrench"]["caption"], "seen: test data; no filter");
+    assert!(results["wrench"]["baseline_rms"].as_array().unwrap().iter().all(|x| x.as_f64() == Some(0.0)));
     check_svg(
         &out.join("criteria.svg"),
         &["Criterion of every repetition", "criterion (%)", "candidate motion", "S1/lunge"],
@@ -234,7 +246,7 @@ fn full_report_writes_every_file() {
     check_svg(&out.join("parameters.svg"), &["Identified base parameters", "relative σ (%)", "kg·m²", "σ &lt; 5 %"]);
     check_svg(
         &out.join("wrench.svg"),
-        &["Reconstructed against measured wrench", "force (N)", "moment (N·m)", "time (s)"],
+        &["Predicted against measured wrench", "tables", "force (N)", "moment (N·m)", "time (s)"],
     );
     check_svg(&out.join("joints.svg"), &["Joint angles", "angle (deg)", "time (s)", "knee flexion", "truth"]);
 
@@ -311,7 +323,12 @@ fn empty_inputs_are_errors() {
     let empty_wrench = WrenchSeries::default();
     let (measured, _) = wrenches(10);
     let input = RecognitionReport {
-        wrench: Some(WrenchComparison { measured: &measured, reconstructed: &empty_wrench }),
+        wrench: Some(WrenchComparison {
+            measured: &measured,
+            reconstructed: &empty_wrench,
+            baseline: None,
+            caption: None,
+        }),
         ..RecognitionReport::new(&rec)
     };
     let e = write_recognition_report(&out, &input).unwrap_err();

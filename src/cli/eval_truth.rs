@@ -28,6 +28,12 @@ pub struct EvalTruthArgs {
     /// true kinematics, e.g. each motion's truth.csv), as `identify --trials` takes.
     #[arg(long)]
     unseen: Option<PathBuf>,
+    /// The unseen motions as the lab measured them (a trials CSV `trajectory, wrench`: e.g. each motion's
+    /// mocap.csv and wrench.csv): each row's wrench predicted on dynid's prediction path (the session's processing,
+    /// the tables' body as the cutoff rule's prior), with the measurement's floor, beside the truth-based RMS of
+    /// --unseen (what the measured figure estimates).
+    #[arg(long)]
+    unseen_measured: Option<PathBuf>,
     /// Write the table as JSON.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -116,6 +122,35 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
         None => Vec::new(),
     };
     let gravity = dynid::dynamics::GRAVITY;
+    let measured = match &args.unseen_measured {
+        None => None,
+        Some(list) => {
+            let paths = dynid::method::session::read_trials_manifest(list)?;
+            let trials: Vec<(String, dynid::io::csv::TrajectoryFile, dynid::io::csv::WrenchSeries)> = paths
+                .iter()
+                .map(|p| {
+                    let f = dynid::io::csv::read_trajectory(&p.trajectory, &model, &Default::default())?;
+                    let w = dynid::io::csv::read_wrench(&p.wrench, &Default::default())?;
+                    Ok((p.trajectory.display().to_string(), f, w))
+                })
+                .collect::<dynid::Result<_>>()?;
+            let settings = dynid::method::session::SessionSettings::default();
+            let options = settings.options(&model, &args.model, Some(&tables))?;
+            let session: Vec<dynid::dynamics::session::SessionTrial> = trials
+                .iter()
+                .map(|(n, f, w)| dynid::dynamics::session::SessionTrial {
+                    name: n,
+                    trajectory: f,
+                    wrench: w,
+                    weight: 1.0,
+                })
+                .collect();
+            let spin = super::spinner("the measurement's floor on the measured unseen motions");
+            let floor = dynid::method::session::measurement_floor(&model, &session, &options);
+            spin.finish_and_clear();
+            Some((trials, options, floor?))
+        }
+    };
     let mut rows: Vec<(String, Vec<f64>, Option<SegmentSds>)> = vec![("tables".into(), tables, None)];
     for p in &args.params {
         let (label, path) = match p.split_once('=') {
@@ -169,8 +204,30 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
         } else {
             Some(whole_body_com_error_mm(&model, &layout, phi, &truth, &unseen)?)
         };
+        let rms = if unseen.is_empty() {
+            None
+        } else {
+            Some(dynid::sim::score::unseen_wrench_rms(&model, phi, &truth, &unseen, &gravity)?)
+        };
+        let on_measured = match &measured {
+            None => None,
+            Some((trials, options, floor)) => {
+                let predictions: Vec<_> = trials
+                    .iter()
+                    .map(|(n, f, w)| dynid::dynamics::prediction::predict_unseen(&model, phi, None, n, f, w, options))
+                    .collect::<dynid::Result<_>>()?;
+                let pooled = dynid::dynamics::prediction::PooledFigures::pool(&predictions)?;
+                Some(json!({
+                    "rms": pooled.identified.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
+                    "rms_offset_free": pooled.identified.offset_free.iter().map(|c| c.rms).collect::<Vec<_>>(),
+                    "beyond_floor": dynid::method::session::beyond_floor(&pooled.identified, floor),
+                }))
+            }
+        };
         table.push(json!({
             "label": label,
+            "unseen_wrench_rms": rms,
+            "unseen_measured": on_measured,
             "segment_mass_mean_percent_body": e.mass_mean_percent_body,
             "segment_mass_max_percent_body": e.mass_max_percent_body,
             "segment_mass_mean_kg": e.mass_mean_kg,
@@ -183,8 +240,15 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
             "within_2_sigma": cov,
         }));
     }
-    let doc = json!({"format": "dynid-eval-truth", "version": 1, "model": args.model, "truth": args.truth,
+    let mut doc = json!({"format": "dynid-eval-truth", "version": 1, "model": args.model, "truth": args.truth,
         "unseen_motions": unseen.len(), "rows": table});
+    if let Some((trials, _, floor)) = &measured {
+        doc["unseen_measured"] = json!({
+            "trials": trials.len(),
+            "floor_rms": floor.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
+            "note": "rms: the prediction path's figure on the measured data (identify --validate's); beyond_floor: sqrt(rms^2 - floor^2), the estimate of the parameters' own error, which unseen_wrench_rms gives from the truth",
+        });
+    }
     if let Some(out) = &args.out {
         dynid::io::write_atomic(out, serde_json::to_string_pretty(&doc)?.as_bytes())?;
     }
@@ -216,6 +280,30 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
             com,
             cov
         );
+    }
+    if let Some(m) = doc.get("unseen_measured") {
+        let v = |x: &Value| {
+            x.as_array()
+                .map(|a| {
+                    a.iter().map(|y| format!("{:.3}", y.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" ")
+                })
+                .unwrap_or_else(|| "-".into())
+        };
+        println!(
+            "unseen wrench on the measured data ({} motions; RMS fx fy fz mx my mz, N and N·m; floor {}):",
+            m["trials"],
+            v(&m["floor_rms"])
+        );
+        println!("{:<14} {:<44} {:<44} truth-based RMS", "parameters", "measured RMS", "beyond the floor");
+        for r in &table {
+            println!(
+                "{:<14} {:<44} {:<44} {}",
+                r["label"].as_str().unwrap_or(""),
+                v(&r["unseen_measured"]["rms"]),
+                v(&r["unseen_measured"]["beyond_floor"]),
+                v(&r["unseen_wrench_rms"])
+            );
+        }
     }
     Ok(())
 }

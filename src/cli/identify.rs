@@ -18,7 +18,7 @@ use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::identify::Method;
 use dynid::dynamics::session::{
     Cutoff, DEFAULT_OFFSET_SD, Estimator, Offsets, SessionOptions, SessionResult, SessionTrial,
-    identify_session_with_progress, predict_standard, session_kinematics,
+    identify_session_with_progress,
 };
 use dynid::io::csv::{TrajectoryFile, WrenchSeries};
 use dynid::model::Model;
@@ -456,46 +456,94 @@ fn print_session(
     }
 }
 
-/// Measured and reconstructed wrench of trial `index` of a session result, on the samples identification used
-/// (ends trimmed as the estimator trimmed them): the reconstruction is the body's predicted wrench plus the
-/// plate offset estimated for that trial, so that it is comparable with the raw plate reading.
-pub fn session_wrench_comparison(
+/// The report's wrench figure for trial `index` of a session: measured, identified and tables' (the prior's)
+/// wrench on one processing, and the caption saying what the data are and what was done to them.
+pub struct ReportWrench {
+    pub measured: WrenchSeries,
+    pub identified: WrenchSeries,
+    pub baseline: Option<WrenchSeries>,
+    pub caption: String,
+}
+
+impl ReportWrench {
+    pub fn comparison(&self) -> dynid::report::WrenchComparison<'_> {
+        dynid::report::WrenchComparison {
+            measured: &self.measured,
+            reconstructed: &self.identified,
+            baseline: self.baseline.as_ref(),
+            caption: Some(&self.caption),
+        }
+    }
+}
+
+/// [`ReportWrench`] of trial `index` of `trials` (the session `result` was identified on): with two trials or
+/// more, the trial is **unseen** — the session identified again without it, the trial predicted on the processing
+/// the rule gives it; with one, the fit's own data on the cutoffs the fit used, each body's prediction plus the
+/// plate offset estimated for the trial (comparable with the raw plate reading), and the caption says so.
+pub fn report_wrench(
     model: &Model,
     result: &SessionResult,
     options: &SessionOptions,
+    trials: &[SessionTrial],
     index: usize,
-    file: &TrajectoryFile,
-    wrench: &WrenchSeries,
-) -> Result<(WrenchSeries, WrenchSeries)> {
-    let name = &result.trials[index].name;
-    let (traj, edge) = session_kinematics(model, file, wrench, name, options)?;
-    let phi = prediction_parameters(result);
-    let predicted = predict_standard(model, &traj, &phi, &options.gravity, options.threads)?;
-    let n = traj.len();
-    let offset = result.trials[index].offset;
-    let keep = edge..n - edge;
-    let mut measured =
-        WrenchSeries { time: traj.time[keep.clone()].to_vec(), values: wrench.values[keep.clone()].to_vec() };
-    let mut reconstructed = WrenchSeries {
-        time: traj.time[keep.clone()].to_vec(),
-        values: keep.map(|i| std::array::from_fn(|c| predicted.values[i][c] + offset[c])).collect(),
-    };
-    // Both through the trial's parallel filter: what identification compared (above its cutoff the plates carry
-    // noise and the kinematics theirs, which the estimate was not asked to explain).
-    if let Some(fc) = result.trials[index].regressor_cutoff_hz {
-        let fs = result.trials[index].rate_hz;
-        let sos = dynid::signal::butter(options.filter_order, dynid::signal::BandType::Lowpass(fc), fs)?;
-        for series in [&mut measured, &mut reconstructed] {
-            for c in 0..6 {
-                let x: Vec<f64> = series.values.iter().map(|v| v[c]).collect();
-                let y = dynid::signal::sosfiltfilt(&sos, &x, dynid::signal::Padding::Scipy)?;
-                for (v, yi) in series.values.iter_mut().zip(y) {
-                    v[c] = yi;
-                }
-            }
-        }
+) -> Result<ReportWrench> {
+    let baseline = dynid::method::session::baseline_parameters(options);
+    let t = &trials[index];
+    let series = |p: &UnseenPrediction, v: &[[f64; 6]]| WrenchSeries { time: p.time.clone(), values: v.to_vec() };
+    if trials.len() >= 2 {
+        let others: Vec<SessionTrial> =
+            trials.iter().enumerate().filter(|(k, _)| *k != index).map(|(_, t)| *t).collect();
+        let fit = dynid::dynamics::session::identify_session(model, &others, options)?;
+        let p = predict_unseen(
+            model,
+            &prediction_parameters(&fit),
+            baseline.as_deref(),
+            t.name,
+            t.trajectory,
+            t.wrench,
+            options,
+        )?;
+        let caption = format!(
+            "{} — unseen: predicted by the session identified without it ({} other recordings); {}; RMS per channel \
+             identified {} (tables {})",
+            t.name,
+            others.len(),
+            p.processing.describe(),
+            rms_list(&p.identified_figures),
+            p.baseline_figures.as_ref().map_or("–".to_string(), rms_list),
+        );
+        return Ok(ReportWrench {
+            measured: series(&p, &p.measured),
+            identified: series(&p, &p.identified),
+            baseline: p.baseline.as_ref().map(|b| series(&p, b)),
+            caption,
+        });
     }
-    Ok((measured, reconstructed))
+    let summary = &result.trials[index];
+    let mut o = options.clone();
+    o.kinematics_cutoff = summary.kinematics_cutoff_hz.map_or(Cutoff::Off, Cutoff::Hz);
+    o.regressor_cutoff = summary.regressor_cutoff_hz.map_or(Cutoff::Off, Cutoff::Hz);
+    let p =
+        predict_unseen(model, &prediction_parameters(result), baseline.as_deref(), t.name, t.trajectory, t.wrench, &o)?;
+    let offset = summary.offset;
+    let shift =
+        |v: &[[f64; 6]]| -> Vec<[f64; 6]> { v.iter().map(|w| std::array::from_fn(|c| w[c] + offset[c])).collect() };
+    let caption = format!(
+        "{} — seen: the identification's own data (one recording; no unseen trial to show); {}; both bodies' \
+         predictions plus the plate offset estimated for the recording",
+        t.name,
+        p.processing.describe()
+    );
+    Ok(ReportWrench {
+        measured: series(&p, &p.measured),
+        identified: series(&p, &shift(&p.identified)),
+        baseline: p.baseline.as_ref().map(|b| series(&p, &shift(b))),
+        caption,
+    })
+}
+
+fn rms_list(f: &BodyFigures) -> String {
+    f.raw.iter().map(|c| format!("{:.3}", c.rms)).collect::<Vec<_>>().join(", ")
 }
 
 /// The report layer's segment rows from a session result (with the truth's segments when known).

@@ -303,16 +303,12 @@ fn write_outputs(
         write("segments_opensim.csv", dynid::method::session::opensim_segments(&last.model, &last.session)?)?;
     }
     let first = &last.recordings[0];
-    let (measured, predicted) = super::identify::session_wrench_comparison(
-        &last.model,
-        &last.session,
-        &last.session_options,
-        0,
-        first.trajectory(),
-        &first.aligned.wrench,
-    )?;
-    write("wrench_measured.csv", csv::wrench_to_csv(&measured)?)?;
-    write("wrench_reconstructed.csv", csv::wrench_to_csv(&predicted)?)?;
+    let figure = report_wrench_of(last)?;
+    write("wrench_measured.csv", csv::wrench_to_csv(&figure.measured)?)?;
+    write("wrench_reconstructed.csv", csv::wrench_to_csv(&figure.identified)?)?;
+    if let Some(b) = &figure.baseline {
+        write("wrench_tables.csv", csv::wrench_to_csv(b)?)?;
+    }
     let best = first.recognition.best().expect("recognised");
     let closest = dynid::report::ClosestRepetition::from_prepared(db, &last.prepared, 0, best)?;
     // The report's figure shows at most 12 joints: the first twelve the IMUs determined.
@@ -327,7 +323,7 @@ fn write_outputs(
         recognition: &first.recognition,
         closest: Some(&closest),
         identification: Some(id),
-        wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &predicted }),
+        wrench: Some(figure.comparison()),
         joints: joint_plot.as_ref().map(|(time, names, angles)| dynid::report::JointAngles {
             title: "Joint angles from the IMUs (report Figures 28-29)",
             time,
@@ -400,25 +396,36 @@ fn write_outputs(
     Ok(())
 }
 
+/// The report's wrench figure of a method result: its first recording, unseen when the session has others (the
+/// session identified again without it), on the processing the rule gives it, the tables' body beside.
+fn report_wrench_of(r: &MethodResult) -> Result<super::identify::ReportWrench> {
+    let names: Vec<String> = r.session.trials.iter().map(|t| t.name.clone()).collect();
+    let trials: Vec<dynid::dynamics::session::SessionTrial> = r
+        .recordings
+        .iter()
+        .zip(&names)
+        .map(|(x, n)| dynid::dynamics::session::SessionTrial {
+            name: n,
+            trajectory: x.trajectory(),
+            wrench: &x.aligned.wrench,
+            weight: 1.0,
+        })
+        .collect();
+    super::identify::report_wrench(&r.model, &r.session, &r.session_options, &trials, 0)
+}
+
 /// A method result's report directory: the first recording's recognition, closest repetition and wrench (both
 /// through its parallel filter), and the session's segments first (beside the tables, and the truth when given).
 /// Used by `batch` and `demo`.
 pub fn write_session_report(db: &Database, r: &MethodResult, truth: Option<&[f64]>, dir: &Path) -> Result<()> {
     let first = &r.recordings[0];
-    let (measured, reconstructed) = super::identify::session_wrench_comparison(
-        &r.model,
-        &r.session,
-        &r.session_options,
-        0,
-        first.trajectory(),
-        &first.aligned.wrench,
-    )?;
+    let figure = report_wrench_of(r)?;
     let best = first.recognition.best().context("no candidate motion")?;
     let closest = dynid::report::ClosestRepetition::from_prepared(db, &r.prepared, 0, best)?;
     let input = dynid::report::RecognitionReport {
         closest: Some(&closest),
         identification: Some(&r.session.identification),
-        wrench: Some(dynid::report::WrenchComparison { measured: &measured, reconstructed: &reconstructed }),
+        wrench: Some(figure.comparison()),
         ..dynid::report::RecognitionReport::new(&first.recognition)
     };
     let segments = super::identify::report_segments(&r.session, truth);

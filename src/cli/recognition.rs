@@ -595,9 +595,9 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
         out["tuned"] = super::tuned_json(&tuned);
         let mut wrenches = None;
         if args.identify {
-            let (summary, measured, predicted) = identify_after(&db, &r, args, t0)?;
+            let (summary, figure) = identify_after(&db, &r, args, t0)?;
             out["identification"] = summary;
-            wrenches = Some((measured, predicted));
+            wrenches = Some(figure);
         }
         if let Some(dir) = &args.report {
             let best = r.best().context("no motion was recognised, so there is nothing to report")?;
@@ -614,9 +614,7 @@ pub fn recognize_command(args: &RecognizeArgs) -> Result<()> {
             let input = dynid::report::RecognitionReport {
                 closest: Some(&closest),
                 identification: identification.as_ref(),
-                wrench: wrenches
-                    .as_ref()
-                    .map(|(measured, reconstructed)| dynid::report::WrenchComparison { measured, reconstructed }),
+                wrench: wrenches.as_ref().map(|w| w.comparison()),
                 ..dynid::report::RecognitionReport::new(&r)
             };
             let files = dynid::report::write_recognition_report(dir, &input)
@@ -698,7 +696,7 @@ fn identify_after(
     r: &Recognition,
     args: &RecognizeArgs,
     query_start_s: f64,
-) -> Result<(Value, dynid::io::csv::WrenchSeries, dynid::io::csv::WrenchSeries)> {
+) -> Result<(Value, super::identify::ReportWrench)> {
     use dynid::io::csv;
     let best = r.best().context("no motion was recognised")?;
     let spec = args.model.as_ref().expect("clap requires --model");
@@ -741,8 +739,7 @@ fn identify_after(
     };
     let options = dynid::method::session_options(&model, None, None)?;
     let result = dynid::dynamics::session::identify_session(&model, &[trial], &options)?;
-    let (measured, predicted) =
-        super::identify::session_wrench_comparison(&model, &result, &options, 0, &aligned.trajectory, &aligned.wrench)?;
+    let wrench_figure = super::identify::report_wrench(&model, &result, &options, &[trial], 0)?;
     let mut json = result.identification.to_json(&model, &result.layout);
     json["session"] = super::identify::session_json(&result, &options);
     json["recognition"] = recognition_json(r, db, 1);
@@ -756,7 +753,7 @@ fn identify_after(
         "identified_percent": result.identification.identified_percent,
         "samples": result.identification.samples,
     });
-    Ok((summary, measured, predicted))
+    Ok((summary, wrench_figure))
 }
 
 pub fn eval_command(cmd: EvalCommand) -> Result<()> {

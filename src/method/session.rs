@@ -592,8 +592,8 @@ pub fn holdout_json(h: &HoldoutResult) -> serde_json::Value {
 }
 
 /// The measurement's floor on unseen trials: what the best rigid body for **those** data scores on the same
-/// processing — the session identified on the unseen trials themselves (`options`, the same prior) and its own
-/// in-sample prediction scored like any body. Plate errors, the kinematics' noise that passes the processing and
+/// processing — the session identified on the unseen trials themselves (`options`, the same prior, no plate
+/// offsets: a body predicts without them) and its own in-sample prediction scored like any body. Plate errors, the kinematics' noise that passes the processing and
 /// the filters' distortion are in every body's figure alike and no body can explain them; the floor estimates
 /// them (from below: the fit also explains a little of them, about γ/N of the floor's square, γ the parameters the
 /// data determine, N the rows). A body's own error is then about `√(RMS² − floor²)` ([`beyond_floor`]).
@@ -605,7 +605,15 @@ pub fn measurement_floor(
     trials: &[crate::dynamics::session::SessionTrial],
     options: &SessionOptions,
 ) -> Result<BodyFigures> {
-    let fit = crate::dynamics::session::identify_session(model, trials, options)?;
+    // A body predicts without the plates' offsets, so the best body is fitted without them too: what it cannot
+    // explain of a trial's mean stays in its figure, as it does in every body's.
+    // It is the best fit, not a cautious one: the data are not tempered (their scatter between trials is the
+    // floor's own, not a reason to doubt them).
+    let mut fit_options = options.clone();
+    fit_options.offsets = Offsets::None;
+    DataWeight::Fixed(1.0).apply(&mut fit_options);
+    fit_options.prior_conflict = false;
+    let fit = crate::dynamics::session::identify_session(model, trials, &fit_options)?;
     let phi = prediction_parameters(&fit);
     let predictions: Vec<UnseenPrediction> = trials
         .iter()

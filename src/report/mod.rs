@@ -129,16 +129,26 @@ impl<'a> ClosestRepetition<'a> {
     }
 }
 
-/// The measured wrench and the one reconstructed from the identified parameters (Figure 22), same times.
+/// The measured wrench and the one reconstructed from the identified parameters (Figure 22), same times; with
+/// the baseline body's (the tables') on the same processing, and the sentence saying what that processing was
+/// (the figure's caption).
 #[derive(Clone, Copy, Debug)]
 pub struct WrenchComparison<'a> {
     pub measured: &'a WrenchSeries,
     pub reconstructed: &'a WrenchSeries,
+    /// The baseline body's prediction (the prior / the tables scaled to the subject), same times.
+    pub baseline: Option<&'a WrenchSeries>,
+    /// What the data are: whether the identification saw them, and the processing both bodies were given.
+    pub caption: Option<&'a str>,
 }
 
 impl WrenchComparison<'_> {
     fn check(&self) -> Result<()> {
-        for (what, w) in [("measured", self.measured), ("reconstructed", self.reconstructed)] {
+        let mut all = vec![("measured", self.measured), ("reconstructed", self.reconstructed)];
+        if let Some(b) = self.baseline {
+            all.push(("baseline", b));
+        }
+        for &(what, w) in &all {
             if w.is_empty() {
                 return Err(Error::invalid(format!("report: {what} wrench"), "is empty"));
             }
@@ -149,6 +159,9 @@ impl WrenchComparison<'_> {
                     w.values.len(),
                 ));
             }
+        }
+        if all.iter().any(|(_, w)| w.len() != self.measured.len()) {
+            return Err(Error::invalid("report: wrench", "the measured and predicted series differ in length"));
         }
         Ok(())
     }
@@ -405,6 +418,25 @@ pub fn results_json(input: &RecognitionReport) -> Value {
     if let Some(c) = input.closest {
         out["closest"] = json!({ "label": c.label, "criterion_percent": finite(c.criterion), "length": c.length });
     }
+    if let Some(w) = &input.wrench {
+        let rms = |p: &WrenchSeries| -> Vec<Value> {
+            (0..6)
+                .map(|c| {
+                    let n = w.measured.len().max(1) as f64;
+                    finite(
+                        (w.measured.values.iter().zip(&p.values).map(|(m, x)| (m[c] - x[c]).powi(2)).sum::<f64>() / n)
+                            .sqrt(),
+                    )
+                })
+                .collect()
+        };
+        out["wrench"] = json!({
+            "caption": w.caption,
+            "channels": ["fx", "fy", "fz", "mx", "my", "mz"],
+            "identified_rms": rms(w.reconstructed),
+            "baseline_rms": w.baseline.map(rms),
+        });
+    }
     if let Some(id) = input.identification {
         out["identification"] = json!({
             "method": id.method.name(),
@@ -585,7 +617,10 @@ const CAPTIONS: [(&str, &str); 6] = [
         "parameters",
         "Base parameters (identifiable combinations; not segment quantities) and their classes (report Figure 21)",
     ),
-    ("wrench", "Reconstructed against measured wrench (report Figure 22)"),
+    (
+        "wrench",
+        "Predicted against measured wrench, the identified body and the tables' on the same processing (report Figure 22)",
+    ),
     ("joints", "Joint angles over time (report Figures 28–29)"),
 ];
 
@@ -626,7 +661,7 @@ fn segments_html(h: &mut String, rows: &[SegmentRow], plots: &[String]) {
         if results > 0 { format!(" (identified mass of those: {total:.3} kg)") } else { String::new() }
     );
     if plots.iter().any(|p| p == "segments") {
-        figure_html(h, "segments");
+        figure_html(h, "segments", None);
     }
     h.push_str(
         "<table class=\"segments\">\n<tr><th class=\"l\">segment</th><th class=\"l\"></th><th>mass (kg)</th>\
@@ -678,8 +713,12 @@ fn segments_html(h: &mut String, rows: &[SegmentRow], plots: &[String]) {
     h.push_str("</table>\n");
 }
 
-fn figure_html(h: &mut String, stem: &str) {
+fn figure_html(h: &mut String, stem: &str, extra: Option<&str>) {
     let caption = CAPTIONS.iter().find(|(s, _)| *s == stem).map_or(stem, |c| c.1);
+    let caption = match extra {
+        Some(e) => format!("{caption}. {}", html_escape(e)),
+        None => caption.to_string(),
+    };
     let _ = writeln!(
         h,
         "<figure id=\"{stem}\"><a href=\"{stem}.svg\"><img src=\"{stem}.svg\" alt=\"{caption}\"></a>\
@@ -779,7 +818,7 @@ fn index_html(input: &RecognitionReport, plots: &[String], segments: Option<&[Se
     h.push_str("<h2>Plots</h2>\n");
     // The segments' figure is in its own section above.
     for stem in plots.iter().filter(|s| *s != "segments") {
-        figure_html(&mut h, stem);
+        figure_html(&mut h, stem, if stem == "wrench" { input.wrench.and_then(|w| w.caption) } else { None });
     }
     h.push_str("<p>Data: <a href=\"results.json\">results.json</a>, <a href=\"criteria.csv\">criteria.csv</a>");
     if segments.is_some() {

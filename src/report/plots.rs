@@ -96,6 +96,7 @@ const OTHER_COLOUR: RGBColor = RGBColor(255, 127, 14);
 const BEST_COLOUR: RGBColor = RGBColor(214, 39, 40);
 const GREY: RGBColor = RGBColor(110, 110, 110);
 const TRUTH_COLOUR: RGBColor = RGBColor(30, 130, 30);
+const BASELINE_COLOUR: RGBColor = RGBColor(120, 120, 120);
 
 fn class_colour(class: Class) -> RGBColor {
     match class {
@@ -626,17 +627,19 @@ impl Figure for WrenchFigure<'_, '_> {
                 let pts = |w: &crate::io::csv::WrenchSeries| -> Vec<(f64, f64)> {
                     w.time.iter().zip(&w.values).map(|(&t, v)| (t, v[c])).collect()
                 };
-                (
-                    WRENCH_NAMES[c].to_string(),
-                    if c < 3 { "force (N)" } else { "moment (N·m)" }.to_string(),
-                    vec![
+                (WRENCH_NAMES[c].to_string(), if c < 3 { "force (N)" } else { "moment (N·m)" }.to_string(), {
+                    let mut lines = vec![
                         Line { label: "measured", colour: QUERY_COLOUR, dashed: false, points: pts(m) },
-                        Line { label: "reconstructed (YB1 ΦB)", colour: OTHER_COLOUR, dashed: true, points: pts(r) },
-                    ],
-                )
+                        Line { label: "identified (YB1 ΦB)", colour: OTHER_COLOUR, dashed: true, points: pts(r) },
+                    ];
+                    if let Some(b) = self.wrench.baseline {
+                        lines.push(Line { label: "tables", colour: BASELINE_COLOUR, dashed: true, points: pts(b) });
+                    }
+                    lines
+                })
             })
             .collect();
-        draw_grid(root, "Reconstructed against measured wrench (ground on body, world frame)", "time (s)", 3, &panels)
+        draw_grid(root, "Predicted against measured wrench (ground on body, world frame)", "time (s)", 3, &panels)
     }
 }
 

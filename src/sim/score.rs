@@ -118,6 +118,30 @@ pub fn unseen_wrench_nrms(
     trajectories: &[Trajectory],
     gravity: &Vector3<f64>,
 ) -> Result<[f64; 6]> {
+    let (rms, sd) = unseen_wrench_error(model, phi, truth, trajectories, gravity)?;
+    Ok(std::array::from_fn(|c| rms[c] / sd[c]))
+}
+
+/// Per-channel RMS of `Y Φ − Y Φ_true` over all samples of `trajectories` (N, N·m): the parameters' own error on
+/// the true kinematics, which a prediction of measured data estimates (`dynid::dynamics::prediction`).
+pub fn unseen_wrench_rms(
+    model: &Model,
+    phi: &[f64],
+    truth: &[f64],
+    trajectories: &[Trajectory],
+    gravity: &Vector3<f64>,
+) -> Result<[f64; 6]> {
+    Ok(unseen_wrench_error(model, phi, truth, trajectories, gravity)?.0)
+}
+
+/// (RMS of the error, standard deviation of the truth's wrench) per channel.
+fn unseen_wrench_error(
+    model: &Model,
+    phi: &[f64],
+    truth: &[f64],
+    trajectories: &[Trajectory],
+    gravity: &Vector3<f64>,
+) -> Result<([f64; 6], [f64; 6])> {
     let threads = crate::dynamics::regressor::default_threads();
     let mut err = [0.0; 6];
     let mut sum = [0.0; 6];
@@ -136,10 +160,10 @@ pub fn unseen_wrench_nrms(
         }
     }
     let n = n.max(1) as f64;
-    Ok(std::array::from_fn(|c| {
-        let var = (sum_sq[c] / n - (sum[c] / n).powi(2)).max(0.0);
-        (err[c] / n).sqrt() / var.sqrt()
-    }))
+    Ok((
+        std::array::from_fn(|c| (err[c] / n).sqrt()),
+        std::array::from_fn(|c| (sum_sq[c] / n - (sum[c] / n).powi(2)).max(0.0).sqrt()),
+    ))
 }
 
 /// Mean distance (mm) between the whole-body centre of mass of `phi` and of the truth over the samples of
