@@ -444,7 +444,8 @@ fn print_session(
         }
         if let Some(f) = floor {
             println!(
-                "  floor (the best body for these data, fitted to them; what plate errors and kinematic noise leave): {}",
+                "  floor (the best body for these data, fitted to them: what plate errors and kinematic noise leave; each \
+                 body's RMS beyond it, raw/offset-free, estimates its own error): {}",
                 floor_line(f, &pooled.identified, pooled.baseline.as_ref(), "prior")
             );
         }

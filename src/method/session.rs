@@ -613,6 +613,9 @@ pub fn measurement_floor(
     fit_options.offsets = Offsets::None;
     DataWeight::Fixed(1.0).apply(&mut fit_options);
     fit_options.prior_conflict = false;
+    // Without offsets a trial's plate offset is a constant residual, which the lag-1 correction would read as
+    // correlated noise and weigh down: the best fit weighs every row alike.
+    fit_options.correlation = false;
     let fit = crate::dynamics::session::identify_session(model, trials, &fit_options)?;
     let phi = prediction_parameters(&fit);
     let predictions: Vec<UnseenPrediction> = trials
@@ -628,6 +631,13 @@ pub fn beyond_floor(body: &BodyFigures, floor: &BodyFigures) -> [f64; 6] {
     std::array::from_fn(|c| (body.raw[c].rms.powi(2) - floor.raw[c].rms.powi(2)).max(0.0).sqrt())
 }
 
+/// [`beyond_floor`] of the offset-free figures (each trial's mean difference removed from the body's and the
+/// floor's alike): the body's error apart from its constant part per trial, which an unseen trial's unknown plate
+/// offset hides.
+pub fn beyond_floor_offset_free(body: &BodyFigures, floor: &BodyFigures) -> [f64; 6] {
+    std::array::from_fn(|c| (body.offset_free[c].rms.powi(2) - floor.offset_free[c].rms.powi(2)).max(0.0).sqrt())
+}
+
 /// The floor and each body's figure beyond it, as JSON.
 pub fn floor_json(floor: &BodyFigures, identified: &BodyFigures, baseline: Option<&BodyFigures>) -> serde_json::Value {
     json!({
@@ -636,25 +646,27 @@ pub fn floor_json(floor: &BodyFigures, identified: &BodyFigures, baseline: Optio
         "residual_offset_free": stats_json(&floor.offset_free),
         "identified_beyond_floor": beyond_floor(identified, floor),
         "baseline_beyond_floor": baseline.map(|b| beyond_floor(b, floor)),
+        "identified_beyond_floor_offset_free": beyond_floor_offset_free(identified, floor),
+        "baseline_beyond_floor_offset_free": baseline.map(|b| beyond_floor_offset_free(b, floor)),
     })
 }
 
-/// A terminal line: the floor per channel and each body's RMS beyond it.
+/// A terminal line: the floor per channel and each body's RMS beyond it (raw, and offset-free after the slash).
 pub fn floor_line(
     floor: &BodyFigures,
     identified: &BodyFigures,
     baseline: Option<&BodyFigures>,
     baseline_name: &str,
 ) -> String {
-    let i = beyond_floor(identified, floor);
-    let b = baseline.map(|b| beyond_floor(b, floor));
+    let (i, io) = (beyond_floor(identified, floor), beyond_floor_offset_free(identified, floor));
+    let b = baseline.map(|b| (beyond_floor(b, floor), beyond_floor_offset_free(b, floor)));
     (0..6)
         .map(|c| match &b {
-            Some(b) => format!(
-                "{} {:.3} (beyond: {:.3}, {baseline_name} {:.3})",
-                floor.raw[c].name, floor.raw[c].rms, i[c], b[c]
+            Some((b, bo)) => format!(
+                "{} {:.3} (beyond: {:.3}/{:.3}, {baseline_name} {:.3}/{:.3})",
+                floor.raw[c].name, floor.raw[c].rms, i[c], io[c], b[c], bo[c]
             ),
-            None => format!("{} {:.3} (beyond: {:.3})", floor.raw[c].name, floor.raw[c].rms, i[c]),
+            None => format!("{} {:.3} (beyond: {:.3}/{:.3})", floor.raw[c].name, floor.raw[c].rms, i[c], io[c]),
         })
         .collect::<Vec<_>>()
         .join(", ")

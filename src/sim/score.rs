@@ -134,6 +134,34 @@ pub fn unseen_wrench_rms(
     Ok(unseen_wrench_error(model, phi, truth, trajectories, gravity)?.0)
 }
 
+/// [`unseen_wrench_rms`] with each trajectory's mean error removed per channel: the parameters' error apart from
+/// its constant part per trial (what an unseen trial's unknown plate offset cannot be told from).
+pub fn unseen_wrench_rms_offset_free(
+    model: &Model,
+    phi: &[f64],
+    truth: &[f64],
+    trajectories: &[Trajectory],
+    gravity: &Vector3<f64>,
+) -> Result<[f64; 6]> {
+    let threads = crate::dynamics::regressor::default_threads();
+    let mut err = [0.0; 6];
+    let mut n = 0usize;
+    for t in trajectories {
+        let p = crate::dynamics::session::predict_standard(model, t, phi, gravity, threads)?;
+        let f = crate::dynamics::session::predict_standard(model, t, truth, gravity, threads)?;
+        let m = p.values.len().max(1) as f64;
+        let mean: [f64; 6] =
+            std::array::from_fn(|c| p.values.iter().zip(&f.values).map(|(a, b)| a[c] - b[c]).sum::<f64>() / m);
+        for (a, b) in p.values.iter().zip(&f.values) {
+            for c in 0..6 {
+                err[c] += (a[c] - b[c] - mean[c]).powi(2);
+            }
+            n += 1;
+        }
+    }
+    Ok(std::array::from_fn(|c| (err[c] / n.max(1) as f64).sqrt()))
+}
+
 /// (RMS of the error, standard deviation of the truth's wrench) per channel.
 fn unseen_wrench_error(
     model: &Model,
