@@ -232,3 +232,143 @@ fn one_trial_is_a_session_of_one_trial_and_the_old_methods_are_refused() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn holdout_and_reconstruct_show_the_processing_and_the_tables() {
+    let dir = tmpdir("id-holdout");
+    let spec = "builtin:human";
+    let m = model::Model::load(spec, &Default::default()).unwrap();
+    for (name, seed, secs) in [("a", 6, 24.0), ("b", 7, 24.0), ("test", 8, 10.0)] {
+        let t = smooth_trajectory(&m, secs, 100.0, seed, 0.3);
+        write_trajectory(&dir.join(format!("{name}.csv")), &m, &t).unwrap();
+        positions_only(&dir.join(format!("{name}.csv")));
+        write_wrench(&dir.join(format!("{name}_w.csv")), &wrench_of(&m, &t)).unwrap();
+    }
+    std::fs::write(dir.join("trials.csv"), "trajectory,wrench\na.csv,a_w.csv\nb.csv,b_w.csv\n").unwrap();
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap()
+    };
+    // One trial: K contiguous blocks, each predicted by a fit on the rest.
+    let stdout = ok(&dynid(&[
+        "identify",
+        "--model",
+        spec,
+        "--trajectory",
+        p(&dir.join("a.csv")),
+        "--wrench",
+        p(&dir.join("a_w.csv")),
+        "--holdout",
+        "3",
+        "--out",
+        p(&dir.join("h1.json")),
+    ]));
+    assert!(stdout.contains("holdout (3 contiguous time blocks") && stdout.contains("floor"), "{stdout}");
+    let h = &read("h1.json")["holdout"];
+    assert_eq!(h["scheme"], "blocks");
+    assert_eq!(h["pieces"].as_array().unwrap().len(), 3);
+    assert_eq!(h["pooled"]["baseline_residual"].as_array().unwrap().len(), 6);
+    assert!(h["floor"]["identified_beyond_floor"].as_array().unwrap().len() == 6);
+    let samples: u64 = h["pieces"].as_array().unwrap().iter().map(|x| x["samples"].as_u64().unwrap()).sum();
+    assert_eq!(h["pooled"]["samples"].as_u64().unwrap(), samples);
+    // Exact data of the tables' own body: what the fit did not see is predicted about as well as the truth does.
+    for c in 0..6 {
+        let (i, b) = (
+            h["pooled"]["residual"][c]["rms"].as_f64().unwrap(),
+            h["pooled"]["baseline_residual"][c]["rms"].as_f64().unwrap(),
+        );
+        assert!(i <= 1.05 * b, "channel {c}: identified {i} against the tables' (the truth's) {b}");
+    }
+    // A session: folds of whole trials (the default K = 5 is capped at the two trials).
+    ok(&dynid(&[
+        "identify",
+        "--model",
+        spec,
+        "--trials",
+        p(&dir.join("trials.csv")),
+        "--holdout",
+        "--validate",
+        p(&dir.join("test.csv")),
+        p(&dir.join("test_w.csv")),
+        "--out",
+        p(&dir.join("h2.json")),
+    ]));
+    let j = read("h2.json");
+    assert_eq!(j["holdout"]["scheme"], "trials");
+    assert_eq!(j["holdout"]["folds"], 2);
+    assert_eq!(j["validation_pooled"]["floor"]["residual"].as_array().unwrap().len(), 6);
+    let out = dynid(&[
+        "identify",
+        "--model",
+        spec,
+        "--trials",
+        p(&dir.join("trials.csv")),
+        "--holdout",
+        "1",
+        "--out",
+        p(&dir.join("x.json")),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--holdout 1: needs at least 2 folds"));
+    // reconstruct with the measured wrench: the same figures as identify --validate, on the same processing.
+    let out = dynid(&[
+        "reconstruct",
+        "--model",
+        spec,
+        "--params",
+        p(&dir.join("h2.json")),
+        "--trajectory",
+        p(&dir.join("test.csv")),
+        "--wrench",
+        p(&dir.join("test_w.csv")),
+        "--out",
+        p(&dir.join("pred.csv")),
+        "--json",
+    ]);
+    let r: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    let v = &j["validation"][0];
+    assert_eq!(r["processing"], v["processing"]);
+    for c in 0..6 {
+        let (a, b) =
+            (r["comparison"]["residual"][c]["rms"].as_f64().unwrap(), v["residual"][c]["rms"].as_f64().unwrap());
+        assert!((a - b).abs() <= 1e-9 * b.max(1.0), "channel {c}: reconstruct {a}, identify {b}");
+        let (a, b) = (
+            r["comparison"]["baseline_residual"][c]["rms"].as_f64().unwrap(),
+            v["baseline_residual"][c]["rms"].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() <= 1e-9 * b.max(1.0), "channel {c}: tables {a} against {b}");
+    }
+    let pred = dynid::io::csv::read_wrench(&dir.join("pred.csv"), &Default::default()).unwrap();
+    assert_eq!(pred.len() as u64, v["samples"].as_u64().unwrap());
+    let text = ok(&dynid(&[
+        "reconstruct",
+        "--model",
+        spec,
+        "--params",
+        p(&dir.join("h2.json")),
+        "--trajectory",
+        p(&dir.join("test.csv")),
+        "--wrench",
+        p(&dir.join("test_w.csv")),
+        "--no-filter",
+        "--out",
+        p(&dir.join("raw.csv")),
+    ]));
+    assert!(text.contains("processing: no kinematics filter") && text.contains("unfiltered"), "{text}");
+    assert!(text.contains("prior"), "{text}");
+    let out = dynid(&[
+        "reconstruct",
+        "--model",
+        spec,
+        "--params",
+        p(&dir.join("h2.json")),
+        "--trajectory",
+        p(&dir.join("test.csv")),
+        "--cutoff",
+        "auto",
+        "--out",
+        p(&dir.join("x.csv")),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("give --wrench"), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -166,6 +166,27 @@ def test_predict_equals_reconstruct(cli, lab, tmp_path):
     np.testing.assert_array_equal(res.predict(read_columns(traj)), w)
 
 
+def test_validate_matches_identify_validate(cli, lab, tmp_path):
+    model = dynid.Model.load(HUMAN)
+    (t0, w0), (t1, w1) = trials_of(lab)[:2]
+    res = dynid.identify(model, trials=[(t0, w0)])
+    (tmp_path / "one.csv").write_text(f"trajectory,wrench\n{t0},{w0}\n")
+    cli.run("identify", "--model", HUMAN, "--trials", tmp_path / "one.csv", "--validate", t1, w1,
+            "--out", tmp_path / "id.json")
+    ref = __import__("json").loads((tmp_path / "id.json").read_text())["validation"][0]
+    v = res.validate(t1, w1)
+    assert v["processing"] == ref["processing"]
+    for key in ("residual", "baseline_residual", "residual_offset_free"):
+        np.testing.assert_allclose([c["rms"] for c in v[key]], [c["rms"] for c in ref[key]], rtol=1e-9)
+    n = ref["samples"]
+    assert v["measured"].shape == v["identified"].shape == v["baseline"].shape == (n, 6)
+    rms = np.sqrt(np.mean((v["measured"] - v["identified"]) ** 2, axis=0))
+    np.testing.assert_allclose(rms, [c["rms"] for c in ref["residual"]], rtol=1e-9)
+    # The positions alone, processed the same way as reconstruct's (no measured wrench: Winter's cutoff).
+    w = res.predict(t1, kinematics_cutoff=4.0)
+    assert w.shape[1] == 6 and w.shape[0] < len(read_columns(t1)["time"])
+
+
 def test_bad_input_gives_the_cli_message(cli, lab, tmp_path):
     model = dynid.Model.load(HUMAN)
     t, w = trials_of(lab)[0]
