@@ -168,12 +168,22 @@ pub fn ladder(args: &LadderArgs) -> Result<()> {
     let rungs = run_ladder(&input, &mut |label| spin.set_message(format!("evaluation ladder: {label}")));
     spin.finish_and_clear();
     let rungs = rungs?;
+    let mut rung_docs = rungs_json(&rungs);
+    let measured = match args.unseen {
+        Some(p) if has_wrench_column(p)? => {
+            let spin = super::spinner("the unseen motions on the prediction path");
+            let m = measured_unseen(p, &model, &rungs, &mut rung_docs);
+            spin.finish_and_clear();
+            Some(m?)
+        }
+        _ => None,
+    };
     let doc = json!({
         "format": "dynid-eval-ladder", "version": 1,
         "database": args.db.display().to_string(), "queries": args.queries.display().to_string(),
         "subject": args.subject.spec(), "truth": args.truth, "recordings": recordings.len(),
         "unseen_motions": unseen.len(), "imu_sensors": args.imu_sensors.map(|p| p.display().to_string()),
-        "rungs": rungs_json(&rungs), "seconds": started.elapsed().as_secs_f64(),
+        "rungs": rung_docs, "unseen_measured": measured, "seconds": started.elapsed().as_secs_f64(),
     });
     if let Some(dir) = args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -184,6 +194,62 @@ pub fn ladder(args: &LadderArgs) -> Result<()> {
     }
     print_ladder(&doc);
     Ok(())
+}
+
+fn has_wrench_column(path: &Path) -> Result<bool> {
+    let text = std::fs::read_to_string(path).map_err(|e| dynid::Error::io(path, e))?;
+    let header = text.lines().find(|l| !l.trim_start().starts_with('#')).unwrap_or("");
+    Ok(header.split(',').any(|h| h.trim().eq_ignore_ascii_case("wrench")))
+}
+
+/// Every rung's prediction of the unseen motions' measured wrench on dynid's prediction path (the session's
+/// processing with the tables as the cutoff rule's prior), beside the measurement's floor: per rung
+/// `unseen_measured` (`rms`, `beyond_floor`, and their offset-free twins, N and N·m); returns the floor.
+fn measured_unseen(path: &Path, model: &Model, rungs: &[Rung], docs: &mut [Value]) -> Result<Value> {
+    use dynid::dynamics::prediction::{PooledFigures, predict_unseen};
+    use dynid::dynamics::session::SessionTrial;
+    use dynid::method::session::{beyond_floor, beyond_floor_offset_free, measurement_floor, prediction_parameters};
+    let layout = ParameterLayout::new(model)?;
+    let tables = layout.model_parameters(model);
+    let trials: Vec<(String, csv::TrajectoryFile, csv::WrenchSeries)> =
+        dynid::method::session::read_trials_manifest(path)?
+            .iter()
+            .map(|p| {
+                let f = csv::read_trajectory(&p.trajectory, model, &TrajectoryReadOptions::default())?;
+                let w = csv::read_wrench(&p.wrench, &Default::default())?;
+                Ok((p.trajectory.display().to_string(), f, w))
+            })
+            .collect::<dynid::Result<_>>()?;
+    let options = dynid::method::session::SessionSettings::default().options(model, model.name(), Some(&tables))?;
+    let session: Vec<SessionTrial> =
+        trials.iter().map(|(n, f, w)| SessionTrial { name: n, trajectory: f, wrench: w, weight: 1.0 }).collect();
+    let floor = measurement_floor(model, &session, &options)?;
+    let mut processing = None;
+    for (rung, doc) in rungs.iter().zip(docs.iter_mut()) {
+        let phi = match rung.session_result() {
+            Some(r) => prediction_parameters(r),
+            None => tables.clone(),
+        };
+        let predictions: Vec<_> = session
+            .iter()
+            .map(|t| predict_unseen(model, &phi, None, t.name, t.trajectory, t.wrench, &options))
+            .collect::<dynid::Result<_>>()?;
+        processing.get_or_insert_with(|| predictions[0].processing.describe());
+        let pooled = PooledFigures::pool(&predictions)?;
+        doc["unseen_measured"] = json!({
+            "rms": pooled.identified.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
+            "rms_offset_free": pooled.identified.offset_free.iter().map(|c| c.rms).collect::<Vec<_>>(),
+            "beyond_floor": beyond_floor(&pooled.identified, &floor),
+            "beyond_floor_offset_free": beyond_floor_offset_free(&pooled.identified, &floor),
+        });
+    }
+    Ok(json!({
+        "trials": trials.len(),
+        "floor_rms": floor.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
+        "floor_rms_offset_free": floor.offset_free.iter().map(|c| c.rms).collect::<Vec<_>>(),
+        "processing_of_the_first": processing,
+        "note": "each rung's prediction of the measured unseen wrench on dynid's prediction path (identify --validate's figure), and its RMS beyond the floor (the best body for these data, fitted to them): the estimate of the rung's own error without the truth",
+    }))
 }
 
 /// The ladder as a terminal table, each rung beside the tables' errors.
@@ -225,5 +291,30 @@ pub fn print_ladder(doc: &Value) {
     }
     if doc["rungs"].as_array().unwrap_or(&empty).iter().any(|r| r["data_weight_bounded"] == true) {
         println!("* the data's weight held at its bound (--max-data-weight; the dispersion alone gave more)");
+    }
+    let m = &doc["unseen_measured"];
+    if !m.is_null() {
+        let v = |x: &Value| {
+            x.as_array()
+                .map(|a| {
+                    a.iter().map(|y| format!("{:.3}", y.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" ")
+                })
+                .unwrap_or_else(|| "-".into())
+        };
+        println!(
+            "unseen motions' measured wrench on the prediction path ({}): RMS fx fy fz mx my mz (N, N·m), floor {}",
+            m["processing_of_the_first"].as_str().unwrap_or(""),
+            v(&m["floor_rms"])
+        );
+        println!("{:<27} {:<44} beyond the floor (offset-free)", "rung", "RMS");
+        for r in doc["rungs"].as_array().unwrap_or(&empty) {
+            println!(
+                "{:<27} {:<44} {} ({})",
+                r["rung"].as_str().unwrap_or(""),
+                v(&r["unseen_measured"]["rms"]),
+                v(&r["unseen_measured"]["beyond_floor"]),
+                v(&r["unseen_measured"]["beyond_floor_offset_free"])
+            );
+        }
     }
 }
