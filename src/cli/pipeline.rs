@@ -38,7 +38,7 @@ pub struct PipelineArgs {
     #[arg(long)]
     floating_base: bool,
     /// The subject's mass, kg: with --subject-height, identification runs on builtin:human scaled to them
-    /// (--subject-sex; the subject's own proportions) and is regularised toward its tables (method `prior`);
+    /// (--subject-sex; the subject's own proportions) under its tables as the prior (the session estimator, bayes);
     /// without, plain least squares on the database's model (the report's ΦB = YB1⁺F).
     #[arg(long, requires = "subject_height")]
     subject_mass: Option<f64>,
