@@ -400,10 +400,12 @@ fn batch_shards_union_equals_one_full_run_and_reruns_skip_finished_rows() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let manifest = dir.join("subjects.csv");
-    let mut text = String::from("subject,path,series\n");
+    // P01 by the report's least squares (no anthropometry), P02 under its tables: its two short motions give OLS
+    // fewer rows than base parameters, which OLS refuses.
+    let mut text = String::from("subject,path,series,mass,height,sex\n");
     for (i, m) in ["M1", "M2", "M3", "M4"].iter().enumerate() {
-        let subject = if i < 2 { "P01" } else { "P02" };
-        text.push_str(&format!("{subject},{}/S3/warmup/rep01/{m},warmup\n", s3.display()));
+        let (subject, anthropometry) = if i < 2 { ("P01", ",,") } else { ("P02", "75,1.8,male") };
+        text.push_str(&format!("{subject},{}/S3/warmup/rep01/{m},warmup,{anthropometry}\n", s3.display()));
     }
     std::fs::write(&manifest, text).unwrap();
     let (db, model) = (s1.join("s1.db"), s1.join("S1.urdf"));

@@ -282,13 +282,7 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
         );
     }
     if let Some(m) = doc.get("unseen_measured") {
-        let v = |x: &Value| {
-            x.as_array()
-                .map(|a| {
-                    a.iter().map(|y| format!("{:.3}", y.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" ")
-                })
-                .unwrap_or_else(|| "-".into())
-        };
+        let v = super::numbers;
         println!(
             "unseen wrench on the measured data ({} motions; RMS fx fy fz mx my mz, N and N·m; floor {}):",
             m["trials"],

@@ -294,13 +294,7 @@ pub fn print_ladder(doc: &Value) {
     }
     let m = &doc["unseen_measured"];
     if !m.is_null() {
-        let v = |x: &Value| {
-            x.as_array()
-                .map(|a| {
-                    a.iter().map(|y| format!("{:.3}", y.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" ")
-                })
-                .unwrap_or_else(|| "-".into())
-        };
+        let v = super::numbers;
         println!(
             "unseen motions' measured wrench on the prediction path ({}): RMS fx fy fz mx my mz (N, N·m), floor {}",
             m["processing_of_the_first"].as_str().unwrap_or(""),

@@ -13,6 +13,13 @@ pub mod reconstruct;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// A JSON array of numbers as one terminal field, three decimals each, space-separated ("-" when absent).
+pub fn numbers(x: &serde_json::Value) -> String {
+    x.as_array()
+        .map(|a| a.iter().map(|y| format!("{:.3}", y.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "-".into())
+}
+
 /// `-q`: no progress bars and no status lines, only results (and errors on stderr). Set once by `main`.
 static QUIET: AtomicBool = AtomicBool::new(false);
 

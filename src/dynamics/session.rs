@@ -1806,8 +1806,9 @@ fn solve_ols(
             "ols",
             format!(
                 "{} rows (6 channels × {} after the parallel filter keeps about 2·cutoff samples per second) for {nb} \
-                 base parameters{}: the data do not determine them. Give longer or more trials, a higher --cutoff, \
-                 or identify with a prior (bayes)",
+                 base parameters{}: the data do not determine them, and least squares would return a guess that \
+                 fits them exactly. Give longer or more trials, or identify under a prior (identify --method bayes; \
+                 pipeline and batch: the subject's mass and height)",
                 6 * acc[0].rows,
                 acc[0].rows,
                 if free_offsets > 0 { format!(" and {} plate offsets", 6 * free_offsets) } else { String::new() }

@@ -143,16 +143,13 @@ pub fn unseen_wrench_rms_offset_free(
     trajectories: &[Trajectory],
     gravity: &Vector3<f64>,
 ) -> Result<[f64; 6]> {
-    let threads = crate::dynamics::regressor::default_threads();
     let mut err = [0.0; 6];
     let mut n = 0usize;
     for t in trajectories {
-        let p = crate::dynamics::session::predict_standard(model, t, phi, gravity, threads)?;
-        let f = crate::dynamics::session::predict_standard(model, t, truth, gravity, threads)?;
-        let m = p.values.len().max(1) as f64;
-        let mean: [f64; 6] =
-            std::array::from_fn(|c| p.values.iter().zip(&f.values).map(|(a, b)| a[c] - b[c]).sum::<f64>() / m);
-        for (a, b) in p.values.iter().zip(&f.values) {
+        let (p, f) = both_predictions(model, phi, truth, t, gravity)?;
+        let m = p.len().max(1) as f64;
+        let mean: [f64; 6] = std::array::from_fn(|c| p.iter().zip(&f).map(|(a, b)| a[c] - b[c]).sum::<f64>() / m);
+        for (a, b) in p.iter().zip(&f) {
             for c in 0..6 {
                 err[c] += (a[c] - b[c] - mean[c]).powi(2);
             }
@@ -160,6 +157,20 @@ pub fn unseen_wrench_rms_offset_free(
         }
     }
     Ok(std::array::from_fn(|c| (err[c] / n.max(1) as f64).sqrt()))
+}
+
+/// The wrench `phi` and `truth` predict on one trajectory.
+fn both_predictions(
+    model: &Model,
+    phi: &[f64],
+    truth: &[f64],
+    t: &Trajectory,
+    gravity: &Vector3<f64>,
+) -> Result<(Vec<[f64; 6]>, Vec<[f64; 6]>)> {
+    let threads = crate::dynamics::regressor::default_threads();
+    let p = crate::dynamics::session::predict_standard(model, t, phi, gravity, threads)?;
+    let f = crate::dynamics::session::predict_standard(model, t, truth, gravity, threads)?;
+    Ok((p.values, f.values))
 }
 
 /// (RMS of the error, standard deviation of the truth's wrench) per channel.
@@ -170,15 +181,13 @@ fn unseen_wrench_error(
     trajectories: &[Trajectory],
     gravity: &Vector3<f64>,
 ) -> Result<([f64; 6], [f64; 6])> {
-    let threads = crate::dynamics::regressor::default_threads();
     let mut err = [0.0; 6];
     let mut sum = [0.0; 6];
     let mut sum_sq = [0.0; 6];
     let mut n = 0usize;
     for t in trajectories {
-        let p = crate::dynamics::session::predict_standard(model, t, phi, gravity, threads)?;
-        let f = crate::dynamics::session::predict_standard(model, t, truth, gravity, threads)?;
-        for (a, b) in p.values.iter().zip(&f.values) {
+        let (p, f) = both_predictions(model, phi, truth, t, gravity)?;
+        for (a, b) in p.iter().zip(&f) {
             for c in 0..6 {
                 err[c] += (a[c] - b[c]).powi(2);
                 sum[c] += b[c];
