@@ -184,7 +184,7 @@ def test_validate_matches_identify_validate(cli, lab, tmp_path):
     np.testing.assert_allclose(rms, [c["rms"] for c in ref["residual"]], rtol=1e-9)
     # The positions alone, processed the same way as reconstruct's (no measured wrench: Winter's cutoff).
     w = res.predict(t1, kinematics_cutoff=4.0)
-    assert w.shape[1] == 6 and w.shape[0] < len(read_columns(t1)["time"])
+    assert w.shape == (len(read_columns(t1)["time"]), 6)  # derivatives read: every sample kept
 
 
 def test_bad_input_gives_the_cli_message(cli, lab, tmp_path):
