@@ -230,6 +230,27 @@ fn one_trial_is_a_session_of_one_trial_and_the_old_methods_are_refused() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // Without a prior the floor is an OLS fit to the unseen data; on too short a trial it cannot be made, and the
+    // identification stands without it, saying why.
+    let out = dynid(&[
+        "identify",
+        "--model",
+        p(&dir.join("human.urdf")),
+        "--trajectory",
+        p(&dir.join("train.csv")),
+        "--wrench",
+        p(&dir.join("train_w.csv")),
+        "--validate",
+        p(&dir.join("short.csv")),
+        p(&dir.join("short_w.csv")),
+        "--out",
+        p(&dir.join("u.json")),
+    ]);
+    ok(&out);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("floor on the unseen trials was not estimated"));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("u.json")).unwrap()).unwrap();
+    assert!(j["validation_pooled"]["floor"]["error"].as_str().unwrap().contains("do not determine them"));
+    assert!(j["validation_baseline"].is_null(), "no prior, no baseline: {}", j["validation_baseline"]);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -148,7 +148,8 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
             let spin = super::spinner("the measurement's floor on the measured unseen motions");
             let floor = dynid::method::session::measurement_floor(&model, &session, &options);
             spin.finish_and_clear();
-            Some((trials, options, floor?))
+            let floor = floor.map_err(|e| log::warn!("the measurement's floor was not estimated: {e}")).ok();
+            Some((trials, options, floor))
         }
     };
     let mut rows: Vec<(String, Vec<f64>, Option<SegmentSds>)> = vec![("tables".into(), tables, None)];
@@ -220,7 +221,7 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
                 Some(json!({
                     "rms": pooled.identified.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
                     "rms_offset_free": pooled.identified.offset_free.iter().map(|c| c.rms).collect::<Vec<_>>(),
-                    "beyond_floor": dynid::method::session::beyond_floor(&pooled.identified, floor),
+                    "beyond_floor": floor.as_ref().map(|f| dynid::method::session::beyond_floor(&pooled.identified, f)),
                 }))
             }
         };
@@ -245,7 +246,7 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
     if let Some((trials, _, floor)) = &measured {
         doc["unseen_measured"] = json!({
             "trials": trials.len(),
-            "floor_rms": floor.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
+            "floor_rms": floor.as_ref().map(|f| f.raw.iter().map(|c| c.rms).collect::<Vec<_>>()),
             "note": "rms: the prediction path's figure on the measured data (identify --validate's); beyond_floor: sqrt(rms^2 - floor^2), the estimate of the parameters' own error, which unseen_wrench_rms gives from the truth",
         });
     }

@@ -319,13 +319,21 @@ fn session_command(
         let spin = crate::cli::spinner("the measurement's floor on the unseen trials (a fit to them)");
         let floor = dynid::method::session::measurement_floor(model, &unseen, &options);
         spin.finish_and_clear();
-        Some(floor?)
+        // The figures stand without it: say why it is missing instead of failing the identification.
+        Some(floor.map_err(|e| e.to_string()))
     };
     if !predictions.is_empty() {
         let pooled = PooledFigures::pool(&predictions)?;
         json["validation_pooled"] = pooled_json(&pooled);
-        if let Some(f) = &floor {
-            json["validation_pooled"]["floor"] = floor_json(f, &pooled.identified, pooled.baseline.as_ref());
+        match &floor {
+            Some(Ok(f)) => {
+                json["validation_pooled"]["floor"] = floor_json(f, &pooled.identified, pooled.baseline.as_ref())
+            }
+            Some(Err(e)) => {
+                log::warn!("the measurement's floor on the unseen trials was not estimated: {e}");
+                json["validation_pooled"]["floor"] = json!({ "error": e });
+            }
+            None => {}
         }
     }
     if let Some(h) = &holdout {
@@ -349,7 +357,14 @@ fn session_command(
         return Ok(());
     }
     if !crate::cli::quiet() {
-        print_session(&result, model, &predictions, floor.as_ref(), holdout.as_ref(), seconds);
+        print_session(
+            &result,
+            model,
+            &predictions,
+            floor.as_ref().and_then(|f| f.as_ref().ok()),
+            holdout.as_ref(),
+            seconds,
+        );
         println!("wrote {}", args.out.display());
         for p in [&args.out_urdf, &args.out_opensim].into_iter().flatten() {
             println!("wrote {}", p.display());
@@ -453,7 +468,10 @@ fn print_session(
     if let Some(h) = holdout {
         println!("holdout ({}; {} samples):", h.scheme.describe(), h.pooled.samples);
         println!("  RMS {}", figures_line(&h.pooled.identified, h.pooled.baseline.as_ref(), "prior"));
-        println!("  floor: {}", floor_line(&h.floor, &h.pooled.identified, h.pooled.baseline.as_ref(), "prior"));
+        match &h.floor {
+            Ok(f) => println!("  floor: {}", floor_line(f, &h.pooled.identified, h.pooled.baseline.as_ref(), "prior")),
+            Err(e) => println!("  floor: not estimated ({e})"),
+        }
     }
 }
 

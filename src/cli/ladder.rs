@@ -223,7 +223,9 @@ fn measured_unseen(path: &Path, model: &Model, rungs: &[Rung], docs: &mut [Value
     let options = dynid::method::session::SessionSettings::default().options(model, model.name(), Some(&tables))?;
     let session: Vec<SessionTrial> =
         trials.iter().map(|(n, f, w)| SessionTrial { name: n, trajectory: f, wrench: w, weight: 1.0 }).collect();
-    let floor = measurement_floor(model, &session, &options)?;
+    let floor = measurement_floor(model, &session, &options)
+        .map_err(|e| log::warn!("the measurement's floor was not estimated: {e}"))
+        .ok();
     let mut processing = None;
     for (rung, doc) in rungs.iter().zip(docs.iter_mut()) {
         let phi = match rung.session_result() {
@@ -239,14 +241,14 @@ fn measured_unseen(path: &Path, model: &Model, rungs: &[Rung], docs: &mut [Value
         doc["unseen_measured"] = json!({
             "rms": pooled.identified.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
             "rms_offset_free": pooled.identified.offset_free.iter().map(|c| c.rms).collect::<Vec<_>>(),
-            "beyond_floor": beyond_floor(&pooled.identified, &floor),
-            "beyond_floor_offset_free": beyond_floor_offset_free(&pooled.identified, &floor),
+            "beyond_floor": floor.as_ref().map(|f| beyond_floor(&pooled.identified, f)),
+            "beyond_floor_offset_free": floor.as_ref().map(|f| beyond_floor_offset_free(&pooled.identified, f)),
         });
     }
     Ok(json!({
         "trials": trials.len(),
-        "floor_rms": floor.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
-        "floor_rms_offset_free": floor.offset_free.iter().map(|c| c.rms).collect::<Vec<_>>(),
+        "floor_rms": floor.as_ref().map(|f| f.raw.iter().map(|c| c.rms).collect::<Vec<_>>()),
+        "floor_rms_offset_free": floor.as_ref().map(|f| f.offset_free.iter().map(|c| c.rms).collect::<Vec<_>>()),
         "processing_of_the_first": processing,
         "note": "each rung's prediction of the measured unseen wrench on dynid's prediction path (identify --validate's figure), and its RMS beyond the floor (the best body for these data, fitted to them): the estimate of the rung's own error without the truth",
     }))

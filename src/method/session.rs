@@ -446,8 +446,9 @@ pub struct HoldoutResult {
     /// Per fold, its held-out pieces predicted.
     pub predictions: Vec<UnseenPrediction>,
     pub pooled: PooledFigures,
-    /// The measurement's floor on the held-out pieces ([`measurement_floor`]: a fit to all of them).
-    pub floor: BodyFigures,
+    /// The measurement's floor on the held-out pieces ([`measurement_floor`]: a fit to all of them); `Err` with
+    /// the reason when that fit could not be made (the figures stand without it).
+    pub floor: std::result::Result<BodyFigures, String>,
 }
 
 /// Rows `lo..hi` of a trial (trajectory and wrench), named `name`.
@@ -555,7 +556,7 @@ pub fn holdout(
     }
     let pooled = PooledFigures::pool(&predictions)?;
     let floor = match scheme {
-        HoldoutScheme::Trials(_) => measurement_floor(model, trials, options)?,
+        HoldoutScheme::Trials(_) => measurement_floor(model, trials, options),
         HoldoutScheme::Blocks(k) => {
             let t = &trials[0];
             let n = t.trajectory.trajectory.len();
@@ -573,9 +574,10 @@ pub fn holdout(
                     weight: t.weight,
                 })
                 .collect();
-            measurement_floor(model, &all, options)?
+            measurement_floor(model, &all, options)
         }
-    };
+    }
+    .map_err(|e| e.to_string());
     Ok(HoldoutResult { scheme, predictions, pooled, floor })
 }
 
@@ -586,7 +588,10 @@ pub fn holdout_json(h: &HoldoutResult) -> serde_json::Value {
         "folds": match h.scheme { HoldoutScheme::Trials(k) | HoldoutScheme::Blocks(k) => k },
         "description": h.scheme.describe(),
         "pooled": pooled_json(&h.pooled),
-        "floor": floor_json(&h.floor, &h.pooled.identified, h.pooled.baseline.as_ref()),
+        "floor": match &h.floor {
+            Ok(f) => floor_json(f, &h.pooled.identified, h.pooled.baseline.as_ref()),
+            Err(e) => json!({"error": e}),
+        },
         "pieces": h.predictions.iter().map(prediction_json).collect::<Vec<_>>(),
     })
 }
