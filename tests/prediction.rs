@@ -11,7 +11,8 @@ use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::prediction::{PooledFigures, predict_unseen};
 use dynid::dynamics::session::{Cutoff, SessionOptions, SessionTrial};
 use dynid::io::csv::{DerivativeSource, TrajectoryFile, WrenchSeries};
-use dynid::method::session::{SessionSettings, beyond_floor, measurement_floor, prior_for};
+use dynid::method::session::{SessionSettings, prior_for};
+use dynid::method::unseen::{beyond_floor, measurement_floor};
 use dynid::model::{JointKind, Model, Trajectory};
 
 const SPEC: &str = "builtin:human:mass=70,height=1.75";

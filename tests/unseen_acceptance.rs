@@ -17,7 +17,8 @@ use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::prediction::{PooledFigures, predict_unseen};
 use dynid::dynamics::session::{Cutoff, SessionTrial, identify_session};
 use dynid::io::csv::{self, TrajectoryFile, WrenchSeries};
-use dynid::method::session::{SessionSettings, beyond_floor, measurement_floor, prediction_parameters, prior_for};
+use dynid::method::session::{SessionSettings, prediction_parameters, prior_for};
+use dynid::method::unseen::{beyond_floor, measurement_floor};
 use dynid::model::Model;
 use dynid::sim::lab::{LabConfig, record_lab};
 use dynid::sim::subject::SubjectProfile;
@@ -87,8 +88,8 @@ fn check(subject: &str, seed: u64, spec: &str) {
     let of_tables =
         dynid::sim::score::unseen_wrench_rms_offset_free(&model, &tables, &truth, &truth_kinematics, &g).unwrap();
     let baseline = figures.baseline.as_ref().unwrap();
-    let of_beyond = dynid::method::session::beyond_floor_offset_free(&figures.identified, &floor);
-    let of_beyond_tables = dynid::method::session::beyond_floor_offset_free(baseline, &floor);
+    let of_beyond = dynid::method::unseen::beyond_floor_offset_free(&figures.identified, &floor);
+    let of_beyond_tables = dynid::method::unseen::beyond_floor_offset_free(baseline, &floor);
     let (beyond_identified, beyond_tables) =
         (beyond_floor(&figures.identified, &floor), beyond_floor(baseline, &floor));
     for c in 0..6 {

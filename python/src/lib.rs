@@ -400,7 +400,7 @@ impl Identification {
         let phi = msession::prediction_parameters(&self.result);
         let p = py
             .detach(|| {
-                msession::predict_recording(
+                dynid::method::unseen::predict_recording(
                     &self.model,
                     &phi,
                     None,
@@ -441,7 +441,7 @@ impl Identification {
             .transpose()?;
         let reg = cutoff.filter(|c| !c.is_none()).map(|c| parse_cutoff(Some(c), "cutoff")).transpose()?;
         let phi = msession::prediction_parameters(&self.result);
-        let baseline = msession::baseline_parameters(&self.options);
+        let baseline = dynid::method::unseen::baseline_parameters(&self.options);
         // The identification's own processing unless told otherwise.
         let mut options = self.options.clone();
         if let Some(k) = kin {
@@ -463,7 +463,7 @@ impl Identification {
                 )
             })
             .py()?;
-        let d = json_to_py(py, &msession::prediction_json(&p))?;
+        let d = json_to_py(py, &dynid::method::unseen::prediction_json(&p))?;
         let d = d.cast_into::<PyDict>().map_err(|e| PyTypeError::new_err(e.to_string()))?;
         d.set_item("time", numpy::PyArray1::from_vec(py, p.time.clone()))?;
         let series = |v: &Vec<[f64; 6]>| wrench_array(py, &WrenchSeries { time: p.time.clone(), values: v.clone() });

@@ -146,7 +146,7 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
                 })
                 .collect();
             let spin = super::spinner("the measurement's floor on the measured unseen motions");
-            let floor = dynid::method::session::measurement_floor(&model, &session, &options);
+            let floor = dynid::method::unseen::measurement_floor(&model, &session, &options);
             spin.finish_and_clear();
             let floor = floor.map_err(|e| log::warn!("the measurement's floor was not estimated: {e}")).ok();
             Some((trials, options, floor))
@@ -221,7 +221,7 @@ pub fn eval_truth(args: &EvalTruthArgs) -> Result<()> {
                 Some(json!({
                     "rms": pooled.identified.raw.iter().map(|c| c.rms).collect::<Vec<_>>(),
                     "rms_offset_free": pooled.identified.offset_free.iter().map(|c| c.rms).collect::<Vec<_>>(),
-                    "beyond_floor": floor.as_ref().map(|f| dynid::method::session::beyond_floor(&pooled.identified, f)),
+                    "beyond_floor": floor.as_ref().map(|f| dynid::method::unseen::beyond_floor(&pooled.identified, f)),
                 }))
             }
         };

@@ -26,11 +26,11 @@ use serde_json::json;
 use std::path::PathBuf;
 
 use dynid::dynamics::prediction::{BodyFigures, PooledFigures, UnseenPrediction, predict_unseen};
-use dynid::method::session::{
-    HoldoutResult, HoldoutScheme, SessionSettings, TrialPaths, figures_line, floor_json, floor_line, holdout_json,
-    parse_cutoff, pooled_json, prediction_json, prior_for, read_trials_manifest,
-};
+use dynid::method::session::{SessionSettings, TrialPaths, parse_cutoff, prior_for, read_trials_manifest};
 pub use dynid::method::session::{identified_model, prediction_parameters, session_json, tempering_warning};
+use dynid::method::unseen::{
+    HoldoutResult, HoldoutScheme, figures_line, floor_json, floor_line, holdout_json, pooled_json, prediction_json,
+};
 
 #[derive(Args)]
 pub struct IdentifyArgs {
@@ -295,7 +295,7 @@ fn session_command(
         Some(k) => {
             let scheme = HoldoutScheme::for_trials(trials.len(), k);
             let bar = crate::cli::progress_bar(k, "holdout fits");
-            let h = dynid::method::session::holdout(model, &trials, &options, prior.as_deref(), scheme, &mut |d, _| {
+            let h = dynid::method::unseen::holdout(model, &trials, &options, prior.as_deref(), scheme, &mut |d, _| {
                 bar.set_position(d as u64)
             });
             bar.finish_and_clear();
@@ -317,7 +317,7 @@ fn session_command(
             .map(|(n, t, w, weight)| SessionTrial { name: n, trajectory: t, wrench: w, weight: *weight })
             .collect();
         let spin = crate::cli::spinner("the measurement's floor on the unseen trials (a fit to them)");
-        let floor = dynid::method::session::measurement_floor(model, &unseen, &options);
+        let floor = dynid::method::unseen::measurement_floor(model, &unseen, &options);
         spin.finish_and_clear();
         // The figures stand without it: say why it is missing instead of failing the identification.
         Some(floor.map_err(|e| e.to_string()))
@@ -506,7 +506,7 @@ pub fn report_wrench(
     trials: &[SessionTrial],
     index: usize,
 ) -> Result<ReportWrench> {
-    let baseline = dynid::method::session::baseline_parameters(options);
+    let baseline = dynid::method::unseen::baseline_parameters(options);
     let t = &trials[index];
     let series = |p: &UnseenPrediction, v: &[[f64; 6]]| WrenchSeries { time: p.time.clone(), values: v.to_vec() };
     if trials.len() >= 2 {

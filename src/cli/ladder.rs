@@ -208,7 +208,8 @@ fn has_wrench_column(path: &Path) -> Result<bool> {
 fn measured_unseen(path: &Path, model: &Model, rungs: &[Rung], docs: &mut [Value]) -> Result<Value> {
     use dynid::dynamics::prediction::{PooledFigures, predict_unseen};
     use dynid::dynamics::session::SessionTrial;
-    use dynid::method::session::{beyond_floor, beyond_floor_offset_free, measurement_floor, prediction_parameters};
+    use dynid::method::session::prediction_parameters;
+    use dynid::method::unseen::{beyond_floor, beyond_floor_offset_free, measurement_floor};
     let layout = ParameterLayout::new(model)?;
     let tables = layout.model_parameters(model);
     let trials: Vec<(String, csv::TrajectoryFile, csv::WrenchSeries)> =

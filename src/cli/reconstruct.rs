@@ -8,7 +8,8 @@ use clap::Args;
 use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::session::Cutoff;
 use dynid::io::csv::{self, WrenchSeries};
-use dynid::method::session::{figures_line, parse_cutoff, predict_recording, prediction_json, prior_for};
+use dynid::method::session::{parse_cutoff, prior_for};
+use dynid::method::unseen::{figures_line, predict_recording, prediction_json};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -153,7 +154,7 @@ pub fn reconstruct_command(args: &ReconstructArgs) -> Result<()> {
         let mut doc = json!({
             "out": args.out.display().to_string(),
             "samples": out.len(),
-            "processing": dynid::method::session::processing_json(&prediction.processing),
+            "processing": dynid::method::unseen::processing_json(&prediction.processing),
         });
         if measured.is_some() {
             doc["comparison"] = prediction_json(&prediction);

@@ -36,6 +36,7 @@ use std::path::{Path, PathBuf};
 pub mod batch;
 pub mod ladder;
 pub mod session;
+pub mod unseen;
 
 /// The channels of a wrench database (the total ground-on-body wrench, as `dynid sim lab` and C3D give it).
 pub const WRENCH_CHANNELS: [&str; 6] = ["fx", "fy", "fz", "mx", "my", "mz"];
