@@ -1,67 +1,99 @@
-//! The unseen-trial figure `dynid identify --validate-trials` reports, beside the parameters' error it should
-//! estimate: per channel, the RMS of `Y(q_true)(Φ̂ − Φ_true)` over the unseen motions' true kinematics.
+//! The unseen-trial figures dynid reports, beside the parameters' error they estimate and beside the earlier path
+//! (kinematics smoothed, the wrench unfiltered), on a subject whose truth is known (the synthetic lab).
 //!
-//! `cargo run --release --example unseen_vs_truth -- MODEL ID.json|IDENTIFIED.urdf TRUTH.urdf UNSEEN_TRUTH.csv`
-//! (UNSEEN_TRUTH.csv: a trials list whose `trajectory` column names the truth's trajectories, `truth.csv`).
+//! `cargo run --release --example unseen_vs_truth -- MODEL BODY TRUTH UNSEEN_TRUTH.csv [UNSEEN_MEASURED.csv]`
+//! - MODEL: the identification's model spec (its own inertials are the tables; e.g.
+//!   `builtin:human:mass=58,height=1.63,sex=female`); BODY, TRUTH: URDFs (an `--out-urdf`, the lab's subject);
+//! - UNSEEN_TRUTH.csv: a trials list whose `trajectory` column names the unseen motions' true kinematics
+//!   (`truth.csv`): the per-channel RMS of `Y(q_true)(Φ − Φ_true)` for BODY and for the tables;
+//! - UNSEEN_MEASURED.csv (`trajectory, wrench`: `mocap.csv`, `wrench.csv`): the same motions as measured, on the
+//!   prediction path (RMS, floor, beyond the floor) and on the earlier path.
 
 use dynid::dynamics::ParameterLayout;
-use dynid::dynamics::session::predict_standard;
-use dynid::io::csv::{TrajectoryReadOptions, read_trajectory};
+use dynid::dynamics::prediction::{BodyFigures, PooledFigures, predict_unseen};
+use dynid::dynamics::session::{Cutoff, SessionOptions, SessionTrial};
+use dynid::io::csv::{TrajectoryReadOptions, read_trajectory, read_wrench};
+use dynid::method::session::{SessionSettings, prior_for, read_trials_manifest};
+use dynid::method::unseen::{beyond_floor, measurement_floor};
 use dynid::model::{Model, UrdfOptions};
 use std::path::Path;
 
+fn list(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(" ")
+}
+
+fn rms(f: &BodyFigures) -> Vec<f64> {
+    f.raw.iter().map(|c| c.rms).collect()
+}
+
 fn main() -> dynid::Result<()> {
     let args: Vec<String> = std::env::args().collect();
+    if args.len() < 5 {
+        eprintln!("usage: unseen_vs_truth MODEL BODY.urdf TRUTH.urdf UNSEEN_TRUTH.csv [UNSEEN_MEASURED.csv]");
+        std::process::exit(2);
+    }
     let model = Model::load(&args[1], &UrdfOptions::default())?;
-    let layout = ParameterLayout::new(&model)?;
     let params = |spec: &str| -> dynid::Result<Vec<f64>> {
         let m = Model::load(spec, &UrdfOptions::default())?;
         Ok(ParameterLayout::new(&m)?.model_parameters(&m))
     };
     let (phi, truth) = (params(&args[2])?, params(&args[3])?);
-    let list = Path::new(&args[4]);
-    let text = std::fs::read_to_string(list).map_err(|e| dynid::Error::io(list, e))?;
-    let mut err = [0.0f64; 6];
-    let mut n = 0usize;
-    let g = nalgebra::Vector3::new(0.0, 0.0, -9.81);
-    for line in text.lines().skip(1) {
-        let path = list.parent().unwrap().join(line.split(',').next().unwrap());
-        let t = read_trajectory(&path, &model, &TrajectoryReadOptions::default())?.trajectory;
-        let a = predict_standard(&model, &t, &phi, &g, 2)?;
-        let b = predict_standard(&model, &t, &truth, &g, 2)?;
-        for (x, y) in a.values.iter().zip(&b.values) {
-            for c in 0..6 {
-                err[c] += (x[c] - y[c]).powi(2);
-            }
-            n += 1;
-        }
-    }
-    let _ = layout;
-    if let Some(measured) = args.get(5) {
-        use dynid::method::session::{SessionSettings, prior_for, read_trials_manifest};
-        let (prior, _) = prior_for(&model, &args[1], None)?;
-        let options = SessionSettings::default().options(&model, &args[1], prior.as_deref())?;
-        let mut preds = Vec::new();
-        for p in read_trials_manifest(Path::new(measured))? {
-            let f = read_trajectory(&p.trajectory, &model, &TrajectoryReadOptions::default())?;
-            let w = dynid::io::csv::read_wrench(&p.wrench, &Default::default())?;
-            preds.push(dynid::dynamics::prediction::predict_unseen(&model, &truth, Some(&phi), "t", &f, &w, &options)?);
-        }
-        let pooled = dynid::dynamics::prediction::PooledFigures::pool(&preds)?;
-        let line = |f: &dynid::dynamics::prediction::BodyFigures| {
-            (0..6).map(|c| format!("{:.3}/{:.3}", f.raw[c].rms, f.offset_free[c].rms)).collect::<Vec<_>>().join(", ")
-        };
-        println!("truth on the processing (raw/offset-free): {}", line(&pooled.identified));
-        println!("given body on the processing (raw/offset-free): {}", line(pooled.baseline.as_ref().unwrap()));
-    }
+    let Some(tables) = prior_for(&model, &args[1], None)?.0 else {
+        eprintln!("MODEL must be a builtin spec: its own inertials are the tables");
+        std::process::exit(2);
+    };
+    let truth_list = read_trials_manifest(Path::new(&args[4]))?;
+    let truth_kinematics: Vec<_> = truth_list
+        .iter()
+        .map(|p| Ok(read_trajectory(&p.trajectory, &model, &TrajectoryReadOptions::default())?.trajectory))
+        .collect::<dynid::Result<_>>()?;
+    let g = dynid::dynamics::GRAVITY;
+    let score = |body: &[f64]| dynid::sim::score::unseen_wrench_rms(&model, body, &truth, &truth_kinematics, &g);
     println!(
-        "parameters' error RMS over {n} samples: {}",
-        (0..6).map(|c| format!("{:.3}", (err[c] / n as f64).sqrt())).collect::<Vec<_>>().join(", ")
+        "true error RMS fx fy fz mx my mz (N, N·m): body {}, tables {}",
+        list(&score(&phi)?),
+        list(&score(&tables)?)
+    );
+    let Some(measured) = args.get(5) else { return Ok(()) };
+    let options = SessionSettings::default().options(&model, &args[1], Some(&tables))?;
+    let trials: Vec<_> = read_trials_manifest(Path::new(measured))?
+        .iter()
+        .map(|p| {
+            let f = read_trajectory(&p.trajectory, &model, &TrajectoryReadOptions::default())?;
+            let w = read_wrench(&p.wrench, &Default::default())?;
+            Ok((p.trajectory.display().to_string(), f, w))
+        })
+        .collect::<dynid::Result<_>>()?;
+    let session: Vec<SessionTrial> =
+        trials.iter().map(|(n, f, w)| SessionTrial { name: n, trajectory: f, wrench: w, weight: 1.0 }).collect();
+    let pooled = |o: &SessionOptions| -> dynid::Result<PooledFigures> {
+        let p: Vec<_> = session
+            .iter()
+            .map(|t| predict_unseen(&model, &phi, Some(&tables), t.name, t.trajectory, t.wrench, o))
+            .collect::<dynid::Result<_>>()?;
+        PooledFigures::pool(&p)
+    };
+    let now = pooled(&options)?;
+    let floor = measurement_floor(&model, &session, &options)?;
+    let base = now.baseline.as_ref().expect("a baseline was given");
+    println!(
+        "prediction path: body {}, tables {}, floor {}",
+        list(&rms(&now.identified)),
+        list(&rms(base)),
+        list(&rms(&floor))
+    );
+    println!(
+        "beyond the floor: body {}, tables {}",
+        list(&beyond_floor(&now.identified, &floor)),
+        list(&beyond_floor(base, &floor))
+    );
+    let mut earlier = options.clone();
+    earlier.regressor_cutoff = Cutoff::Off;
+    let then = pooled(&earlier)?;
+    println!(
+        "earlier path (kinematics smoothed, wrench unfiltered): body {}, tables {}",
+        list(&rms(&then.identified)),
+        list(&rms(then.baseline.as_ref().expect("a baseline was given")))
     );
     Ok(())
 }
-
-/// With `FLOOR=1`: the truth's own figure on the processing (what no body can go below), per trial list row
-/// `trajectory,wrench` of measured trials given as a fifth argument.
-#[allow(dead_code)]
-fn unused() {}
