@@ -109,8 +109,8 @@ fn the_floor_matches_monte_carlo_and_a_body_beyond_it_its_own_error() {
     let mut truth_ms = [0.0; 6];
     for d in 0..draws {
         let f = figures(&draw(100 + d), &truth);
-        for c in 0..6 {
-            truth_ms[c] += f.identified.raw[c].rms.powi(2) / draws as f64;
+        for (ms, c) in truth_ms.iter_mut().zip(&f.identified.raw) {
+            *ms += c.rms.powi(2) / draws as f64;
         }
     }
     let mc_floor: Vec<f64> = truth_ms.iter().map(|x| x.sqrt()).collect();

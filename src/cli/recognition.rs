@@ -202,7 +202,7 @@ dynid eval recognition --db s1.db --queries lab_s2/manifest.csv --elastic 0,0.05
     /// the subject's own motion capture.
     #[command(after_help = "Example (synthetic lab, S2 against the S1 database):\n  \
 dynid eval identify --db s1.db --queries lab_s2/manifest.csv --model lab_s1/S1.urdf --truth lab_s2/S2.urdf --out eval_id_s2")]
-    Identify(EvalIdentifyArgs),
+    Identify(Box<EvalIdentifyArgs>),
     /// Identified parameters against a known truth (the synthetic lab's subject URDF), beside the
     /// subject-scaled tables: segment masses, centres of mass, inertias, ±2σ coverage, unseen wrench.
     #[command(after_help = "Example (S2 of the synthetic lab, identified from its rep-1 motions):\n  \

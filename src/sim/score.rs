@@ -159,6 +159,9 @@ pub fn unseen_wrench_rms_offset_free(
     Ok(std::array::from_fn(|c| (err[c] / n.max(1) as f64).sqrt()))
 }
 
+/// Per sample, the six wrench channels.
+type WrenchRows = Vec<[f64; 6]>;
+
 /// The wrench `phi` and `truth` predict on one trajectory.
 fn both_predictions(
     model: &Model,
@@ -166,7 +169,7 @@ fn both_predictions(
     truth: &[f64],
     t: &Trajectory,
     gravity: &Vector3<f64>,
-) -> Result<(Vec<[f64; 6]>, Vec<[f64; 6]>)> {
+) -> Result<(WrenchRows, WrenchRows)> {
     let threads = crate::dynamics::regressor::default_threads();
     let p = crate::dynamics::session::predict_standard(model, t, phi, gravity, threads)?;
     let f = crate::dynamics::session::predict_standard(model, t, truth, gravity, threads)?;
