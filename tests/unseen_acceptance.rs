@@ -11,7 +11,8 @@
 //!   trials' mean plate offset (the lab's: 1 N per trial and channel, and a drift of 2 N): on S3's fz the
 //!   identified mass is 0.06 kg off (0.63 N) and the figure beyond the floor 0 (printed, not asserted);
 //! - the identified body's figure is no worse than the tables' on any channel;
-//! - the earlier path (kinematics smoothed, the wrench unfiltered) is printed beside: it is the plates' noise.
+//! - the earlier path (kinematics smoothed, the wrench unfiltered) reports at least 1.25× more on every channel:
+//!   the plates' noise, which the parallel filter takes out.
 
 use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::prediction::{PooledFigures, predict_unseen};
@@ -132,6 +133,13 @@ fn check(subject: &str, seed: u64, spec: &str) {
             "{subject} {name}: identified offset-free {} against {}",
             of_beyond[c],
             of_identified[c]
+        );
+        // The parallel filter takes out what the earlier path reported: the plates' noise above the movement.
+        assert!(
+            figures.identified.raw[c].rms < 0.8 * earlier.identified.raw[c].rms,
+            "{subject} {name}: {} on the prediction path against {} without the parallel filter",
+            figures.identified.raw[c].rms,
+            earlier.identified.raw[c].rms
         );
         assert!(
             figures.identified.raw[c].rms <= 1.02 * baseline.raw[c].rms,

@@ -273,16 +273,7 @@ fn session_command(
     let result = result?;
     let seconds = started.elapsed().as_secs_f64();
     let id = &result.identification;
-    let phi: Vec<f64> = match &id.standard {
-        Some(p) => p.clone(),
-        None => {
-            let mut p = vec![0.0; layout.len()];
-            for (i, &c) in result.base.independent.iter().enumerate() {
-                p[c] = id.base_values[i];
-            }
-            p
-        }
-    };
+    let phi = prediction_parameters(&result);
     let bar = crate::cli::progress_bar(validation.len(), "predicting unseen trials");
     let mut predictions = Vec::with_capacity(validation.len());
     for (k, v) in validation.iter().enumerate() {

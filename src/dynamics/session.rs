@@ -882,16 +882,6 @@ fn offset_sensitivities(
     Ok(out)
 }
 
-fn window(traj: &Trajectory, lo: usize, hi: usize) -> Result<Trajectory> {
-    let mut out =
-        Trajectory { time: Vec::new(), nq: traj.nq, nv: traj.nv, q: Vec::new(), v: Vec::new(), a: Vec::new() };
-    for i in lo..hi {
-        let (q, v, a) = traj.sample(i);
-        out.push(traj.time[i], q, v, a)?;
-    }
-    Ok(out)
-}
-
 /// Identifies the subject of `trials` (see the module docs).
 pub fn identify_session(model: &Model, trials: &[SessionTrial], options: &SessionOptions) -> Result<SessionResult> {
     identify_session_with_progress(model, trials, options, &mut |_, _| {})
@@ -1032,7 +1022,7 @@ fn identify_in_frame(
             if hi - s1 < 32 {
                 s1 = hi;
             }
-            let seg = window(&prep.trajectory, s0, s1)?;
+            let seg = prep.trajectory.samples(s0, s1);
             let m = seg.len();
             let clock = std::time::Instant::now();
             let y = stack_base_regressor(model, &layout, &seg, &options.gravity, options.threads)?;
@@ -2058,7 +2048,7 @@ pub fn predict_standard(
     let mut s0 = 0;
     while s0 < n {
         let s1 = (s0 + 4096).min(n);
-        let seg = window(trajectory, s0, s1)?;
+        let seg = trajectory.samples(s0, s1);
         let y = stack_base_regressor(model, &layout, &seg, gravity, threads)?;
         let f = y * &x;
         for i in 0..seg.len() {

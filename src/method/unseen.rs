@@ -10,7 +10,7 @@
 use super::session::{SessionSettings, finite, prediction_parameters, stats_json};
 use crate::dynamics::identify::Method;
 use crate::dynamics::prediction::{BodyFigures, PooledFigures, Processing, UnseenPrediction, predict_unseen};
-use crate::dynamics::session::{Cutoff, DataWeight, Offsets, SessionOptions, SessionResult};
+use crate::dynamics::session::{Cutoff, DataWeight, Offsets, SessionOptions};
 use crate::io::csv::{TrajectoryFile, WrenchSeries};
 use crate::model::Model;
 use crate::{Error, Result};
@@ -119,24 +119,16 @@ pub struct HoldoutResult {
     pub floor: std::result::Result<BodyFigures, String>,
 }
 
-/// Rows `lo..hi` of a trial (trajectory and wrench), named `name`.
-fn trial_piece(
-    file: &TrajectoryFile,
-    wrench: &WrenchSeries,
-    lo: usize,
-    hi: usize,
-) -> Result<(TrajectoryFile, WrenchSeries)> {
-    let t = &file.trajectory;
-    let mut out =
-        crate::model::Trajectory { time: Vec::new(), nq: t.nq, nv: t.nv, q: Vec::new(), v: Vec::new(), a: Vec::new() };
-    for i in lo..hi {
-        let (q, v, a) = t.sample(i);
-        out.push(t.time[i], q, v, a)?;
-    }
-    Ok((
-        TrajectoryFile { trajectory: out, velocities: file.velocities, accelerations: file.accelerations },
+/// Samples `lo..hi` of a trial (trajectory and wrench).
+fn trial_piece(file: &TrajectoryFile, wrench: &WrenchSeries, lo: usize, hi: usize) -> (TrajectoryFile, WrenchSeries) {
+    (
+        TrajectoryFile {
+            trajectory: file.trajectory.samples(lo, hi),
+            velocities: file.velocities,
+            accelerations: file.accelerations,
+        },
         WrenchSeries { time: wrench.time[lo..hi].to_vec(), values: wrench.values[lo..hi].to_vec() },
-    ))
+    )
 }
 
 /// Out-of-sample figures without a second session: each fold of `scheme` is left out, the session is identified
@@ -156,9 +148,8 @@ pub fn holdout(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<HoldoutResult> {
     use crate::dynamics::session::{SessionTrial, identify_session};
-    let phi_of = |r: &SessionResult| prediction_parameters(r);
     let mut predictions = Vec::new();
-    match scheme {
+    let floor = match scheme {
         HoldoutScheme::Trials(k) => {
             let n = trials.len();
             if k < 2 || n < 2 {
@@ -170,14 +161,14 @@ pub fn holdout(
             for f in 0..k {
                 let held: Vec<usize> = (0..n).filter(|i| i * k / n == f).collect();
                 let train: Vec<SessionTrial> = (0..n).filter(|i| !held.contains(i)).map(|i| trials[i]).collect();
-                let fit = identify_session(model, &train, options)?;
-                let phi = phi_of(&fit);
+                let phi = prediction_parameters(&identify_session(model, &train, options)?);
                 for &i in &held {
                     let t = &trials[i];
                     predictions.push(predict_unseen(model, &phi, baseline, t.name, t.trajectory, t.wrench, options)?);
                 }
                 progress(f + 1, k);
             }
+            measurement_floor(model, trials, options)
         }
         HoldoutScheme::Blocks(k) => {
             if k < 2 || trials.len() != 1 {
@@ -189,63 +180,39 @@ pub fn holdout(
             let t = &trials[0];
             let n = t.trajectory.trajectory.len();
             let bounds: Vec<usize> = (0..=k).map(|b| b * n / k).collect();
+            let names: Vec<String> = (0..k)
+                .map(|b| format!("{} block {}/{k} (samples {}..{})", t.name, b + 1, bounds[b], bounds[b + 1]))
+                .collect();
             let pieces: Vec<(TrajectoryFile, WrenchSeries)> =
-                (0..k).map(|b| trial_piece(t.trajectory, t.wrench, bounds[b], bounds[b + 1])).collect::<Result<_>>()?;
+                (0..k).map(|b| trial_piece(t.trajectory, t.wrench, bounds[b], bounds[b + 1])).collect();
             for b in 0..k {
-                let mut rest = Vec::new();
-                if b > 0 {
-                    rest.push((
-                        format!("{} [0, {})", t.name, bounds[b]),
-                        trial_piece(t.trajectory, t.wrench, 0, bounds[b])?,
-                    ));
-                }
-                if b + 1 < k {
-                    rest.push((
-                        format!("{} [{}, {n})", t.name, bounds[b + 1]),
-                        trial_piece(t.trajectory, t.wrench, bounds[b + 1], n)?,
-                    ));
-                }
+                // The rest of the trial: the samples before the block and those after it, one piece each.
+                let rest: Vec<(String, (TrajectoryFile, WrenchSeries))> = [(0, bounds[b]), (bounds[b + 1], n)]
+                    .into_iter()
+                    .filter(|(lo, hi)| hi > lo)
+                    .map(|(lo, hi)| (format!("{} [{lo}, {hi})", t.name), trial_piece(t.trajectory, t.wrench, lo, hi)))
+                    .collect();
                 let train: Vec<SessionTrial> = rest
                     .iter()
                     .map(|(name, (f, w))| SessionTrial { name, trajectory: f, wrench: w, weight: t.weight })
                     .collect();
-                let fit = identify_session(model, &train, options).map_err(|e| {
-                    Error::invalid(format!("holdout block {} of {k} of {}", b + 1, t.name), e.to_string())
-                })?;
-                let name = format!("{} block {}/{k} (samples {}..{})", t.name, b + 1, bounds[b], bounds[b + 1]);
+                let within =
+                    |e: Error| Error::invalid(format!("holdout block {} of {k} of {}", b + 1, t.name), e.to_string());
+                let phi = prediction_parameters(&identify_session(model, &train, options).map_err(within)?);
                 let (f, w) = &pieces[b];
-                predictions.push(
-                    predict_unseen(model, &phi_of(&fit), baseline, &name, f, w, options)
-                        .map_err(|e| Error::invalid(format!("holdout block {} of {k}", b + 1), e.to_string()))?,
-                );
+                predictions.push(predict_unseen(model, &phi, baseline, &names[b], f, w, options).map_err(within)?);
                 progress(b + 1, k);
             }
-        }
-    }
-    let pooled = PooledFigures::pool(&predictions)?;
-    let floor = match scheme {
-        HoldoutScheme::Trials(_) => measurement_floor(model, trials, options),
-        HoldoutScheme::Blocks(k) => {
-            let t = &trials[0];
-            let n = t.trajectory.trajectory.len();
-            let pieces: Vec<(String, (TrajectoryFile, WrenchSeries))> = (0..k)
-                .map(|b| {
-                    Ok((predictions[b].name.clone(), trial_piece(t.trajectory, t.wrench, b * n / k, (b + 1) * n / k)?))
-                })
-                .collect::<Result<_>>()?;
-            let all: Vec<crate::dynamics::session::SessionTrial> = pieces
+            let all: Vec<SessionTrial> = pieces
                 .iter()
-                .map(|(name, (f, w))| crate::dynamics::session::SessionTrial {
-                    name,
-                    trajectory: f,
-                    wrench: w,
-                    weight: t.weight,
-                })
+                .zip(&names)
+                .map(|((f, w), name)| SessionTrial { name, trajectory: f, wrench: w, weight: t.weight })
                 .collect();
             measurement_floor(model, &all, options)
         }
     }
     .map_err(|e| e.to_string());
+    let pooled = PooledFigures::pool(&predictions)?;
     Ok(HoldoutResult { scheme, predictions, pooled, floor })
 }
 
@@ -266,8 +233,9 @@ pub fn holdout_json(h: &HoldoutResult) -> serde_json::Value {
 
 /// The measurement's floor on unseen trials: what the best rigid body for **those** data scores on the same
 /// processing — the session identified on the unseen trials themselves (`options`, the same prior, no plate
-/// offsets: a body predicts without them) and its own in-sample prediction scored like any body. Plate errors, the kinematics' noise that passes the processing and
-/// the filters' distortion are in every body's figure alike and no body can explain them; the floor estimates
+/// offsets: a body predicts without them) and its own in-sample prediction scored like any body. Plate errors, the
+/// kinematics' noise that passes the processing and the filters' distortion are in every body's figure alike and
+/// no body can explain them; the floor estimates
 /// them (from below: the fit also explains a little of them, about γ/N of the floor's square, γ the parameters the
 /// data determine, N the rows). A body's own error is then about `√(RMS² − floor²)` ([`beyond_floor`]).
 ///

@@ -47,6 +47,21 @@ impl Trajectory {
         Ok(())
     }
 
+    /// Samples `lo..hi` as a trajectory of their own (slices of the flat arrays, no per-sample copy).
+    ///
+    /// # Panics
+    /// `lo > hi` or `hi > self.len()`.
+    pub fn samples(&self, lo: usize, hi: usize) -> Trajectory {
+        Trajectory {
+            time: self.time[lo..hi].to_vec(),
+            nq: self.nq,
+            nv: self.nv,
+            q: self.q[lo * self.nq..hi * self.nq].to_vec(),
+            v: self.v[lo * self.nv..hi * self.nv].to_vec(),
+            a: self.a[lo * self.nv..hi * self.nv].to_vec(),
+        }
+    }
+
     /// Sample `i`: (q, v, a).
     pub fn sample(&self, i: usize) -> (&[f64], &[f64], &[f64]) {
         (
