@@ -14,6 +14,11 @@ pub enum Error {
     #[error("{source_name}:{line}: {element}: {message}")]
     Urdf { source_name: String, line: u32, element: String, message: String },
 
+    /// An OpenSim model (`.osim`) or ExternalLoads XML that dynid cannot read or does not support. `line` is
+    /// 1-based; 0 when unknown; `element` names the XML element (and its `name`).
+    #[error("{source_name}:{line}: {element}: {message}")]
+    Osim { source_name: String, line: u32, element: String, message: String },
+
     /// A CSV file (or string) that dynid cannot read. `line` is 1-based (the header row is line 1); 0 when the
     /// error concerns the whole file. `column` names the column (or lists several); empty when the error concerns
     /// a whole row or the file. The message leaves out a line 0 and an empty column.

@@ -64,7 +64,7 @@ pub fn random_trajectory(model: &Model, samples: usize, seed: u64) -> Trajectory
     for s in 0..samples {
         for j in model.joints() {
             let (iq, iv) = (j.q_index, j.v_index);
-            match j.kind {
+            match &j.kind {
                 JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
                     q[iq] = match j.limits {
                         Some(l) if l.upper > l.lower => rng.uniform(l.lower, l.upper),
@@ -72,6 +72,14 @@ pub fn random_trajectory(model: &Model, samples: usize, seed: u64) -> Trajectory
                     };
                     v[iv] = rng.uniform(-2.0, 2.0);
                     a[iv] = rng.uniform(-10.0, 10.0);
+                }
+                JointKind::Function(f) => {
+                    // Within ±1 of the default (rad or m): the spline-driven joints' fitted range.
+                    for (k, c) in f.coordinates.iter().enumerate() {
+                        q[iq + k] = c.default_value + rng.uniform(-1.0, 1.0);
+                        v[iv + k] = rng.uniform(-2.0, 2.0);
+                        a[iv + k] = rng.uniform(-10.0, 10.0);
+                    }
                 }
                 JointKind::FreeFlyer => {
                     let quat = nalgebra::UnitQuaternion::from_euler_angles(

@@ -16,6 +16,7 @@ pub mod params;
 pub mod prediction;
 pub mod prior;
 pub mod regressor;
+pub mod residuals;
 pub mod rnea;
 pub mod session;
 pub mod session_frame;

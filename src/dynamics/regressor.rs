@@ -126,6 +126,18 @@ pub fn body_motion(model: &Model, ws: &mut DynamicsWorkspace, q: &[f64], v: &[f6
                 acc += w_p.cross(&s) * (2.0 * v[iv]) + s * a[iv];
             }
             JointKind::Fixed => {}
+            JointKind::Function(f) => {
+                // Relative motion in the joint's parent frame F, turned into the world and composed with the
+                // parent's (the Coriolis term 2 ω_p × v_rel and the parent's ω_p × ω_rel).
+                let parent_pose = joint.parent.map_or(nalgebra::Isometry3::identity(), |p| ws.kinematics.body_poses[p]);
+                let rf = (parent_pose * joint.placement).rotation;
+                let rel = f.relative_motion(q, v, a);
+                let (w_rel, v_rel) = (rf * rel.omega, rf * rel.velocity);
+                w += w_rel;
+                dw += rf * rel.domega + w_p.cross(&w_rel);
+                vel += v_rel;
+                acc += rf * rel.acceleration + w_p.cross(&v_rel) * 2.0;
+            }
             JointKind::FreeFlyer => {
                 vel = Vector3::new(v[iv], v[iv + 1], v[iv + 2]);
                 w = Vector3::new(v[iv + 3], v[iv + 4], v[iv + 5]);

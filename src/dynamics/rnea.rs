@@ -98,6 +98,20 @@ pub fn external_wrench(model: &Model, q: &[f64], v: &[f64], a: &[f64], gravity: 
                 (vi, ai)
             }
             JointKind::Fixed => (motion_to_child(&e, &r, &vp), motion_to_child(&e, &r, &ap)),
+            JointKind::Function(f) => {
+                // The joint's velocity v_J in body coordinates and its body-coordinate rate d/dt(v_J) (the
+                // relative spatial acceleration with the parent held still); then Featherstone's
+                // a_i = X a_p + d/dt(v_J) + v_i × v_J.
+                let rel = f.relative_motion(q, v, a);
+                let rpf = joint.placement.rotation.to_rotation_matrix().into_inner();
+                let (w, vo) = (rpf * rel.omega, rpf * rel.velocity);
+                let (dw, ao) = (rpf * rel.domega, rpf * rel.acceleration);
+                let vj = join(e.transpose() * w, e.transpose() * vo);
+                let aj = join(e.transpose() * dw, e.transpose() * (ao - w.cross(&vo)));
+                let vi = motion_to_child(&e, &r, &vp) + vj;
+                let ai = motion_to_child(&e, &r, &ap) + aj + cross_motion(&vi, &vj);
+                (vi, ai)
+            }
             JointKind::FreeFlyer => {
                 // World-axes (ṗ, ω, p̈, ω̇) to body-coordinate spatial velocity and acceleration.
                 let rot = e; // parent is the world

@@ -512,9 +512,10 @@ fn position_channels(model: &Model, traj: &Trajectory) -> Vec<Vec<f64>> {
     let n = traj.len();
     let mut out = Vec::new();
     for j in model.joints() {
-        let idx: Vec<usize> = match j.kind {
+        let idx: Vec<usize> = match &j.kind {
             JointKind::FreeFlyer => (0..3).map(|k| j.q_index + k).collect(),
             JointKind::Revolute { .. } | JointKind::Prismatic { .. } => vec![j.q_index],
+            JointKind::Function(f) => (0..f.coordinates.len()).map(|k| j.q_index + k).collect(),
             JointKind::Fixed => vec![],
         };
         for k in idx {

@@ -193,23 +193,31 @@ pub fn smooth_kinematics(model: &Model, file: &TrajectoryFile, filter: ParallelF
     let mut a = vec![0.0; n * nv];
     for joint in model.joints() {
         let (iq, iv) = (joint.q_index, joint.v_index);
-        match joint.kind {
-            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
-                let qf = filt(&column(&traj.q, nq, iq))?;
-                let vf = match file.velocities {
-                    DerivativeSource::Read => filt(&column(&traj.v, nv, iv))?,
-                    DerivativeSource::Differentiated => derivative_fourth_order(&qf, dt)?,
-                };
-                let af = match file.accelerations {
-                    DerivativeSource::Read => filt(&column(&traj.a, nv, iv))?,
-                    DerivativeSource::Differentiated => derivative_fourth_order(&vf, dt)?,
-                };
-                for i in 0..n {
-                    q[i * nq + iq] = qf[i];
-                    v[i * nv + iv] = vf[i];
-                    a[i * nv + iv] = af[i];
-                }
+        let scalars = match &joint.kind {
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => 1,
+            JointKind::Function(f) => f.coordinates.len(),
+            JointKind::Fixed | JointKind::FreeFlyer => 0,
+        };
+        // Scalar coordinates (v = q̇): each filtered and differentiated on its own.
+        for k in 0..scalars {
+            let (iq, iv) = (iq + k, iv + k);
+            let qf = filt(&column(&traj.q, nq, iq))?;
+            let vf = match file.velocities {
+                DerivativeSource::Read => filt(&column(&traj.v, nv, iv))?,
+                DerivativeSource::Differentiated => derivative_fourth_order(&qf, dt)?,
+            };
+            let af = match file.accelerations {
+                DerivativeSource::Read => filt(&column(&traj.a, nv, iv))?,
+                DerivativeSource::Differentiated => derivative_fourth_order(&vf, dt)?,
+            };
+            for i in 0..n {
+                q[i * nq + iq] = qf[i];
+                v[i * nv + iv] = vf[i];
+                a[i * nv + iv] = af[i];
             }
+        }
+        match joint.kind {
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } | JointKind::Function(_) => {}
             JointKind::FreeFlyer => {
                 let mut pos = Vec::new();
                 for k in 0..3 {

@@ -165,6 +165,13 @@ impl Chain {
                     chain.q_index.push(j.q_index);
                 }
                 JointKind::Fixed => {}
+                JointKind::Function(_) => {
+                    return Err(err(format!(
+                        "chain {}: joint {:?} is a function joint (an OpenSim model's); IMU chains solve 1-DOF \
+                         revolute and prismatic joints only",
+                        chain.name, j.name
+                    )));
+                }
                 JointKind::FreeFlyer => {
                     return Err(err(format!(
                         "chain {}: joint {:?} is a free-flyer; an IMU chain solves 1-DOF joints only (start the \
@@ -870,6 +877,7 @@ fn chain_kinematics(model: &Model, scratch: &mut IkScratch, q: &[f64]) -> Result
                 Translation3::from(axis.into_inner() * q[joint.q_index]),
                 UnitQuaternion::identity(),
             ),
+            JointKind::Function(f) => f.pose(q),
             // Free-flyers are not in `moving` (IkScratch::new).
             JointKind::Fixed | JointKind::FreeFlyer => Isometry3::identity(),
         };
@@ -912,7 +920,7 @@ fn sensor_columns(
             }
             JointKind::Prismatic { axis } => (joint_pose.rotation * axis.into_inner(), Vector3::zeros()),
             // A chain has 1-DOF joints only (Chain::new).
-            JointKind::Fixed | JointKind::FreeFlyer => (Vector3::zeros(), Vector3::zeros()),
+            JointKind::Fixed | JointKind::FreeFlyer | JointKind::Function(_) => (Vector3::zeros(), Vector3::zeros()),
         };
         let v_local = rt * v_world;
         let w_local = rt * w_world;

@@ -247,7 +247,14 @@ pub fn trajectory_columns(model: &Model) -> Result<TrajectoryColumns> {
         accelerations: Vec::with_capacity(model.nv()),
     };
     for j in model.joints() {
-        match j.kind {
+        match &j.kind {
+            JointKind::Function(f) => {
+                for coordinate in &f.coordinates {
+                    c.positions.push(coordinate.name.clone());
+                    c.velocities.push(format!("d_{}", coordinate.name));
+                    c.accelerations.push(format!("dd_{}", coordinate.name));
+                }
+            }
             JointKind::FreeFlyer => {
                 c.positions.extend(BASE_Q.iter().map(|s| s.to_string()));
                 c.velocities.extend(BASE_V.iter().map(|s| s.to_string()));
@@ -752,8 +759,13 @@ impl Differentiator {
         let mut v = vec![Vec::new(); model.nv()];
         for j in model.joints() {
             let (iq, iv) = (j.q_index, j.v_index);
-            match j.kind {
+            match &j.kind {
                 JointKind::Revolute { .. } | JointKind::Prismatic { .. } => v[iv] = self.derivative(&q[iq])?,
+                JointKind::Function(f) => {
+                    for k in 0..f.coordinates.len() {
+                        v[iv + k] = self.derivative(&q[iq + k])?;
+                    }
+                }
                 JointKind::Fixed => {}
                 JointKind::FreeFlyer => {
                     for k in 0..3 {

@@ -475,9 +475,41 @@ pub fn coordinates_to_trajectory(
     let n = table.time().len();
     let names = super::csv::trajectory_columns(model)?.positions;
     let mut q = vec![vec![0.0; n]; names.len()];
+    if model.joints().iter().any(|j| matches!(j.kind, JointKind::Function(_))) {
+        // A model read from .osim: every column must be one of its coordinates.
+        let known: std::collections::HashSet<&str> = model
+            .joints()
+            .iter()
+            .filter_map(|j| match &j.kind {
+                JointKind::Function(f) => Some(f.coordinates.iter().chain(&f.held).map(|c| c.name.as_str())),
+                _ => None,
+            })
+            .flatten()
+            .collect();
+        if let Some(extra) = table.labels.iter().skip(1).find(|l| !known.contains(l.as_str())) {
+            return Err(csv_error(
+                file,
+                0,
+                extra,
+                format!("no coordinate of model {} has this name (a coordinates file of another model?)", model.name()),
+            ));
+        }
+    }
     for joint in model.joints() {
-        match joint.kind {
+        match &joint.kind {
             JointKind::Fixed => {}
+            JointKind::Function(f) => {
+                for (k, c) in f.coordinates.iter().enumerate() {
+                    let unit = match c.unit {
+                        crate::model::CoordinateUnit::Rotational => to_rad,
+                        crate::model::CoordinateUnit::Translational => 1.0,
+                    };
+                    let values = column(&c.name, &format!("coordinate {} of joint {}", c.name, joint.name))?;
+                    for i in 0..n {
+                        q[joint.q_index + k][i] = values[i] * unit;
+                    }
+                }
+            }
             JointKind::FreeFlyer => {
                 let c: Vec<&[f64]> = PELVIS_COORDINATES
                     .iter()
@@ -769,8 +801,18 @@ pub fn coordinates_mot_text(
     let mut labels = vec!["time".to_string()];
     let mut columns: Vec<Vec<f64>> = Vec::new();
     for (b, joint) in model.joints().iter().enumerate() {
-        match joint.kind {
+        match &joint.kind {
             JointKind::Fixed => {}
+            JointKind::Function(f) => {
+                for (k, c) in f.coordinates.iter().enumerate() {
+                    let unit = match c.unit {
+                        crate::model::CoordinateUnit::Rotational => deg,
+                        crate::model::CoordinateUnit::Translational => 1.0,
+                    };
+                    labels.push(c.name.clone());
+                    columns.push((0..n).map(|i| trajectory.q[i * nq + joint.q_index + k] * unit).collect());
+                }
+            }
             JointKind::FreeFlyer => {
                 if !model.roots().any(|r| r == b) {
                     return Err(Error::Model {

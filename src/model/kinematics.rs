@@ -19,12 +19,14 @@ pub enum ReferenceFrame {
 pub struct Workspace {
     /// `world_from_body` for every body, after [`forward_kinematics`].
     pub body_poses: Vec<Isometry3<f64>>,
+    /// The configuration of the last [`forward_kinematics`] (function joints' subspaces depend on it).
+    pub(crate) q_cache: Vec<f64>,
     fk_done: bool,
 }
 
 impl Workspace {
     pub fn new(model: &Model) -> Self {
-        Workspace { body_poses: vec![Isometry3::identity(); model.n_bodies()], fk_done: false }
+        Workspace { body_poses: vec![Isometry3::identity(); model.n_bodies()], q_cache: Vec::new(), fk_done: false }
     }
 }
 
@@ -69,6 +71,7 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) -> Resul
             }
             JointKind::Fixed => Isometry3::identity(),
             JointKind::FreeFlyer => free_flyer_pose(qi, &joint.name)?,
+            JointKind::Function(f) => f.pose(q),
         };
         let parent_pose = match joint.parent {
             Some(p) => ws.body_poses[p],
@@ -76,6 +79,8 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) -> Resul
         };
         ws.body_poses[i] = parent_pose * joint.placement * motion;
     }
+    ws.q_cache.clear();
+    ws.q_cache.extend_from_slice(q);
     ws.fk_done = true;
     Ok(())
 }
@@ -167,6 +172,19 @@ fn jacobian_at(
         let origin = joint_pose.translation.vector;
         let c = joint.v_index;
         match &joint.kind {
+            JointKind::Function(f) => {
+                // The subspace is in the joint's parent frame F; F's orientation in the world.
+                let parent = joint.parent.map_or(Isometry3::identity(), |p| ws.body_poses[p]);
+                let rf = (parent * joint.placement).rotation;
+                for (col, w, v) in f.subspace(ws.q_cache.as_slice()) {
+                    let w = rf * w;
+                    let lin = rf * v + w.cross(&(p - origin));
+                    for k in 0..3 {
+                        out[(k, col)] += lin[k];
+                        out[(3 + k, col)] += w[k];
+                    }
+                }
+            }
             JointKind::Revolute { axis } => {
                 let a = joint_pose.rotation * axis.into_inner();
                 let lin = a.cross(&(p - origin));
@@ -219,6 +237,11 @@ pub fn integrate(model: &Model, q: &[f64], v: &[f64], dt: f64, q_out: &mut [f64]
         let (iq, iv) = (joint.q_index, joint.v_index);
         match joint.kind {
             JointKind::Revolute { .. } | JointKind::Prismatic { .. } => q_out[iq] = q[iq] + v[iv] * dt,
+            JointKind::Function(ref f) => {
+                for k in 0..f.coordinates.len() {
+                    q_out[iq + k] = q[iq + k] + v[iv + k] * dt;
+                }
+            }
             JointKind::Fixed => {}
             JointKind::FreeFlyer => {
                 for k in 0..3 {

@@ -43,9 +43,12 @@
 //! ```
 
 mod builtin;
+pub mod function;
+mod function_joint;
 mod human;
 mod kinematics;
 mod mdh;
+pub mod osim;
 mod trajectory;
 mod urdf;
 
@@ -59,6 +62,7 @@ pub use human::{
 pub use kinematics::{
     ReferenceFrame, Workspace, forward_kinematics, frame_jacobian, frame_pose, integrate, point_jacobian,
 };
+pub use function_joint::{AxisValue, CoordinateUnit, FunctionJoint, JointCoordinate, RelativeMotion, TransformAxis};
 pub use mdh::{MdhJoint, MdhRow};
 pub use trajectory::Trajectory;
 pub use urdf::{UrdfOptions, from_urdf_file, from_urdf_str, inertia_problem, to_urdf_string, write_urdf};
@@ -84,6 +88,9 @@ pub enum JointKind {
     Fixed,
     /// Six degrees of freedom; only at the root. See the module docs for its `q` and `v` layout.
     FreeFlyer,
+    /// Rotations and translations as functions of coordinates (OpenSim's joints): one `q` and one `v` entry per own
+    /// coordinate, `v` = q̇. Its axes may also follow other joints' coordinates (couplers). See [`FunctionJoint`].
+    Function(Box<FunctionJoint>),
 }
 
 impl JointKind {
@@ -93,6 +100,7 @@ impl JointKind {
             JointKind::Revolute { .. } | JointKind::Prismatic { .. } => 1,
             JointKind::Fixed => 0,
             JointKind::FreeFlyer => 7,
+            JointKind::Function(f) => f.coordinates.len(),
         }
     }
     /// Number of velocity entries.
@@ -101,15 +109,17 @@ impl JointKind {
             JointKind::Revolute { .. } | JointKind::Prismatic { .. } => 1,
             JointKind::Fixed => 0,
             JointKind::FreeFlyer => 6,
+            JointKind::Function(f) => f.coordinates.len(),
         }
     }
-    /// A short lowercase name: "revolute", "prismatic", "fixed", "free-flyer".
+    /// A short lowercase name: "revolute", "prismatic", "fixed", "free-flyer", "function".
     pub fn type_name(&self) -> &'static str {
         match self {
             JointKind::Revolute { .. } => "revolute",
             JointKind::Prismatic { .. } => "prismatic",
             JointKind::Fixed => "fixed",
             JointKind::FreeFlyer => "free-flyer",
+            JointKind::Function(_) => "function",
         }
     }
 }
@@ -239,9 +249,9 @@ impl Model {
     pub fn roots(&self) -> impl Iterator<Item = BodyId> + '_ {
         self.joints.iter().enumerate().filter(|(_, j)| j.parent.is_none()).map(|(i, _)| i)
     }
-    /// True when some root joint is a free-flyer.
+    /// True when the root joint moves its body with six degrees of freedom ([`Model::floating_base_dofs`]).
     pub fn has_floating_base(&self) -> bool {
-        self.joints.iter().any(|j| j.kind == JointKind::FreeFlyer)
+        self.floating_base_dofs().is_some()
     }
     /// Sum of the body masses, kg.
     pub fn total_mass(&self) -> f64 {
@@ -274,13 +284,14 @@ impl Model {
     pub fn q_names(&self) -> Vec<String> {
         let mut names = Vec::with_capacity(self.nq);
         for j in &self.joints {
-            match j.kind {
+            match &j.kind {
                 JointKind::FreeFlyer => {
                     for s in ["px", "py", "pz", "qw", "qx", "qy", "qz"] {
                         names.push(format!("{}_{s}", j.name));
                     }
                 }
                 JointKind::Fixed => {}
+                JointKind::Function(f) => names.extend(f.coordinates.iter().map(|c| c.name.clone())),
                 _ => names.push(j.name.clone()),
             }
         }
@@ -291,28 +302,47 @@ impl Model {
     pub fn v_names(&self) -> Vec<String> {
         let mut names = Vec::with_capacity(self.nv);
         for j in &self.joints {
-            match j.kind {
+            match &j.kind {
                 JointKind::FreeFlyer => {
                     for s in ["dx", "dy", "dz", "wx", "wy", "wz"] {
                         names.push(format!("{}_{s}", j.name));
                     }
                 }
                 JointKind::Fixed => {}
+                JointKind::Function(f) => names.extend(f.coordinates.iter().map(|c| c.name.clone())),
                 _ => names.push(j.name.clone()),
             }
         }
         names
     }
 
-    /// The neutral configuration: zero joint values, identity free-flyer orientation.
+    /// The neutral configuration: zero joint values, identity free-flyer orientation, function joints' coordinates
+    /// at their default values.
     pub fn neutral_configuration(&self) -> Vec<f64> {
         let mut q = vec![0.0; self.nq];
         for j in &self.joints {
-            if j.kind == JointKind::FreeFlyer {
-                q[j.q_index + 3] = 1.0;
+            match &j.kind {
+                JointKind::FreeFlyer => q[j.q_index + 3] = 1.0,
+                JointKind::Function(f) => {
+                    for (k, c) in f.coordinates.iter().enumerate() {
+                        q[j.q_index + k] = c.default_value;
+                    }
+                }
+                _ => {}
             }
         }
         q
+    }
+
+    /// The root joint's `v` indices when it moves its body with six degrees of freedom (a free-flyer, or a
+    /// function joint with six own coordinates such as OpenSim's `ground_pelvis`): the floating base.
+    pub fn floating_base_dofs(&self) -> Option<std::ops::Range<usize>> {
+        let j = self.joints.iter().find(|j| j.parent.is_none())?;
+        match &j.kind {
+            JointKind::FreeFlyer => Some(j.v_index..j.v_index + 6),
+            JointKind::Function(f) if f.coordinates.len() == 6 => Some(j.v_index..j.v_index + 6),
+            _ => None,
+        }
     }
 
     /// Bodies from the root down to `body`, inclusive, root first, without allocating.
@@ -370,10 +400,13 @@ impl Model {
         mdh::build(name, rows)
     }
 
-    /// Reads a model from a model specification: `builtin:NAME[:key=value,...]` or a URDF path.
+    /// Reads a model from a model specification: `builtin:NAME[:key=value,...]`, an OpenSim model (`.osim`) or a
+    /// URDF path.
     pub fn load(spec: &str, options: &UrdfOptions) -> Result<Model> {
         if let Some(rest) = spec.strip_prefix("builtin:") {
             builtin(rest)
+        } else if osim::is_osim_path(Path::new(spec)) {
+            Ok(osim::read_osim(Path::new(spec))?.model)
         } else {
             from_urdf_file(Path::new(spec), options)
         }
@@ -392,6 +425,43 @@ pub fn fingerprint(model: &Model) -> String {
         }
     }
     format!("{h:016x}")
+}
+
+/// Sets every function joint's axis coordinate index from the coordinate's name (an own coordinate of some
+/// function joint of the model).
+fn resolve_coordinates(model: &str, joints: &mut [Joint]) -> Result<()> {
+    let mut index: HashMap<String, usize> = HashMap::new();
+    for j in joints.iter() {
+        if let JointKind::Function(f) = &j.kind {
+            for (k, c) in f.coordinates.iter().enumerate() {
+                if index.insert(c.name.clone(), j.q_index + k).is_some() {
+                    return Err(Error::Model {
+                        model: model.to_string(),
+                        message: format!("two coordinates are named {:?}", c.name),
+                    });
+                }
+            }
+        }
+    }
+    for j in joints.iter_mut() {
+        let name = j.name.clone();
+        let first = j.q_index;
+        if let JointKind::Function(f) = &mut j.kind {
+            f.first_index = first;
+            for axis in f.axes.iter_mut() {
+                if let AxisValue::Coordinate { coordinate, index: slot, .. } = &mut axis.value {
+                    *slot = *index.get(coordinate.as_str()).ok_or_else(|| Error::Model {
+                        model: model.to_string(),
+                        message: format!(
+                            "joint {name:?}: a transform axis follows coordinate {coordinate:?}, which is no \
+                             independent coordinate of the model"
+                        ),
+                    })?;
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Iterator over a body and its ancestors, from the body up to the root.
@@ -497,6 +567,14 @@ impl ModelBuilder {
             if let Some(inertia) = &body.inertia {
                 inertia.validate(&format!("model {}: body {:?}", self.name, body.name))?;
             }
+            if let JointKind::Function(f) = &joint.kind {
+                let finite = f.axes.iter().all(|a| a.axis.iter().all(|x| x.is_finite()))
+                    && f.child_offset.translation.vector.iter().all(|x| x.is_finite())
+                    && f.child_offset.rotation.coords.iter().all(|x| x.is_finite());
+                if !finite {
+                    return Err(err(format!("joint {:?}: an axis or the child offset is not finite", joint.name)));
+                }
+            }
             if joint_index.insert(joint.name.clone(), i).is_some() {
                 return Err(err(format!("two joints are named {:?}", joint.name)));
             }
@@ -508,6 +586,7 @@ impl ModelBuilder {
             nq += joint.kind.nq();
             nv += joint.kind.nv();
         }
+        resolve_coordinates(&self.name, &mut joints)?;
         let mut frames: Vec<Frame> = self
             .bodies
             .iter()

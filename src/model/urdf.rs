@@ -555,6 +555,9 @@ pub fn to_urdf_string(model: &Model) -> String {
             JointKind::Prismatic { axis } => ("prismatic", Some(axis)),
             JointKind::Fixed => ("fixed", None),
             JointKind::FreeFlyer => ("floating", None),
+            // Not URDF: written so that the export (and the model's fingerprint) covers the whole model;
+            // `write_urdf` refuses such a model.
+            JointKind::Function(_) => ("dynid-function", None),
         };
         let _ = writeln!(s, "  <joint name=\"{}\" type=\"{type_name}\">", escape(&joint.name));
         let _ = writeln!(s, "    <parent link=\"{}\"/>", escape(parent));
@@ -562,6 +565,9 @@ pub fn to_urdf_string(model: &Model) -> String {
         let _ = writeln!(s, "    {}", origin_element(&joint.placement));
         if let Some(a) = axis {
             let _ = writeln!(s, "    <axis xyz=\"{:?} {:?} {:?}\"/>", a.x, a.y, a.z);
+        }
+        if let JointKind::Function(f) = &joint.kind {
+            let _ = writeln!(s, "    <dynid-function>{}</dynid-function>", escape(&format!("{f:?}")));
         }
         let limits = match (&joint.kind, joint.limits) {
             (_, Some(l)) => Some(l),
@@ -596,5 +602,16 @@ pub fn to_urdf_string(model: &Model) -> String {
 
 /// Writes a model to a URDF file atomically (a temporary file in the same directory, then a rename).
 pub fn write_urdf(model: &Model, path: &Path) -> Result<()> {
+    if let Some(j) = model.joints().iter().find(|j| matches!(j.kind, JointKind::Function(_))) {
+        return Err(Error::Model {
+            model: model.name().to_string(),
+            message: format!(
+                "{}: joint {:?} is a function joint (an OpenSim model's), which URDF cannot describe; write the \
+                 model as .osim instead",
+                path.display(),
+                j.name
+            ),
+        });
+    }
     crate::fsutil::write_atomic(path, to_urdf_string(model).as_bytes())
 }

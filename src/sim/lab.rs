@@ -231,10 +231,15 @@ fn mocap_csv(model: &Model, traj: &Trajectory, joint_noise: f64, base_noise: f64
         let (q, _, _) = traj.sample(i);
         let mut q = q.to_vec();
         for j in model.joints() {
-            match j.kind {
+            match &j.kind {
                 JointKind::FreeFlyer => {
                     for k in 0..3 {
                         q[j.q_index + k] += base_noise * rng.normal();
+                    }
+                }
+                JointKind::Function(f) => {
+                    for k in 0..f.coordinates.len() {
+                        q[j.q_index + k] += joint_noise * rng.normal();
                     }
                 }
                 JointKind::Revolute { .. } | JointKind::Prismatic { .. } => q[j.q_index] += joint_noise * rng.normal(),
