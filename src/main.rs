@@ -227,9 +227,14 @@ struct ReadArgs {
     /// Skip unknown columns of the input CSV files instead of failing.
     #[arg(long)]
     ignore_extra_columns: bool,
-    /// Gravity in world axes, m/s², as "gx,gy,gz".
-    #[arg(long, default_value = "0,0,-9.81", allow_hyphen_values = true)]
-    gravity: String,
+    /// Gravity in world axes, m/s², as "gx,gy,gz" (default 0,0,-9.81; an OpenSim model's own gravity, turned
+    /// into dynid's Z-up world).
+    #[arg(long, allow_hyphen_values = true)]
+    gravity: Option<String>,
+    /// An OpenSim ExternalLoads XML naming the columns of the ground-reaction .mot files (each force's
+    /// force, point and torque identifiers, in ground); its `datafile` is the wrench when --wrench is not given.
+    #[arg(long)]
+    external_loads: Option<std::path::PathBuf>,
     /// The length unit of the input files: m, or mm (base positions and prismatic joints in mm, with their
     /// derivatives; moments in N·mm). Converted to metres on reading.
     #[arg(long, default_value = "m", value_parser = ["m", "mm"])]
@@ -317,6 +322,34 @@ fn parse_gravity(text: &str) -> Result<nalgebra::Vector3<f64>> {
     Ok(nalgebra::Vector3::new(parts[0], parts[1], parts[2]))
 }
 
+/// Gravity for a command: `--gravity` when given, else an OpenSim model's own (in dynid's world), else
+/// [`dynid::dynamics::GRAVITY`].
+fn command_gravity(read: &ReadArgs, model_spec: &str) -> Result<nalgebra::Vector3<f64>> {
+    match &read.gravity {
+        Some(g) => parse_gravity(g),
+        None if model::osim::is_osim_path(std::path::Path::new(model_spec)) => {
+            Ok(model::osim::read_osim(std::path::Path::new(model_spec))?.gravity)
+        }
+        None => Ok(dynid::dynamics::GRAVITY),
+    }
+}
+
+/// The ExternalLoads file of `--external-loads`, read.
+fn external_loads(read: &ReadArgs) -> Result<Option<dynid::io::opensim::ExternalLoads>> {
+    Ok(read.external_loads.as_deref().map(dynid::io::opensim::read_external_loads).transpose()?)
+}
+
+/// The wrench file of a trial: `--wrench`, else the `datafile` of `--external-loads`.
+fn wrench_path(wrench: Option<&std::path::Path>, read: &ReadArgs) -> Result<std::path::PathBuf> {
+    if let Some(w) = wrench {
+        return Ok(w.to_path_buf());
+    }
+    match external_loads(read)?.and_then(|l| l.datafile) {
+        Some(d) => Ok(d),
+        None => anyhow::bail!("give --wrench, or --external-loads with a <datafile>"),
+    }
+}
+
 fn read_trial(
     model: &Model,
     traj: &std::path::Path,
@@ -330,10 +363,12 @@ fn read_trial(
         differentiation: csv::DifferentiationOptions { cutoff_hz: cutoff, ..Default::default() },
         length_unit,
     };
-    let t = csv::read_trajectory(traj, model, &opts)?;
-    let w = csv::read_wrench(
+    let t = dynid::io::read_kinematics(traj, model, &opts)?;
+    let loads = external_loads(read)?;
+    let w = dynid::io::read_wrench_file(
         wrench,
         &csv::WrenchReadOptions { ignore_extra_columns: read.ignore_extra_columns, length_unit },
+        loads.as_ref(),
     )?;
     Ok((t, w))
 }

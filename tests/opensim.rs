@@ -158,7 +158,110 @@ fn bad_storage_files_are_refused_with_file_line_and_column() {
     assert!(m.contains("no ground-reaction columns"), "{m}");
     let partial = "endheader\ntime\tl_ground_force_vx\tl_ground_force_vy\tl_ground_force_vz\tl_ground_force_px\tl_ground_force_py\tl_ground_force_pz\n0\t0\t1\t0\t0\t0\t0\n";
     let m = grf_to_wrench(&parse_storage(partial, "p.mot").unwrap(), "p.mot", UpAxis::Y).unwrap_err().to_string();
-    assert!(m.contains("l_ground_torque_x") && m.contains("plate `l_`"), "{m}");
+    assert!(m.contains("l_ground_torque_x") && m.contains("plate `l_ground_force_`"), "{m}");
+}
+
+/// One plate's nine values under a naming scheme: (force, point, torque) column names.
+fn plate_file(names: &[([String; 3], [String; 3], [String; 3])], values: &[[f64; 9]]) -> String {
+    let mut labels = vec!["time".to_string()];
+    for (f, p, t) in names {
+        labels.extend(f.iter().chain(p).chain(t).cloned());
+    }
+    let mut s = format!("endheader\n{}\n", labels.join("\t"));
+    for t in 0..2 {
+        let mut row = vec![format!("{}", t as f64 * 0.01)];
+        for v in values {
+            row.extend(v.iter().map(|x| format!("{}", x + t as f64)));
+        }
+        s.push_str(&row.join("\t"));
+        s.push('\n');
+    }
+    s
+}
+
+/// Every naming of OpenSim ground-reaction columns found in the wild gives the same wrench as the canonical one.
+#[test]
+fn grf_naming_variants_read_alike() {
+    let xyz = |f: &dyn Fn(&str) -> String| ["x", "y", "z"].map(|c| f(c));
+    let a = [100.0, 700.0, -20.0, 0.1, 0.0, 0.3, 1.0, 2.0, 3.0];
+    let b = [-50.0, 650.0, 10.0, 0.4, 0.0, -0.2, -1.0, 0.5, 0.0];
+    let canonical = plate_file(
+        &[
+            (xyz(&|c| format!("ground_force_v{c}")), xyz(&|c| format!("ground_force_p{c}")), xyz(&|c| format!("ground_torque_{c}"))),
+            (xyz(&|c| format!("1_ground_force_v{c}")), xyz(&|c| format!("1_ground_force_p{c}")), xyz(&|c| format!("1_ground_torque_{c}"))),
+        ],
+        &[a, b],
+    );
+    let want = grf_to_wrench(&parse_storage(&canonical, "c.mot").unwrap(), "c.mot", UpAxis::Y).unwrap();
+    let schemes: Vec<Box<dyn Fn(&str, &str) -> [([String; 3], [String; 3], [String; 3]); 1]>> = vec![
+        // r_ / calcn_r_ prefixes
+        Box::new(|id, _| [(xyz(&|c| format!("{id}ground_force_v{c}")), xyz(&|c| format!("{id}ground_force_p{c}")), xyz(&|c| format!("{id}ground_torque_{c}")))]),
+        // ground_force_r_vx with ground_torque_r_x
+        Box::new(|_, id| [(xyz(&|c| format!("ground_force_{id}v{c}")), xyz(&|c| format!("ground_force_{id}p{c}")), xyz(&|c| format!("ground_torque_{id}{c}")))]),
+        // ground_force_1_vx with ground_force_1_p* and ground_force_1_m*
+        Box::new(|_, id| [(xyz(&|c| format!("ground_force_{id}v{c}")), xyz(&|c| format!("ground_force_{id}p{c}")), xyz(&|c| format!("ground_force_{id}m{c}")))]),
+        // ground_moment_
+        Box::new(|_, id| [(xyz(&|c| format!("ground_force_{id}v{c}")), xyz(&|c| format!("ground_force_{id}p{c}")), xyz(&|c| format!("ground_moment_{id}{c}")))]),
+    ];
+    for (k, scheme) in schemes.iter().enumerate() {
+        for (pa, pb) in [("r_", "l_"), ("calcn_r_", "calcn_l_"), ("1_", "2_")] {
+            let (ia, ib) = (pa, pb);
+            let names = [scheme(pa, ia)[0].clone(), scheme(pb, ib)[0].clone()];
+            let text = plate_file(&names, &[a, b]);
+            let got = grf_to_wrench(&parse_storage(&text, "v.mot").unwrap(), "v.mot", UpAxis::Y)
+                .unwrap_or_else(|e| panic!("scheme {k} {pa}/{pb}: {e}"));
+            for (x, y) in got.values.iter().zip(&want.values) {
+                for i in 0..6 {
+                    assert!((x[i] - y[i]).abs() < 1e-9, "scheme {k} {pa}/{pb}: {x:?} vs {y:?}");
+                }
+            }
+        }
+    }
+}
+
+/// An ExternalLoads XML names the columns authoritatively (here ones no automatic naming would find), its
+/// data file relative to itself; forces expressed in a body and forces without a point are refused.
+#[test]
+fn external_loads_name_the_columns() {
+    use dynid::io::opensim::{grf_columns_to_wrench, parse_external_loads, read_external_loads};
+    let dir = std::env::temp_dir().join(format!("dynid-extloads-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let force = |name: &str, body: &str, f: &str, p: &str, t: &str| {
+        format!(
+            "<ExternalForce name=\"{name}\"><applied_to_body>{body}</applied_to_body><force_expressed_in_body>ground</force_expressed_in_body>\
+             <point_expressed_in_body>ground</point_expressed_in_body><force_identifier>{f}</force_identifier>\
+             <point_identifier>{p}</point_identifier><torque_identifier>{t}</torque_identifier><data_source_name>Unassigned</data_source_name></ExternalForce>"
+        )
+    };
+    let xml = format!(
+        "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"40000\">\n<ExternalLoads name=\"loads\"><objects>{}{}</objects>\
+         <datafile>grf.mot</datafile></ExternalLoads></OpenSimDocument>\n",
+        force("right", "calcn_r", "FR", "CR", "TR"),
+        force("left", "calcn_l", "FL", "CL", "")
+    );
+    std::fs::write(dir.join("loads.xml"), &xml).unwrap();
+    let xyz = |p: &str| ["x", "y", "z"].map(|c| format!("{p}{c}"));
+    let text = plate_file(&[(xyz("FR"), xyz("CR"), xyz("TR")), (xyz("FL"), xyz("CL"), xyz("UNUSED"))], &[
+        [0.0, 800.0, 0.0, 0.2, 0.0, 0.1, 0.0, 3.0, 0.0],
+        [0.0, 100.0, 0.0, -0.2, 0.0, 0.1, 0.0, 99.0, 0.0],
+    ]);
+    std::fs::write(dir.join("grf.mot"), &text).unwrap();
+    let loads = read_external_loads(&dir.join("loads.xml")).unwrap();
+    assert_eq!(loads.datafile.as_deref(), Some(dir.join("grf.mot").as_path()));
+    assert_eq!(loads.bodies, ["calcn_r", "calcn_l"]);
+    let table = dynid::io::opensim::read_storage(&dir.join("grf.mot")).unwrap();
+    let w = grf_columns_to_wrench(&table, "grf.mot", UpAxis::Z, &loads.forces).unwrap();
+    // Z-up as written: fz... here y is the file's second axis; the left torque is not read (no identifier).
+    assert!((w.values[0][1] - 900.0).abs() < 1e-12, "{:?}", w.values[0]);
+    assert!((w.values[0][4] - 3.0).abs() < 1e-12, "torque about y: only the right's {:?}", w.values[0]);
+    let refuse = |xml: &str| parse_external_loads(xml, "bad.xml").unwrap_err().to_string();
+    let m = refuse(&xml.replace("<force_expressed_in_body>ground", "<force_expressed_in_body>calcn_r"));
+    assert!(m.starts_with("bad.xml:") && m.contains("right") && m.contains("ground only"), "{m}");
+    let m = refuse(&xml.replace("<point_identifier>CR</point_identifier>", ""));
+    assert!(m.contains("point_identifier") && m.contains("right"), "{m}");
+    assert!(refuse("<robot/>").contains("ExternalLoads"));
+    assert!(refuse("<a").contains("XML"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// OpenSim's pelvis rotation, checked by where it turns the pelvis's forward axis (dynid: x forward, y left,

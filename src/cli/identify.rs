@@ -11,7 +11,7 @@
 //! Unseen trials (`--validate`, `--validate-trials`, `--holdout`) are predicted on the processing the session
 //! would give them, beside the prior's body ([`dynid::dynamics::prediction`]).
 
-use crate::{ModelOpt, ReadArgs, load_model_opt, parse_gravity, read_trial};
+use crate::{ModelOpt, ReadArgs, command_gravity, load_model_opt, read_trial};
 use anyhow::{Result, bail};
 use clap::Args;
 use dynid::dynamics::ParameterLayout;
@@ -21,6 +21,7 @@ use dynid::dynamics::session::{
     identify_session_with_progress,
 };
 use dynid::io::csv::{TrajectoryFile, WrenchSeries};
+use dynid::dynamics::residuals::{RootResiduals, TrialResiduals, trial_residuals};
 use dynid::model::Model;
 use serde_json::json;
 use std::path::PathBuf;
@@ -37,9 +38,11 @@ pub struct IdentifyArgs {
     #[command(flatten)]
     model: ModelOpt,
     /// Trajectory CSV (time, base_*, joints, optional d_* and dd_* columns).
-    #[arg(long, required_unless_present = "trials", requires = "wrench", conflicts_with = "trials")]
+    /// Or an OpenSim coordinates file (.mot/.sto, e.g. inverse kinematics) for an .osim model.
+    #[arg(long, required_unless_present = "trials", conflicts_with = "trials")]
     trajectory: Option<PathBuf>,
-    /// Wrench CSV (time, fx, fy, fz, mx, my, mz), same time stamps as the trajectory.
+    /// Wrench CSV (time, fx, fy, fz, mx, my, mz), same time stamps as the trajectory; or an OpenSim
+    /// ground-reaction .mot (plates by their column names, or by --external-loads).
     #[arg(long, requires = "trajectory")]
     wrench: Option<PathBuf>,
     /// A session: a CSV with columns `trajectory, wrench[, weight]` (paths relative to the file), one trial a
@@ -120,9 +123,117 @@ pub struct IdentifyArgs {
     /// inertia about it, OpenSim's axes; docs/formats.md, "OpenSim segments").
     #[arg(long)]
     out_opensim: Option<PathBuf>,
+    /// Also write the identified subject as an OpenSim model: MODEL (an .osim) with only each body's mass,
+    /// mass_center and inertia changed, every other byte as it was.
+    #[arg(long)]
+    out_osim: Option<PathBuf>,
+    /// Report the floating base's residual generalized forces per trial (OpenSim's inverse-dynamics residuals
+    /// for the root coordinates), for the prior's body and the identified one, beside Hicks et al. (2015)'s
+    /// thresholds. On by default for an OpenSim model.
+    #[arg(long)]
+    residuals: bool,
     /// Print the JSON on standard output as well.
     #[arg(long)]
     json: bool,
+}
+
+/// Every trial's root residuals (identification trials, then unseen ones), when the model has a floating base
+/// and they are asked for (always for an OpenSim model).
+fn root_residuals(
+    args: &IdentifyArgs,
+    model: &Model,
+    phi: &[f64],
+    prior: Option<&[f64]>,
+    loaded: &[Loaded],
+    predictions: &[UnseenPrediction],
+    options: &SessionOptions,
+) -> Result<Vec<(&'static str, TrialResiduals)>> {
+    let osim = dynid::model::osim::is_osim_path(std::path::Path::new(&args.model.model));
+    if !(args.residuals || osim) || model.floating_base_dofs().is_none() {
+        if args.residuals {
+            bail!("--residuals: model {} has no floating base (a root joint of six coordinates)", args.model.model);
+        }
+        return Ok(Vec::new());
+    }
+    let mut out = Vec::new();
+    for t in loaded {
+        let p = predict_trial(model, phi, prior, t, options)?;
+        out.push(("identification", trial_residuals(model, &p)?));
+    }
+    for p in predictions {
+        out.push(("unseen", trial_residuals(model, p)?));
+    }
+    Ok(out)
+}
+
+fn residuals_json(residuals: &[(&str, TrialResiduals)]) -> serde_json::Value {
+    let body = |r: &TrialResiduals, b: &RootResiduals| {
+        json!({
+            "rms": b.rms,
+            "max": b.max,
+            "pass": r.passes(b),
+        })
+    };
+    json!(residuals
+        .iter()
+        .map(|(set, r)| json!({
+            "trial": r.name,
+            "set": set,
+            "coordinates": r.coordinates,
+            "units": r.rotational.map(|x| if x { "N·m" } else { "N" }),
+            "thresholds": {
+                "source": "Hicks et al. 2015: peak residual force < 5 % of the peak external force; peak residual moment < 1 % of the centre-of-mass height × that force",
+                "peak_external_force_N": r.thresholds.peak_force,
+                "com_height_m": r.thresholds.com_height,
+                "force_N": r.thresholds.force,
+                "moment_Nm": r.thresholds.moment,
+            },
+            "identified": body(r, &r.identified),
+            "baseline": r.baseline.as_ref().map(|b| body(r, b)),
+        }))
+        .collect::<Vec<_>>())
+}
+
+fn print_residuals(residuals: &[(&str, TrialResiduals)]) {
+    if residuals.is_empty() {
+        return;
+    }
+    println!(
+        "root residuals (OpenSim's inverse-dynamics residuals of the floating base, on the processed kinematics; \
+         peak |r|, prior → identified; ✓ within Hicks et al. 2015: force < 5 % of the peak ground force, moment < \
+         1 % of COM height × that force):"
+    );
+    for (set, r) in residuals {
+        println!(
+            "  {} ({set}; thresholds {:.1} N, {:.1} N·m):",
+            r.name, r.thresholds.force, r.thresholds.moment
+        );
+        let id_pass = r.passes(&r.identified);
+        let base_pass = r.baseline.as_ref().map(|b| r.passes(b));
+        for k in 0..6 {
+            let unit = if r.rotational[k] { "N·m" } else { "N" };
+            let mark = |p: bool| if p { "✓" } else { "✗" };
+            match (&r.baseline, base_pass) {
+                (Some(b), Some(bp)) => println!(
+                    "    {:<18} {:>9.2} {} → {:>9.2} {} {unit} (RMS {:.2} → {:.2})",
+                    r.coordinates[k],
+                    b.max[k],
+                    mark(bp[k]),
+                    r.identified.max[k],
+                    mark(id_pass[k]),
+                    b.rms[k],
+                    r.identified.rms[k]
+                ),
+                _ => println!(
+                    "    {:<18} {:>9.2} {} {unit} (RMS {:.2})",
+                    r.coordinates[k],
+                    r.identified.max[k],
+                    mark(id_pass[k]),
+                    r.identified.rms[k]
+                ),
+            }
+        }
+    }
 }
 
 /// The session settings the arguments give (the library's [`SessionSettings`]).
@@ -161,7 +272,7 @@ fn settings(args: &IdentifyArgs, method: Method) -> Result<SessionSettings> {
             parse_cutoff(args.kinematics_cutoff.as_deref(), "--kinematics-cutoff")?
         },
         regressor_cutoff: if args.no_filter { Cutoff::Off } else { parse_cutoff(args.cutoff.as_deref(), "--cutoff")? },
-        gravity: parse_gravity(&args.read.gravity)?,
+        gravity: command_gravity(&args.read, &args.model.model)?,
         joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
         data_weight: args.weight.resolve(1.0)?,
         prior_conflict: args.prior_conflict,
@@ -198,7 +309,11 @@ type Loaded = (String, TrajectoryFile, WrenchSeries, f64);
 fn load_trials(args: &IdentifyArgs, model: &Model) -> Result<Vec<Loaded>> {
     let paths = match (&args.trials, &args.trajectory, &args.wrench) {
         (Some(t), _, _) => read_trials_manifest(t)?,
-        (None, Some(t), Some(w)) => vec![TrialPaths { trajectory: t.clone(), wrench: w.clone(), weight: 1.0 }],
+        (None, Some(t), w) => vec![TrialPaths {
+            trajectory: t.clone(),
+            wrench: crate::wrench_path(w.as_deref(), &args.read)?,
+            weight: 1.0,
+        }],
         _ => bail!("give --trials FILE, or --trajectory and --wrench"),
     };
     let bar = crate::cli::progress_bar(paths.len(), "reading trials");
@@ -254,8 +369,22 @@ fn session_command(
     method: Method,
 ) -> Result<()> {
     let options = settings(args, method)?.options(model, &args.model.model, prior.as_deref())?;
-    if (args.out_urdf.is_some() || args.out_opensim.is_some()) && options.estimator == Estimator::Ols {
-        let flag = if args.out_urdf.is_some() { "--out-urdf" } else { "--out-opensim" };
+    if args.out_urdf.is_some() && model.joints().iter().any(|j| matches!(j.kind, dynid::model::JointKind::Function(_))) {
+        bail!("--out-urdf: model {} has OpenSim joints, which URDF cannot describe; use --out-osim", args.model.model);
+    }
+    if args.out_osim.is_some() && !dynid::model::osim::is_osim_path(std::path::Path::new(&args.model.model)) {
+        bail!("--out-osim: MODEL {} is not an OpenSim model (.osim); use --out-urdf", args.model.model);
+    }
+    if (args.out_urdf.is_some() || args.out_opensim.is_some() || args.out_osim.is_some())
+        && options.estimator == Estimator::Ols
+    {
+        let flag = if args.out_urdf.is_some() {
+            "--out-urdf"
+        } else if args.out_osim.is_some() {
+            "--out-osim"
+        } else {
+            "--out-opensim"
+        };
         bail!(
             "{flag}: OLS identifies base parameters, not each segment; use --method bayes (with a prior) for a subject URDF or segment table"
         );
@@ -330,11 +459,23 @@ fn session_command(
     if let Some(h) = &holdout {
         json["holdout"] = holdout_json(h);
     }
+    let residuals = root_residuals(args, model, &phi, prior.as_deref(), &loaded, &predictions, &options)?;
+    if !residuals.is_empty() {
+        json["root_residuals"] = residuals_json(&residuals);
+    }
     if let Some(path) = &args.out_urdf {
         let subject = identified_model(model, layout, &phi)?;
         let text = dynid::model::to_urdf_string(&subject);
         dynid::io::write_atomic(path, text.as_bytes())?;
         json["urdf"] = json!(path.display().to_string());
+    }
+    if let Some(path) = &args.out_osim {
+        let subject = identified_model(model, layout, &phi)?;
+        let osim = dynid::model::osim::read_osim(std::path::Path::new(&args.model.model))?;
+        let inertias: Vec<_> = subject.bodies().iter().map(|b| b.inertia).collect();
+        let text = dynid::model::osim::osim_with_inertias(&osim, &inertias)?;
+        dynid::io::write_atomic(path, text.as_bytes())?;
+        json["osim"] = json!(path.display().to_string());
     }
     if let Some(path) = &args.out_opensim {
         let text = dynid::method::session::opensim_segments(model, &result)?;
@@ -356,8 +497,9 @@ fn session_command(
             holdout.as_ref(),
             seconds,
         );
+        print_residuals(&residuals);
         println!("wrote {}", args.out.display());
-        for p in [&args.out_urdf, &args.out_opensim].into_iter().flatten() {
+        for p in [&args.out_urdf, &args.out_opensim, &args.out_osim].into_iter().flatten() {
             println!("wrote {}", p.display());
         }
     }

@@ -2,7 +2,7 @@
 //! processes a trial ([`dynid::dynamics::prediction`]); with the measured `--wrench`, the identified body's
 //! per-channel error beside the prior's on the same processing.
 
-use crate::{ModelOpt, ReadArgs, load_model_opt, parse_gravity, read_trial};
+use crate::{ModelOpt, ReadArgs, command_gravity, load_model_opt, read_trial};
 use anyhow::{Result, bail};
 use clap::Args;
 use dynid::dynamics::ParameterLayout;
@@ -85,7 +85,7 @@ fn identified_parameters(
 pub fn reconstruct_command(args: &ReconstructArgs) -> Result<()> {
     let model = load_model_opt(&args.model)?;
     let layout = ParameterLayout::new(&model)?;
-    let gravity = parse_gravity(&args.read.gravity)?;
+    let gravity = command_gravity(&args.read, &args.model.model)?;
     let params = &args.params;
     let text = std::fs::read_to_string(params).map_err(|e| dynid::Error::io(params, e))?;
     let json: serde_json::Value = serde_json::from_str(&text)
@@ -116,7 +116,7 @@ pub fn reconstruct_command(args: &ReconstructArgs) -> Result<()> {
                 length_unit: csv::LengthUnit::parse(&args.read.length_unit)?,
                 ..Default::default()
             };
-            (csv::read_trajectory(&args.trajectory, &model, &opts)?, None)
+            (dynid::io::read_kinematics(&args.trajectory, &model, &opts)?, None)
         }
     };
     let (kinematics_cutoff, wrench_cutoff) = if args.no_filter {

@@ -94,6 +94,8 @@ pub struct UnseenPrediction {
     pub identified: Vec<[f64; 6]>,
     /// Processed wrench the baseline body predicts.
     pub baseline: Option<Vec<[f64; 6]>>,
+    /// The processed configuration of each kept sample, `nq` per sample (row-major).
+    pub configurations: Vec<f64>,
     pub identified_figures: BodyFigures,
     pub baseline_figures: Option<BodyFigures>,
 }
@@ -242,7 +244,8 @@ pub fn predict_unseen(
             filter_order: options.filter_order,
             trimmed: prepared.edge,
         },
-        time: prepared.trajectory.time[keep].to_vec(),
+        time: prepared.trajectory.time[keep.clone()].to_vec(),
+        configurations: prepared.trajectory.q[keep.start * model.nq()..keep.end * model.nq()].to_vec(),
         measured,
         identified,
         baseline: base,

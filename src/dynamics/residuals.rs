@@ -71,3 +71,118 @@ pub fn root_generalized_forces(model: &Model, q: &[f64], wrench: &[f64; 6]) -> R
     }
     Ok(out)
 }
+
+/// Hicks et al. (2015)'s thresholds for one trial: residual forces below 5 % of the peak external force, residual
+/// moments below 1 % of the centre-of-mass height times that force (applied here to each root coordinate's peak).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HicksThresholds {
+    /// Peak magnitude of the measured ground-reaction force, N.
+    pub peak_force: f64,
+    /// Mean height of the whole-body centre of mass above the ground (world z = 0), m, from the model's inertials.
+    pub com_height: f64,
+    /// 0.05 · peak force, N.
+    pub force: f64,
+    /// 0.01 · com height · peak force, N·m.
+    pub moment: f64,
+}
+
+/// One body's root residuals over a trial: per root coordinate, RMS and peak |·| (N or N·m).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RootResiduals {
+    pub rms: [f64; 6],
+    pub max: [f64; 6],
+}
+
+/// A trial's root residuals for the identified body and the baseline (the prior, the lab's model), on the same
+/// processed samples, beside the thresholds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialResiduals {
+    pub name: String,
+    /// The root coordinates, `v` order.
+    pub coordinates: Vec<String>,
+    /// Per root coordinate: true for a rotation (a moment, N·m), false for a translation (a force, N).
+    pub rotational: [bool; 6],
+    pub thresholds: HicksThresholds,
+    pub identified: RootResiduals,
+    pub baseline: Option<RootResiduals>,
+}
+
+impl TrialResiduals {
+    /// Whether a body's peaks pass the thresholds, per root coordinate.
+    pub fn passes(&self, r: &RootResiduals) -> [bool; 6] {
+        std::array::from_fn(|k| r.max[k] <= if self.rotational[k] { self.thresholds.moment } else { self.thresholds.force })
+    }
+}
+
+/// The root coordinates' units: rotational or translational.
+fn root_rotational(model: &Model) -> Result<[bool; 6]> {
+    use crate::model::{CoordinateUnit, JointKind};
+    let root = model.roots().next().ok_or_else(|| Error::Model { model: model.name().into(), message: "no root".into() })?;
+    Ok(match &model.joints()[root].kind {
+        JointKind::FreeFlyer => [false, false, false, true, true, true],
+        JointKind::Function(f) if f.coordinates.len() == 6 => {
+            std::array::from_fn(|k| f.coordinates[k].unit == CoordinateUnit::Rotational)
+        }
+        _ => {
+            return Err(Error::Model {
+                model: model.name().into(),
+                message: "no floating base (a root joint of six coordinates): root residuals are not defined".into(),
+            });
+        }
+    })
+}
+
+/// Root residuals of a predicted trial ([`super::prediction::predict_unseen`]): per sample
+/// `ŝᵀ (W_predicted − W_measured)` for the identified body and the baseline, with Hicks' thresholds from the
+/// measured force and the model's centre of mass.
+///
+/// # Errors
+/// No floating base; those of the kinematics.
+pub fn trial_residuals(model: &Model, p: &super::prediction::UnseenPrediction) -> Result<TrialResiduals> {
+    let rotational = root_rotational(model)?;
+    let dofs = model.floating_base_dofs().expect("checked by root_rotational");
+    let nq = model.nq();
+    let n = p.samples();
+    let series = |pred: &[[f64; 6]]| -> Result<RootResiduals> {
+        let (mut sq, mut max) = ([0.0; 6], [0.0f64; 6]);
+        for i in 0..n {
+            let q = &p.configurations[i * nq..(i + 1) * nq];
+            let w: [f64; 6] = std::array::from_fn(|c| pred[i][c] - p.measured[i][c]);
+            let r = root_generalized_forces(model, q, &w)?;
+            for k in 0..6 {
+                sq[k] += r[k] * r[k];
+                max[k] = max[k].max(r[k].abs());
+            }
+        }
+        Ok(RootResiduals { rms: sq.map(|s| (s / n.max(1) as f64).sqrt()), max })
+    };
+    let peak_force = p.measured.iter().map(|w| Vector3::new(w[0], w[1], w[2]).norm()).fold(0.0, f64::max);
+    let mut ws = crate::model::Workspace::new(model);
+    let mut height = 0.0;
+    let total = model.total_mass();
+    for i in 0..n {
+        forward_kinematics(model, &mut ws, &p.configurations[i * nq..(i + 1) * nq])?;
+        let mut mz = 0.0;
+        for (b, body) in model.bodies().iter().enumerate() {
+            if let Some(inertia) = body.inertia {
+                mz += inertia.mass * (ws.body_poses[b] * nalgebra::Point3::from(inertia.com)).z;
+            }
+        }
+        height += mz / total.max(f64::MIN_POSITIVE);
+    }
+    let com_height = height / n.max(1) as f64;
+    let v_names = model.v_names();
+    Ok(TrialResiduals {
+        name: p.name.clone(),
+        coordinates: v_names[dofs].to_vec(),
+        rotational,
+        thresholds: HicksThresholds {
+            peak_force,
+            com_height,
+            force: 0.05 * peak_force,
+            moment: 0.01 * com_height * peak_force,
+        },
+        identified: series(&p.identified)?,
+        baseline: p.baseline.as_deref().map(series).transpose()?,
+    })
+}

@@ -234,37 +234,209 @@ pub fn grf_prefixes(table: &StorageTable) -> Vec<String> {
     table.labels.iter().filter_map(|l| l.strip_suffix("ground_force_vx").map(str::to_string)).collect()
 }
 
-/// The total ground-on-body wrench of a ground-reaction table (module docs), in dynid's world.
+/// One applied force's columns: force (N), point of application (m) and torque (N·m), each `x, y, z`, all in
+/// ground axes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlateColumns {
+    /// What names the plate in messages (the ExternalForce's name, or the column stem).
+    pub name: String,
+    pub force: [String; 3],
+    pub point: [String; 3],
+    pub torque: [String; 3],
+}
+
+/// The plates of a ground-reaction table under every naming found in the wild: a force column
+/// `<pre>ground_force_<id>vx` (`<pre>` and `<id>` empty or ending in `_`: `ground_force_vx`, `1_ground_force_vx`,
+/// `r_ground_force_vx`, `calcn_r_ground_force_vx`, `ground_force_r_vx`, `ground_force_1_vx`, …) with
+/// `<pre>ground_force_<id>p{x,y,z}` for the point and, for the torque, the first of
+/// `<pre>ground_torque_<id>{x,y,z}`, `<pre>ground_force_<id>m{x,y,z}` and `<pre>ground_moment_<id>{x,y,z}` present.
 ///
 /// # Errors
-/// No plate (`*ground_force_vx`), or a plate without one of its nine columns (named).
-pub fn grf_to_wrench(table: &StorageTable, file: &str, up: UpAxis) -> Result<WrenchSeries> {
-    let prefixes = grf_prefixes(table);
-    if prefixes.is_empty() {
+/// No force column; a plate without its point or torque columns (named).
+pub fn grf_plates(table: &StorageTable, file: &str) -> Result<Vec<PlateColumns>> {
+    let has = |l: &str| table.labels.iter().any(|x| x == l);
+    let mut plates = Vec::new();
+    for label in &table.labels {
+        let Some(stem) = label.strip_suffix("vx") else { continue };
+        let Some(at) = stem.find("ground_force_") else { continue };
+        let (pre, id) = (&stem[..at], &stem[at + "ground_force_".len()..]);
+        if !(pre.is_empty() || pre.ends_with('_')) || !(id.is_empty() || id.ends_with('_')) {
+            continue;
+        }
+        let xyz = |f: &dyn Fn(&str) -> String| -> [String; 3] { ["x", "y", "z"].map(|c| f(c)) };
+        let force = xyz(&|c| format!("{pre}ground_force_{id}v{c}"));
+        let point = xyz(&|c| format!("{pre}ground_force_{id}p{c}"));
+        let torque_options = [
+            xyz(&|c| format!("{pre}ground_torque_{id}{c}")),
+            xyz(&|c| format!("{pre}ground_force_{id}m{c}")),
+            xyz(&|c| format!("{pre}ground_moment_{id}{c}")),
+        ];
+        let name = format!("{pre}ground_force_{id}");
+        let missing = |cols: &[String; 3]| cols.iter().find(|c| !has(c)).cloned();
+        if let Some(m) = missing(&force).or_else(|| missing(&point)) {
+            return Err(csv_error(
+                file,
+                0,
+                &m,
+                format!("missing: plate `{name}` needs {name}v{{x,y,z}} and {name}p{{x,y,z}}"),
+            ));
+        }
+        let Some(torque) = torque_options.iter().find(|t| missing(t).is_none()).cloned() else {
+            return Err(csv_error(
+                file,
+                0,
+                &torque_options[0][0],
+                format!(
+                    "missing: plate `{name}` needs its torque, {}{{x,y,z}}, {}{{x,y,z}} or {}{{x,y,z}}",
+                    &torque_options[0][0][..torque_options[0][0].len() - 1],
+                    &torque_options[1][0][..torque_options[1][0].len() - 1],
+                    &torque_options[2][0][..torque_options[2][0].len() - 1]
+                ),
+            ));
+        };
+        plates.push(PlateColumns { name, force, point, torque });
+    }
+    if plates.is_empty() {
         return Err(csv_error(
             file,
             0,
             "",
-            "no ground-reaction columns (`ground_force_vx`, or with a plate prefix such as `1_ground_force_vx`)",
+            "no ground-reaction columns (`ground_force_vx`, or with a plate prefix or infix such as \
+             `1_ground_force_vx`, `ground_force_r_vx`)",
         ));
     }
-    let n = table.time().len();
-    let mut values = vec![[0.0; 6]; n];
-    for p in &prefixes {
-        let col = |suffix: &str| -> Result<&[f64]> {
-            let label = format!("{p}{suffix}");
-            table.column(&label).ok_or_else(|| {
-                csv_error(
-                    file,
-                    0,
-                    &label,
-                    format!("missing: plate `{p}` needs {p}ground_force_v{{x,y,z}}, {p}ground_force_p{{x,y,z}} and {p}ground_torque_{{x,y,z}}"),
-                )
-            })
+    Ok(plates)
+}
+
+/// An OpenSim `ExternalLoads` file: its data file (relative paths resolved against the XML's folder) and the
+/// columns of each `ExternalForce`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExternalLoads {
+    pub datafile: Option<std::path::PathBuf>,
+    pub forces: Vec<PlateColumns>,
+    /// The body each force is applied to (its `applied_to_body`), in `forces` order.
+    pub bodies: Vec<String>,
+}
+
+/// Reads an `ExternalLoads` XML. Each `ExternalForce` must give its force and point in `ground` (dynid sums
+/// the loads into one wrench about the world origin, which needs no body's motion only then) and name its force,
+/// point and torque identifiers (a column prefix followed by `x`, `y`, `z`); a missing torque identifier is zero.
+///
+/// # Errors
+/// Unreadable; not XML or not an `ExternalLoads` document; a force or point expressed in a body; a missing force
+/// or point identifier — each naming the line and the `ExternalForce`.
+pub fn read_external_loads(path: &Path) -> Result<ExternalLoads> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut loads = parse_external_loads(&text, &path.display().to_string())?;
+    if let Some(d) = &loads.datafile
+        && d.is_relative()
+    {
+        loads.datafile = Some(path.parent().unwrap_or(Path::new(".")).join(d));
+    }
+    Ok(loads)
+}
+
+/// [`read_external_loads`] of text already read; `file` names it in errors (the data file stays as written).
+pub fn parse_external_loads(text: &str, file: &str) -> Result<ExternalLoads> {
+    let doc = roxmltree::Document::parse(text).map_err(|e| Error::Osim {
+        source_name: file.to_string(),
+        line: e.pos().row,
+        element: "XML".into(),
+        message: e.to_string(),
+    })?;
+    let err = |node: roxmltree::Node, message: String| Error::Osim {
+        source_name: file.to_string(),
+        line: doc.text_pos_at(node.range().start).row,
+        element: match node.attribute("name") {
+            Some(n) => format!("<{} name=\"{n}\">", node.tag_name().name()),
+            None => format!("<{}>", node.tag_name().name()),
+        },
+        message,
+    };
+    let root = doc.root_element();
+    let loads = if root.has_tag_name("ExternalLoads") {
+        root
+    } else {
+        root.children()
+            .find(|n| n.has_tag_name("ExternalLoads"))
+            .ok_or_else(|| err(root, "no <ExternalLoads> element (is this an OpenSim ExternalLoads file?)".into()))?
+    };
+    let child_text = |n: roxmltree::Node, tag: &str| -> Option<String> {
+        n.children().find(|c| c.has_tag_name(tag)).map(|c| c.text().unwrap_or("").trim().to_string())
+    };
+    let datafile = child_text(loads, "datafile").filter(|d| !d.is_empty()).map(std::path::PathBuf::from);
+    let objects = loads.children().find(|n| n.has_tag_name("objects"));
+    let mut forces = Vec::new();
+    let mut bodies = Vec::new();
+    for f in objects.iter().flat_map(|o| o.children()).filter(|n| n.is_element()) {
+        if !f.has_tag_name("ExternalForce") {
+            return Err(err(f, "an ExternalLoads file holds <ExternalForce> elements only".into()));
+        }
+        let name = f.attribute("name").unwrap_or("").to_string();
+        for (tag, what) in [("force_expressed_in_body", "force"), ("point_expressed_in_body", "point")] {
+            let frame = child_text(f, tag).unwrap_or_else(|| "ground".into());
+            if frame != "ground" {
+                return Err(err(
+                    f,
+                    format!(
+                        "<{tag}> is {frame:?}: dynid reads a {what} expressed in ground only (export the loads in \
+                         ground, as force plates give them)"
+                    ),
+                ));
+            }
+        }
+        let id = |tag: &str, required: bool| -> Result<Option<String>> {
+            match child_text(f, tag).filter(|t| !t.is_empty()) {
+                Some(t) => Ok(Some(t)),
+                None if required => Err(err(
+                    f,
+                    format!("<{tag}> is missing or empty (a force without its point acts at a body's origin, which needs that body's motion: not supported)"),
+                )),
+                None => Ok(None),
+            }
         };
-        let v = [col("ground_force_vx")?, col("ground_force_vy")?, col("ground_force_vz")?];
-        let q = [col("ground_force_px")?, col("ground_force_py")?, col("ground_force_pz")?];
-        let t = [col("ground_torque_x")?, col("ground_torque_y")?, col("ground_torque_z")?];
+        let force = id("force_identifier", true)?.expect("required");
+        let point = id("point_identifier", true)?.expect("required");
+        let torque = id("torque_identifier", false)?;
+        let xyz = |p: &str| ["x", "y", "z"].map(|c| format!("{p}{c}"));
+        forces.push(PlateColumns {
+            name: if name.is_empty() { force.clone() } else { name },
+            force: xyz(&force),
+            point: xyz(&point),
+            torque: torque.as_deref().map_or_else(|| [String::new(), String::new(), String::new()], xyz),
+        });
+        bodies.push(child_text(f, "applied_to_body").unwrap_or_default());
+    }
+    if forces.is_empty() {
+        return Err(err(loads, "no <ExternalForce> in <objects>".into()));
+    }
+    Ok(ExternalLoads { datafile, forces, bodies })
+}
+
+/// The total ground-on-body wrench of a ground-reaction table from the given plates' columns (an empty torque
+/// column name: zero torque), in dynid's world.
+///
+/// # Errors
+/// A named column the table lacks.
+pub fn grf_columns_to_wrench(
+    table: &StorageTable,
+    file: &str,
+    up: UpAxis,
+    plates: &[PlateColumns],
+) -> Result<WrenchSeries> {
+    let n = table.time().len();
+    let zeros = vec![0.0; n];
+    let mut values = vec![[0.0; 6]; n];
+    for p in plates {
+        let col = |label: &str| -> Result<&[f64]> {
+            if label.is_empty() {
+                return Ok(&zeros);
+            }
+            table.column(label).ok_or_else(|| csv_error(file, 0, label, format!("missing (needed for {})", p.name)))
+        };
+        let v = [col(&p.force[0])?, col(&p.force[1])?, col(&p.force[2])?];
+        let q = [col(&p.point[0])?, col(&p.point[1])?, col(&p.point[2])?];
+        let t = [col(&p.torque[0])?, col(&p.torque[1])?, col(&p.torque[2])?];
         for (i, out) in values.iter_mut().enumerate() {
             let f = up.to_world(Vector3::new(v[0][i], v[1][i], v[2][i]));
             let at = up.to_world(Vector3::new(q[0][i], q[1][i], q[2][i]));
@@ -277,6 +449,16 @@ pub fn grf_to_wrench(table: &StorageTable, file: &str, up: UpAxis) -> Result<Wre
         }
     }
     Ok(WrenchSeries { time: table.time().to_vec(), values })
+}
+
+/// The total ground-on-body wrench of a ground-reaction table (module docs), in dynid's world, its plates found by
+/// [`grf_plates`].
+///
+/// # Errors
+/// Those of [`grf_plates`].
+pub fn grf_to_wrench(table: &StorageTable, file: &str, up: UpAxis) -> Result<WrenchSeries> {
+    let plates = grf_plates(table, file)?;
+    grf_columns_to_wrench(table, file, up, &plates)
 }
 
 /// Reads an OpenSim ground-reaction file as dynid's wrench (module docs).

@@ -124,13 +124,66 @@ pub fn spec_mass(spec: &str) -> Option<f64> {
 }
 
 /// The prior's standard parameters (in `model`'s [`ParameterLayout`]) and a sentence saying where they came from:
-/// `prior_spec` when given (a URDF with the same joints and bodies, or a builtin spec; one without a floating joint
-/// gets a free-flyer when `model` has one), else the model's own tables when `model_spec` is a builtin; none for a
-/// URDF.
+/// `prior_spec` when given (a URDF or an OpenSim model with the same joints and bodies, or a builtin spec; one
+/// without a floating joint gets a free-flyer when `model` has one), else the model's own inertials when
+/// `model_spec` is a builtin (its tables) or an OpenSim model (the lab's scaled model); none for a URDF. A prior
+/// body whose inertia no rigid body has ([`crate::model::inertia_problem`]; some published models carry one) is
+/// repaired to the nearest that one does ([`repair_inertia`]), with a warning naming it.
 ///
 /// # Errors
 /// The prior unreadable, or its joints or bodies differ from `model`'s.
 pub fn prior_for(model: &Model, model_spec: &str, prior_spec: Option<&str>) -> Result<(Option<Vec<f64>>, String)> {
+    let (phi, source) = prior_unrepaired(model, model_spec, prior_spec)?;
+    let Some(mut phi) = phi else { return Ok((None, source)) };
+    let layout = ParameterLayout::new(model)?;
+    for (k, name) in layout.body_names.iter().enumerate() {
+        let p = &mut phi[10 * k..10 * k + 10];
+        if p[0] <= 0.0 {
+            continue;
+        }
+        let com = nalgebra::Vector3::new(p[1], p[2], p[3]) / p[0];
+        // Φ holds the inertia about the body origin: XX YY ZZ YZ XZ XY; about the centre of mass by Steiner.
+        let about_origin = nalgebra::Matrix3::new(p[4], p[9], p[8], p[9], p[5], p[7], p[8], p[7], p[6]);
+        let shift = (nalgebra::Matrix3::identity() * com.norm_squared() - com * com.transpose()) * p[0];
+        let at_com = about_origin - shift;
+        if let Some(problem) = crate::model::inertia_problem(&at_com) {
+            let fixed = repair_inertia(&at_com) + shift;
+            log::warn!("prior ({source}): body {name:?}: {problem}; repaired to the nearest consistent inertia");
+            p[4] = fixed[(0, 0)];
+            p[5] = fixed[(1, 1)];
+            p[6] = fixed[(2, 2)];
+            p[7] = fixed[(1, 2)];
+            p[8] = fixed[(0, 2)];
+            p[9] = fixed[(0, 1)];
+        }
+    }
+    Ok((Some(phi), source))
+}
+
+/// The nearest (Frobenius) inertia about the centre of mass that a rigid body has: principal moments clipped at
+/// zero, then, when `I1 + I2 < I3`, moved along the constraint's normal onto `I1 + I2 = I3` (`d = (I3 − I1 − I2)/3`
+/// added to I1 and I2 and taken from I3); the principal axes kept.
+pub fn repair_inertia(inertia_com: &nalgebra::Matrix3<f64>) -> nalgebra::Matrix3<f64> {
+    let sym = (inertia_com + inertia_com.transpose()) * 0.5;
+    let eig = sym.symmetric_eigen();
+    let mut order: Vec<usize> = (0..3).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let mut e: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].max(0.0)).collect();
+    let d = (e[2] - e[0] - e[1]) / 3.0;
+    if d > 0.0 {
+        e[0] += d;
+        e[1] += d;
+        e[2] -= d;
+    }
+    let mut out = nalgebra::Matrix3::zeros();
+    for (k, &i) in order.iter().enumerate() {
+        let v = eig.eigenvectors.column(i);
+        out += v * v.transpose() * e[k];
+    }
+    out
+}
+
+fn prior_unrepaired(model: &Model, model_spec: &str, prior_spec: Option<&str>) -> Result<(Option<Vec<f64>>, String)> {
     let layout = ParameterLayout::new(model)?;
     match prior_spec {
         Some(spec) => {
@@ -152,6 +205,9 @@ pub fn prior_for(model: &Model, model_spec: &str, prior_spec: Option<&str>) -> R
         }
         None if model_spec.starts_with("builtin:") => {
             Ok((Some(layout.model_parameters(model)), format!("{model_spec} (its anthropometric tables)")))
+        }
+        None if crate::model::osim::is_osim_path(std::path::Path::new(model_spec)) => {
+            Ok((Some(layout.model_parameters(model)), format!("{model_spec} (the OpenSim model's own inertials)")))
         }
         None => Ok((None, "none: no prior was given (pass --prior MODEL)".to_string())),
     }

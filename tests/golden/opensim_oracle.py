@@ -14,6 +14,12 @@ PiecewiseLinearFunction, PolynomialFunction, LinearFunction and MultiplierFuncti
 their knots.
 
 Usage: python opensim_oracle.py [--seed N] OUT_DIR MODEL.osim [MODEL.osim ...]   (pip install opensim==4.6 numpy)
+
+A second mode, `python opensim_oracle.py --residuals MODEL.osim MOTION.json`, prints OpenSim's own root residuals
+(InverseDynamicsSolver with the measured total wrench applied to the root body; forces disabled) per root
+coordinate as JSON `{"rms": {...}, "max": {...}}`. MOTION.json: `{"samples": [{"q": {...}, "u": {...}, "udot":
+{...}, "wrench": [fx, fy, fz, mx, my, mz]}]}`, independent coordinates by name (rad, m), the ground-on-body
+wrench in ground axes with moments about the ground origin.
 """
 
 import json
@@ -195,8 +201,81 @@ def sample_states(path, out, samples, seed):
         )
 
 
+def residuals(path, motion_path):
+    model = osim.Model(path)
+    for i in range(model.getForceSet().getSize()):
+        model.getForceSet().get(i).set_appliesForce(False)
+    state = model.initSystem()
+    order = mobility_order(model, state)
+    coupled = couplers(model)
+    coords = model.getCoordinateSet()
+    root = None
+    for j in range(model.getJointSet().getSize()):
+        jj = model.getJointSet().get(j)
+        if jj.getParentFrame().findBaseFrame().getName() == "ground":
+            root = jj
+            break
+    root_coords = [root.get_coordinates(k).getName() for k in range(root.numCoordinates())]
+    root_body = root.getChildFrame().findBaseFrame()
+    body_index = osim.PhysicalFrame.safeDownCast(root_body).getMobilizedBodyIndex()
+    with open(motion_path) as fh:
+        samples = json.load(fh)["samples"]
+    sq = {c: 0.0 for c in root_coords}
+    mx = {c: 0.0 for c in root_coords}
+    for sample in samples:
+        q, u, ud = dict(sample["q"]), dict(sample["u"]), dict(sample["udot"])
+        for dep, (ind, f, scale) in coupled.items():
+            v, d1, d2 = fn_jet(f, q[ind])
+            q[dep], u[dep] = scale * v, scale * d1 * u[ind]
+            ud[dep] = scale * (d2 * u[ind] ** 2 + d1 * ud[ind])
+        for i in range(coords.getSize()):
+            c = coords.get(i)
+            if c.getName() not in q:
+                q[c.getName()], u[c.getName()], ud[c.getName()] = c.get_default_value(), 0.0, 0.0
+        for name, value in q.items():
+            coords.get(name).setValue(state, value, False)
+            coords.get(name).setSpeedValue(state, u[name])
+        model.realizeVelocity(state)
+        udot = osim.Vector(len(order), 0.0)
+        for k, name in enumerate(order):
+            udot.set(k, ud[name])
+        w = sample["wrench"]
+        p = root_body.getPositionInGround(state)
+        f = osim.Vec3(w[0], w[1], w[2])
+        # The moment about the root body's origin: m_O - p x f.
+        m = osim.Vec3(
+            w[3] - (p.get(1) * w[2] - p.get(2) * w[1]),
+            w[4] - (p.get(2) * w[0] - p.get(0) * w[2]),
+            w[5] - (p.get(0) * w[1] - p.get(1) * w[0]),
+        )
+        nb = model.getBodySet().getSize() + 1
+        zero = osim.SpatialVec(osim.Vec3(0), osim.Vec3(0))
+        body_forces = osim.VectorOfSpatialVec(nb, zero)
+        body_forces.set(body_index, osim.SpatialVec(m, f))
+        no_forces = osim.VectorOfSpatialVec(nb, zero)
+        mobility = osim.Vector(len(order), 0.0)
+        rest = osim.Vector(len(order), 0.0)
+        solver = osim.InverseDynamicsSolver(model)
+        # The solver's 2-argument form includes gravity; its 4-argument form takes the applied forces instead of
+        # the model's: the plates' share is the difference of two 4-argument solves at rest acceleration.
+        tau = solver.solve(state, udot)
+        with_plates = solver.solve(state, rest, mobility, body_forces)
+        without = solver.solve(state, rest, mobility, no_forces)
+        for name in root_coords:
+            k = order.index(name)
+            r = tau.get(k) + with_plates.get(k) - without.get(k)
+            sq[name] += r * r
+            mx[name] = max(mx[name], abs(r))
+    n = max(len(samples), 1)
+    print(json.dumps({"rms": {c: math.sqrt(sq[c] / n) for c in root_coords}, "max": mx}))
+
+
 def main():
     args = sys.argv[1:]
+    if args and args[0] == "--residuals":
+        osim.Logger.setLevelString("error")
+        residuals(args[1], args[2])
+        return
     seed = 100
     if "--seed" in args:
         i = args.index("--seed")
