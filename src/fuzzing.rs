@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 pub type Entry = fn(&[u8]);
 
 /// Every target: its name (the fuzz target's and the corpus directory's) and its entry point.
-pub const TARGETS: [(&str, Entry); 16] = [
+pub const TARGETS: [(&str, Entry); 18] = [
     ("c3d_parse", c3d),
     ("urdf", urdf),
     ("trajectory_csv", trajectory_csv),
@@ -34,6 +34,8 @@ pub const TARGETS: [(&str, Entry); 16] = [
     ("database_file", database_file),
     ("urdf_structured", urdf_structured),
     ("csv_structured", csv_structured),
+    ("osim", osim),
+    ("external_loads", external_loads),
 ];
 
 mod structured;
@@ -174,6 +176,31 @@ pub fn opensim_storage(data: &[u8]) {
         let _ = grf_to_wrench(&t, "fuzz.mot", UpAxis::Y);
         let _ = coordinates_to_trajectory(&t, "fuzz.mot", model(), None, UpAxis::Y, &Default::default());
     }
+}
+
+/// An OpenSim model (`.osim`); one that loads gets its parameter layout, a random motion's regressor and root
+/// residuals, and its inertials written back.
+pub fn osim(data: &[u8]) {
+    use crate::model::osim::{osim_with_inertias, parse_osim};
+    let Ok(o) = parse_osim(text(data).into_owned(), "fuzz.osim") else { return };
+    let m = &o.model;
+    if let Ok(layout) = crate::dynamics::ParameterLayout::new(m)
+        && m.nv() <= 48
+    {
+        let traj = crate::dynamics::base::random_trajectory(m, 2, 1);
+        let _ = crate::dynamics::stack_base_regressor(m, &layout, &traj, &o.gravity, 1);
+        if m.floating_base_dofs().is_some() {
+            let (q, _, _) = traj.sample(0);
+            let _ = crate::dynamics::residuals::root_generalized_forces(m, q, &[1.0; 6]);
+        }
+    }
+    let inertias: Vec<_> = m.bodies().iter().map(|b| b.inertia).collect();
+    let _ = osim_with_inertias(&o, &inertias);
+}
+
+/// An OpenSim ExternalLoads XML.
+pub fn external_loads(data: &[u8]) {
+    let _ = crate::io::opensim::parse_external_loads(&text(data), "fuzz.xml");
 }
 
 /// An OpenSim coordinate map CSV.

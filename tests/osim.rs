@@ -8,6 +8,7 @@ use dynid::dynamics::residuals::{generalized_forces, root_generalized_forces};
 use dynid::model::function::{ScalarFunction, Spline};
 use dynid::model::osim::{OsimOptions, read_osim, read_osim_with, world_from_ground};
 use dynid::model::{Workspace, forward_kinematics};
+use dynid::io::opensim::UpAxis;
 use nalgebra::{Matrix3, Vector3};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -254,4 +255,203 @@ fn body_motion_matches_finite_differences_on_shared_models() {
             }
         }
     }
+}
+
+/// A small OpenSim 4 model: a pelvis on a six-coordinate `ground_pelvis`, a thigh on a CustomJoint whose
+/// translation is a spline of the hip angle, a shank on a PinJoint and a patella coupled to the hip.
+fn small_model(extra_joint: &str, constraints: &str, version: &str) -> String {
+    let body = |name: &str, mass: f64| {
+        format!(
+            "<Body name=\"{name}\"><mass>{mass}</mass><mass_center>0 -0.1 0</mass_center>\
+             <inertia>0.1 0.05 0.1 0 0 0</inertia></Body>"
+        )
+    };
+    let axis = |name: &str, coord: &str, axis: &str, f: &str| {
+        format!("<TransformAxis name=\"{name}\"><coordinates>{coord}</coordinates><axis>{axis}</axis>{f}</TransformAxis>")
+    };
+    let lin = "<LinearFunction name=\"function\"><coefficients> 1 0</coefficients></LinearFunction>";
+    let zero = "<Constant name=\"function\"><value>0</value></Constant>";
+    let coordinate = |n: &str| format!("<Coordinate name=\"{n}\"><default_value>0</default_value><locked>false</locked></Coordinate>");
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8" ?>
+<OpenSimDocument Version="{version}">
+<Model name="small">
+<ground name="ground"/>
+<gravity>0 -9.80665 0</gravity>
+<BodySet name="bodyset"><objects>{}{}{}{}</objects></BodySet>
+<JointSet name="jointset"><objects>
+<CustomJoint name="ground_pelvis"><socket_parent_frame>/ground</socket_parent_frame><socket_child_frame>/bodyset/pelvis</socket_child_frame>
+<coordinates>{}{}{}{}{}{}</coordinates>
+<SpatialTransform>{}{}{}{}{}{}</SpatialTransform></CustomJoint>
+<CustomJoint name="hip"><socket_parent_frame>pelvis_offset</socket_parent_frame><socket_child_frame>/bodyset/thigh</socket_child_frame>
+<coordinates>{}</coordinates>
+<frames><PhysicalOffsetFrame name="pelvis_offset"><socket_parent>/bodyset/pelvis</socket_parent><translation>0.05 -0.08 0.1</translation><orientation>0.1 0.2 -0.3</orientation></PhysicalOffsetFrame></frames>
+<SpatialTransform>{}{}{}{}{}{}</SpatialTransform></CustomJoint>
+<PinJoint name="knee"><socket_parent_frame>/bodyset/thigh</socket_parent_frame><socket_child_frame>/bodyset/shank</socket_child_frame><coordinates>{}</coordinates></PinJoint>
+<CustomJoint name="patellar"><socket_parent_frame>/bodyset/thigh</socket_parent_frame><socket_child_frame>/bodyset/patella</socket_child_frame>
+<coordinates>{}</coordinates><SpatialTransform>{}{}{}{}{}{}</SpatialTransform></CustomJoint>
+{extra_joint}
+</objects></JointSet>
+<ConstraintSet name="constraintset"><objects>
+<CoordinateCouplerConstraint name="patella_con"><isEnforced>true</isEnforced><coupled_coordinates_function><LinearFunction><coefficients> 0.5 0.1</coefficients></LinearFunction></coupled_coordinates_function>
+<independent_coordinate_names>hip_flexion</independent_coordinate_names><dependent_coordinate_name>beta</dependent_coordinate_name><scale_factor>1</scale_factor></CoordinateCouplerConstraint>
+{constraints}
+</objects></ConstraintSet>
+<ForceSet name="forceset"><objects><Thelen2003Muscle name="m1"/></objects></ForceSet>
+</Model>
+</OpenSimDocument>
+"#,
+        body("pelvis", 10.0),
+        body("thigh", 7.0),
+        body("shank", 3.0),
+        body("patella", 0.1),
+        coordinate("pelvis_tilt"),
+        coordinate("pelvis_list"),
+        coordinate("pelvis_rotation"),
+        coordinate("pelvis_tx"),
+        coordinate("pelvis_ty"),
+        coordinate("pelvis_tz"),
+        axis("rotation1", "pelvis_tilt", "0 0 1", lin),
+        axis("rotation2", "pelvis_list", "1 0 0", lin),
+        axis("rotation3", "pelvis_rotation", "0 1 0", lin),
+        axis("translation1", "pelvis_tx", "1 0 0", lin),
+        axis("translation2", "pelvis_ty", "0 1 0", lin),
+        axis("translation3", "pelvis_tz", "0 0 1", lin),
+        coordinate("hip_flexion"),
+        axis("rotation1", "hip_flexion", "0 0 1", lin),
+        axis("rotation2", "", "1 0 0", zero),
+        axis("rotation3", "", "0 1 0", zero),
+        axis("translation1", "hip_flexion", "1 0 0", "<SimmSpline name=\"function\"><x> -2 -1 0 1 2</x><y> 0.01 0.004 0 0.003 0.012</y></SimmSpline>"),
+        axis("translation2", "", "0 1 0", zero),
+        axis("translation3", "", "0 0 1", zero),
+        coordinate("knee_angle"),
+        coordinate("beta"),
+        axis("rotation1", "beta", "0 0 1", lin),
+        axis("rotation2", "", "1 0 0", zero),
+        axis("rotation3", "", "0 1 0", zero),
+        axis("translation1", "beta", "0 1 0", "<PolynomialFunction name=\"function\"><coefficients> 0.01 -0.02 0.05</coefficients></PolynomialFunction>"),
+        axis("translation2", "", "0 1 0", zero),
+        axis("translation3", "", "0 0 1", zero),
+    )
+}
+
+/// The small model reads as a floating base with the coupled patella out of `q`, its finite differences hold,
+/// the ignored parts are listed, and the regressor reproduces the Newton–Euler wrench.
+#[test]
+fn small_model_reads_and_moves_consistently() {
+    use dynid::dynamics::{DynamicsWorkspace, body_motion, stack_base_regressor, ParameterLayout};
+    use dynid::model::osim::parse_osim;
+    let osim = parse_osim(small_model("", "", "40600"), "small.osim").unwrap();
+    let m = &osim.model;
+    assert_eq!(m.q_names(), ["pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz", "hip_flexion", "knee_angle"]);
+    assert_eq!(m.floating_base_dofs(), Some(0..6));
+    assert_eq!(osim.held, [("beta".to_string(), "coupled to hip_flexion by <CoordinateCouplerConstraint name=\"patella_con\">".to_string())]);
+    assert_eq!(osim.ignored, ["1 forces (muscles and others)"]);
+    let traj = dynid::dynamics::base::random_trajectory(m, 5, 3);
+    let layout = ParameterLayout::new(m).unwrap();
+    let phi = layout.model_parameters(m);
+    let y = stack_base_regressor(m, &layout, &traj, &osim.gravity, 1).unwrap();
+    for i in 0..traj.len() {
+        let (q, v, a) = traj.sample(i);
+        let w = external_wrench(m, q, v, a, &osim.gravity).unwrap();
+        let yw = y.rows(6 * i, 6) * nalgebra::DVector::from_column_slice(&phi);
+        for k in 0..6 {
+            assert!((yw[k] - w[k]).abs() < 1e-9 * (1.0 + w[k].abs()), "sample {i}: YB1·Φ {yw} vs RNEA {w:?}");
+        }
+        // The Jacobian-transpose generalized forces agree with the recursion's root wrench.
+        let tau = generalized_forces(m, q, v, a, &osim.gravity).unwrap();
+        let root = root_generalized_forces(m, q, &w).unwrap();
+        for k in 0..6 {
+            assert!((tau[k] - root[k]).abs() < 1e-9 * (1.0 + root[k].abs()), "sample {i}: τ {tau:?} vs root {root:?}");
+        }
+        let mut ws = DynamicsWorkspace::new(m);
+        body_motion(m, &mut ws, q, v, a).unwrap();
+    }
+}
+
+/// Each unsupported or malformed element is refused with the file, its line and the element named.
+#[test]
+fn bad_models_are_refused_naming_the_element() {
+    use dynid::model::osim::parse_osim;
+    let refuse = |text: String| parse_osim(text, "bad.osim").unwrap_err().to_string();
+    let m = refuse(small_model("", "", "30000"));
+    assert!(m.starts_with("bad.osim:2: <OpenSimDocument>") && m.contains("OpenSim 4") && m.contains("save it again"), "{m}");
+    let m = refuse(small_model("<EllipsoidJoint name=\"e\"/>", "", "40000"));
+    assert!(m.contains("<EllipsoidJoint name=\"e\">") && m.contains("unsupported joint type"), "{m}");
+    let m = refuse(small_model("", "", "40000").replace("<SimmSpline name=\"function\">", "<GCVSpline name=\"function\">").replace("</SimmSpline>", "</GCVSpline>"));
+    assert!(m.contains("<GCVSpline name=\"function\">") && m.contains("unsupported function"), "{m}");
+    let cycle = "<CoordinateCouplerConstraint name=\"back\"><isEnforced>true</isEnforced><coupled_coordinates_function><LinearFunction><coefficients> 1 0</coefficients></LinearFunction></coupled_coordinates_function>\
+                 <independent_coordinate_names>beta</independent_coordinate_names><dependent_coordinate_name>hip_flexion</dependent_coordinate_name></CoordinateCouplerConstraint>";
+    let m = refuse(small_model("", cycle, "40000"));
+    assert!(m.contains("cycle") && m.contains("CoordinateCouplerConstraint"), "{m}");
+    let m = refuse(small_model("", "<WeldConstraint name=\"w\"><isEnforced>true</isEnforced></WeldConstraint>", "40000"));
+    assert!(m.contains("<WeldConstraint name=\"w\">") && m.contains("not supported"), "{m}");
+    let m = refuse(small_model("", "", "40000").replace("<SimmSpline name=\"function\"><x> -2 -1 0 1 2</x>", "<SimmSpline name=\"function\"><x> -2 -1 0 0 2</x>"));
+    assert!(m.contains("SimmSpline") && m.contains("increase strictly"), "{m}");
+    let m = refuse(small_model("", "", "40000").replace("<socket_child_frame>/bodyset/shank", "<socket_child_frame>/bodyset/nothing"));
+    assert!(m.contains("nothing") && m.contains("neither ground, a body"), "{m}");
+    let m = refuse(small_model("", "", "40000").replace("<mass>3</mass>", "<mass>heavy</mass>"));
+    assert!(m.contains("<mass>") && m.contains("not a number"), "{m}");
+    let m = refuse("<OpenSimDocument Version=\"40000\"><Model".into());
+    assert!(m.contains("XML"), "{m}");
+}
+
+/// A coordinates `.mot` by name: degrees converted for angles only, the coupled coordinate's column not needed
+/// (and not read when present), a column the model lacks refused.
+#[test]
+fn coordinates_mot_by_name() {
+    use dynid::io::opensim::{coordinates_to_trajectory, parse_storage};
+    use dynid::model::osim::parse_osim;
+    let osim = parse_osim(small_model("", "", "40000"), "small.osim").unwrap();
+    let m = &osim.model;
+    let header = "Coordinates\nversion=1\ninDegrees=yes\nendheader\n";
+    let labels = "time\tpelvis_tilt\tpelvis_list\tpelvis_rotation\tpelvis_tx\tpelvis_ty\tpelvis_tz\thip_flexion\tknee_angle\tbeta\n";
+    let mut text = format!("{header}{labels}");
+    for i in 0..20 {
+        let k = i as f64;
+        text.push_str(&format!("{}\t{}\t0\t0\t{}\t0.9\t0\t{}\t-20\t999\n", 0.01 * k, 10.0 + k, 0.5 + 0.01 * k, 30.0 + k));
+    }
+    let t = coordinates_to_trajectory(&parse_storage(&text, "ik.mot").unwrap(), "ik.mot", m, None, UpAxis::Y, &Default::default()).unwrap();
+    let (q, _, _) = t.trajectory.sample(0);
+    assert!((q[0] - 10f64.to_radians()).abs() < 1e-12 && (q[3] - 0.5).abs() < 1e-12 && (q[6] - 30f64.to_radians()).abs() < 1e-12);
+    let extra = text.replace("\tbeta\n", "\tfoo\n");
+    let m2 = coordinates_to_trajectory(&parse_storage(&extra, "ik.mot").unwrap(), "ik.mot", m, None, UpAxis::Y, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(m2.contains("ik.mot") && m2.contains("foo") && m2.contains("no coordinate"), "{m2}");
+    let missing: String = text
+        .lines()
+        .map(|l| {
+            let mut cells: Vec<&str> = l.split('\t').collect();
+            if cells.len() == 10 {
+                cells.remove(8);
+            }
+            cells.join("\t") + "\n"
+        })
+        .collect();
+    let m3 = coordinates_to_trajectory(&parse_storage(&missing, "ik.mot").unwrap(), "ik.mot", m, None, UpAxis::Y, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(m3.contains("ik.mot") && m3.contains("knee_angle") && m3.contains("no such column"), "{m3}");
+}
+
+/// Weighing from a quiet-standing trial: a closed form, and a recording that is not quiet refused.
+#[test]
+fn static_trial_weighs_the_subject() {
+    use dynid::dynamics::residuals::weigh_static;
+    use dynid::io::csv::WrenchSeries;
+    let g = Vector3::new(0.0, 0.0, -9.80665);
+    let time: Vec<f64> = (0..1000).map(|i| i as f64 * 0.01).collect();
+    // 700 N ± a 1 Hz sway of 5 N: the mean is exact over whole periods.
+    let values: Vec<[f64; 6]> =
+        time.iter().map(|t| [1.0, -2.0, 700.0 + 5.0 * (2.0 * std::f64::consts::PI * t).sin(), 0.0, 0.0, 0.0]).collect();
+    let (m, sd) = weigh_static(&WrenchSeries { time: time.clone(), values: values.clone() }, &g).unwrap();
+    assert!((m - 700.0 / 9.80665).abs() < 1e-9, "{m}");
+    // σ: 0.2 % of the mass with the sway's standard error (9.99 s: 19 independent half-seconds; the sample
+    // standard deviation of the sine, n − 1 in the denominator).
+    let se = 5.0 / 2f64.sqrt() * (1000.0f64 / 999.0).sqrt() / 9.80665 / 19f64.sqrt();
+    assert!((sd - (se * se + (0.002 * m).powi(2)).sqrt()).abs() < 1e-3 * sd, "{sd}");
+    let walking: Vec<[f64; 6]> = values.iter().enumerate().map(|(i, v)| [v[0], v[1], if i % 100 < 50 { 1200.0 } else { 200.0 }, 0.0, 0.0, 0.0]).collect();
+    let e = weigh_static(&WrenchSeries { time, values: walking }, &g).unwrap_err().to_string();
+    assert!(e.contains("not quiet standing"), "{e}");
 }

@@ -131,6 +131,20 @@ fn opensim_subject_identified_from_opensim_files() {
     let train_grf = write("train_grf.mot", grf_mot_text(&train_w, "train_grf", UpAxis::Y));
     let unseen_grf = write("unseen_grf.mot", grf_mot_text(&unseen_w, "unseen_grf", UpAxis::Y));
     let truth_mass: f64 = truth.total_mass();
+    // A quiet-standing trial of the truth (5 s, plate noise) weighs the subject.
+    let mut standing = Trajectory::new(model);
+    let q0 = train.sample(0).0.to_vec();
+    for i in 0..500 {
+        standing.push(i as f64 / 100.0, &q0, &vec![0.0; model.nv()], &vec![0.0; model.nv()]).unwrap();
+    }
+    let static_w = wrench_of(&truth, &standing, &g, 2.0, 3);
+    let static_grf = write("static_grf.mot", grf_mot_text(&static_w, "static_grf", UpAxis::Y));
+    let (weighed, weighed_sd) = dynid::dynamics::residuals::weigh_static(
+        &dynid::io::read_wrench_file(Path::new(&static_grf), &Default::default(), None).unwrap(),
+        &g,
+    )
+    .unwrap();
+    assert!((weighed - truth_mass).abs() < 2.0 * weighed_sd && weighed_sd < 0.3, "{weighed} ± {weighed_sd} vs {truth_mass}");
     let out = dir.join("id.json");
     let out_osim = dir.join("subject_identified.osim");
     let o = dynid(&[
@@ -141,8 +155,8 @@ fn opensim_subject_identified_from_opensim_files() {
         &train_mot,
         "--wrench",
         &train_grf,
-        "--subject-mass",
-        &format!("{truth_mass}"),
+        "--static",
+        &static_grf,
         "--validate",
         &unseen_mot,
         &unseen_grf,

@@ -147,8 +147,7 @@ impl Model {
     /// Writes the model as URDF (atomically).
     fn to_urdf(&self, path: &Bound<'_, PyAny>) -> PyResult<()> {
         let path = as_path(path)?.ok_or_else(|| PyTypeError::new_err("to_urdf: path must be a str or a path"))?;
-        let text = dynid::model::to_urdf_string(&self.inner);
-        dynid::io::write_atomic(&path, text.as_bytes()).py()
+        dynid::model::write_urdf(&self.inner, &path).py()
     }
     fn __repr__(&self) -> String {
         format!(
@@ -227,7 +226,7 @@ fn read_trajectory_arg(
         length_unit,
     };
     if let Some(p) = as_path(obj)? {
-        return obj.py().detach(|| csv::read_trajectory(&p, model, &options)).py();
+        return obj.py().detach(|| dynid::io::read_kinematics(&p, model, &options)).py();
     }
     if let Ok(d) = obj.cast::<PyDict>() {
         let text = dict_to_csv(d, what)?;
@@ -248,7 +247,7 @@ fn read_wrench_arg(
         if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d")) {
             return obj.py().detach(|| dynid::io::c3d::C3d::read(&p)?.ground_wrench(&Default::default())).py();
         }
-        return obj.py().detach(|| csv::read_wrench(&p, &options)).py();
+        return obj.py().detach(|| dynid::io::read_wrench_file(&p, &options, None)).py();
     }
     if let Ok(d) = obj.cast::<PyDict>() {
         let text = dict_to_csv(d, what)?;
@@ -297,6 +296,8 @@ struct Identification {
     json: serde_json::Value,
     /// After recognition (`Database.identify`): per recording, what was recognised and borrowed.
     recognitions: Option<serde_json::Value>,
+    /// The model's spec (an `.osim` path for `to_osim`).
+    spec: Option<String>,
 }
 
 #[pymethods]
@@ -481,7 +482,27 @@ impl Identification {
             ));
         };
         let subject = msession::identified_model(&self.model, &self.layout, phi).py()?;
-        dynid::io::write_atomic(&path, dynid::model::to_urdf_string(&subject).as_bytes()).py()
+        dynid::model::write_urdf(&subject, &path).py()
+    }
+    /// Writes the identified subject as an OpenSim model: the `.osim` the model was loaded from with only each
+    /// body's `mass`, `mass_center` and `inertia` changed (`dynid identify --out-osim`; bayes only).
+    fn to_osim(&self, path: &Bound<'_, PyAny>) -> PyResult<()> {
+        let path = as_path(path)?.ok_or_else(|| PyTypeError::new_err("to_osim: path must be a str or a path"))?;
+        let source = self
+            .spec
+            .as_deref()
+            .filter(|s| dynid::model::osim::is_osim_path(std::path::Path::new(s)))
+            .ok_or_else(|| PyValueError::new_err("to_osim: the model was not loaded from an .osim file"))?;
+        let Some(phi) = &self.result.identification.standard else {
+            return Err(PyValueError::new_err(
+                "to_osim: OLS identifies base parameters, not each segment; use method=\"bayes\" (with a prior)",
+            ));
+        };
+        let subject = msession::identified_model(&self.model, &self.layout, phi).py()?;
+        let osim = dynid::model::osim::read_osim(std::path::Path::new(source)).py()?;
+        let inertias: Vec<_> = subject.bodies().iter().map(|b| b.inertia).collect();
+        let text = dynid::model::osim::osim_with_inertias(&osim, &inertias).py()?;
+        dynid::io::write_atomic(&path, text.as_bytes()).py()
     }
     /// Writes the identified segments as a table for OpenSim (one row per OpenSim body — builtin:human's
     /// segments under the gait models' names, torso + head combined — with mass, its σ, mass centre and inertia
@@ -520,7 +541,7 @@ fn joint_offset_sd_rad(deg: Option<f64>) -> PyResult<Option<f64>> {
 #[pyfunction]
 #[pyo3(signature = (
     model, trials, method = None, prior = None, prior_spread = 1.0, subject_mass = None, mass_sigma = 0.1,
-    offsets = None, kinematics_cutoff = None, cutoff = None, gravity = (0.0, 0.0, -9.81), ignore_extra_columns = false,
+    offsets = None, kinematics_cutoff = None, cutoff = None, gravity = None, ignore_extra_columns = false,
     length_unit = "m", joint_offset_sd = None, max_data_weight = None, data_weight = None, prior_conflict = false
 ))]
 #[allow(clippy::too_many_arguments)]
@@ -536,7 +557,7 @@ fn identify(
     offsets: Option<&str>,
     kinematics_cutoff: Option<&Bound<'_, PyAny>>,
     cutoff: Option<&Bound<'_, PyAny>>,
-    gravity: (f64, f64, f64),
+    gravity: Option<(f64, f64, f64)>,
     ignore_extra_columns: bool,
     length_unit: &str,
     joint_offset_sd: Option<f64>,
@@ -571,7 +592,14 @@ fn identify(
         offsets: offsets.map(Offsets::parse).transpose().py()?,
         kinematics_cutoff: parse_cutoff(kinematics_cutoff, "kinematics_cutoff")?,
         regressor_cutoff: parse_cutoff(cutoff, "cutoff")?,
-        gravity: Vector3::new(gravity.0, gravity.1, gravity.2),
+        // An OpenSim model's own gravity unless told otherwise.
+        gravity: match gravity {
+            Some(g) => Vector3::new(g.0, g.1, g.2),
+            None if dynid::model::osim::is_osim_path(std::path::Path::new(&model.spec)) => {
+                dynid::model::osim::read_osim(std::path::Path::new(&model.spec)).py()?.gravity
+            }
+            None => dynid::dynamics::GRAVITY,
+        },
         joint_offset_sd: joint_offset_sd_rad(joint_offset_sd)?,
         data_weight: DataWeight::choose(data_weight, max_data_weight, 1.0, ["data_weight", "max_data_weight"]).py()?,
         prior_conflict,
@@ -649,7 +677,7 @@ fn identify(
     json["session"] = msession::session_json(&result, &options);
     json["seconds"] = serde_json::json!(started.elapsed().as_secs_f64());
     json["gravity"] = serde_json::json!([options.gravity.x, options.gravity.y, options.gravity.z]);
-    Ok(Identification { model: m.clone(), layout, options, result, json, recognitions: None })
+    Ok(Identification { model: m.clone(), layout, options, result, json, recognitions: None, spec: Some(model.spec.clone()) })
 }
 
 /// `(time, samples × 6)`.
@@ -1176,6 +1204,7 @@ impl Database {
             result: r.session,
             json,
             recognitions: Some(recognitions),
+            spec: None,
         })
     }
     fn __repr__(&self) -> String {

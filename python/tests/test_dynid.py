@@ -55,6 +55,19 @@ def test_model_matches_cli(cli, spec):
     assert m.body_names == [b["name"] for b in info["bodies"]]
 
 
+@pytest.mark.skipif(not (SHARED_DATA / "opensim").is_dir(), reason="no ../shared/data/opensim")
+@pytest.mark.parametrize("name", ["gait2392_thelen2003muscle.osim", "Rajagopal2016.osim", "arm26.osim"])
+def test_osim_model_matches_cli(cli, name):
+    path = SHARED_DATA / "opensim" / name
+    m = dynid.Model.load(path)
+    info = cli.json("model", "info", path)
+    assert (m.nq, m.nv) == (info["nq"], info["nv"])
+    assert m.total_mass == pytest.approx(info["total_mass_kg"], rel=1e-15)
+    assert m.q_names == info["q_names"]
+    # The coupled patella coordinates are computed, not free.
+    assert not any(n.endswith("_beta") for n in m.q_names)
+
+
 def test_urdf_model_with_floating_base(cli, lab):
     urdf = lab / "s2" / "S2.urdf"
     m = dynid.Model.load(urdf)

@@ -62,8 +62,12 @@ pub struct IdentifyArgs {
     #[arg(long, default_value_t = 1.0)]
     prior_spread: f64,
     /// The subject's weighed mass, kg (default: the `mass=` of a builtin model spec). Held within --mass-sigma.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "static_trial")]
     subject_mass: Option<f64>,
+    /// Weigh the subject from a quiet-standing plate recording (a wrench CSV or a ground-reaction .mot): the
+    /// mean vertical force over |g|, with its σ (docs/identification.md, "Weighing from a static trial").
+    #[arg(long = "static", value_name = "WRENCH")]
+    static_trial: Option<PathBuf>,
     /// Standard deviation of the weighed mass, kg.
     #[arg(long, default_value_t = 0.1)]
     mass_sigma: f64,
@@ -259,11 +263,23 @@ fn settings(args: &IdentifyArgs, method: Method) -> Result<SessionSettings> {
     if !(args.mass_sigma.is_finite() && args.mass_sigma > 0.0) {
         bail!("--mass-sigma {}: must be > 0 kg", args.mass_sigma);
     }
+    let gravity = command_gravity(&args.read, &args.model.model)?;
+    let (subject_mass, mass_sigma) = match &args.static_trial {
+        Some(path) => {
+            let loads = crate::external_loads(&args.read)?;
+            let w = dynid::io::read_wrench_file(path, &Default::default(), loads.as_ref())?;
+            let (m, sd) = dynid::dynamics::residuals::weigh_static(&w, &gravity)
+                .map_err(|e| anyhow::anyhow!("--static {}: {e}", path.display()))?;
+            log::info!("--static {}: the subject weighs {m:.2} ± {sd:.2} kg", path.display());
+            (Some(m), sd)
+        }
+        None => (args.subject_mass, args.mass_sigma),
+    };
     Ok(SessionSettings {
         method: Some(method),
         prior_spread: args.prior_spread,
-        subject_mass: args.subject_mass,
-        mass_sigma: args.mass_sigma,
+        subject_mass,
+        mass_sigma,
         offsets: args.offsets.as_deref().map(Offsets::parse).transpose()?,
         offset_sd,
         kinematics_cutoff: if args.no_filter {
@@ -272,7 +288,7 @@ fn settings(args: &IdentifyArgs, method: Method) -> Result<SessionSettings> {
             parse_cutoff(args.kinematics_cutoff.as_deref(), "--kinematics-cutoff")?
         },
         regressor_cutoff: if args.no_filter { Cutoff::Off } else { parse_cutoff(args.cutoff.as_deref(), "--cutoff")? },
-        gravity: command_gravity(&args.read, &args.model.model)?,
+        gravity,
         joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
         data_weight: args.weight.resolve(1.0)?,
         prior_conflict: args.prior_conflict,

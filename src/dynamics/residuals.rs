@@ -186,3 +186,38 @@ pub fn trial_residuals(model: &Model, p: &super::prediction::UnseenPrediction) -
         baseline: p.baseline.as_deref().map(series).transpose()?,
     })
 }
+
+/// The subject's mass from a quiet-standing plate recording (ground-on-body wrench, world axes): the mean force
+/// along −g over |g|, kg, with its standard deviation. Assumptions: the subject stands still on the plates alone
+/// (no other support), sway is the only motion; the σ is the standard error of the mean with one independent
+/// value per 0.5 s of recording (postural sway's correlation time) combined with 0.2 % of the mass for the
+/// plates' calibration.
+///
+/// # Errors
+/// Fewer than 2 samples; a mean force that is not upward; a recording that is not quiet (the force along −g
+/// varies by more than 5 % of its mean, RMS).
+pub fn weigh_static(wrench: &crate::io::csv::WrenchSeries, gravity: &Vector3<f64>) -> Result<(f64, f64)> {
+    let n = wrench.values.len();
+    if n < 2 || gravity.norm() == 0.0 {
+        return Err(Error::invalid("static trial", format!("{n} samples: too few to weigh the subject")));
+    }
+    let up = -gravity.normalize();
+    let f: Vec<f64> = wrench.values.iter().map(|w| Vector3::new(w[0], w[1], w[2]).dot(&up)).collect();
+    let mean = f.iter().sum::<f64>() / n as f64;
+    if !(mean > 0.0) {
+        return Err(Error::invalid("static trial", format!("the mean vertical force is {mean:.1} N: nobody stands on the plates")));
+    }
+    let sd = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    if sd > 0.05 * mean {
+        return Err(Error::invalid(
+            "static trial",
+            format!("the vertical force varies by {:.1} % RMS of its mean: not quiet standing", 100.0 * sd / mean),
+        ));
+    }
+    let duration = wrench.time[n - 1] - wrench.time[0];
+    let independent = (duration / 0.5).floor().clamp(1.0, n as f64);
+    let g = gravity.norm();
+    let mass = mean / g;
+    let se = sd / g / independent.sqrt();
+    Ok((mass, (se * se + (0.002 * mass).powi(2)).sqrt()))
+}

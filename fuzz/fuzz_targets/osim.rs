@@ -1,0 +1,7 @@
+//! `dynid::fuzzing::osim`: any bytes yield the reader's Ok or Err, never a panic or a huge allocation.
+//! Run: `cargo +nightly fuzz run osim fuzz/corpus/osim -- -rss_limit_mb=512 -max_len=65536` (docs/validation.md, "Fuzzing").
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| dynid::fuzzing::osim(data));
