@@ -210,6 +210,30 @@ enum SimCommand {
         #[arg(long)]
         json: bool,
     },
+    /// A synthetic OpenSim lab with a known answer: MODEL (an .osim) as the prior, a perturbed copy as the
+    /// subject, its motions and ground reactions written as OpenSim writes them (docs/commands.md).
+    #[command(
+        name = "osim-lab",
+        after_help = "Examples:\n  dynid sim osim-lab --model subject01.osim --out osimlab\n  dynid sim osim-lab --model Rajagopal2016.osim --seed 3 --deviation 0.5 --out lab3"
+    )]
+    OsimLab {
+        /// The OpenSim model (.osim): the lab's scaled model.
+        #[arg(long)]
+        model: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// How far the subject is from the model: 1 = segment masses up to ±15 %, centres of mass up to 1.5 cm.
+        #[arg(long, default_value_t = 1.0)]
+        deviation: f64,
+        /// White noise of the plates' forces, N (moments 0.3 N·m per N).
+        #[arg(long, default_value_t = 2.0)]
+        plate_noise: f64,
+        #[arg(long)]
+        out: PathBuf,
+        /// Machine-readable output (what was written).
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Args)]
@@ -475,6 +499,27 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Demo { kinematics: true, .. } => demo()?,
         Command::Demo { out, repetitions, json, .. } => cli::demo::demo(&out, repetitions, json)?,
+        Command::Sim(SimCommand::OsimLab { model, seed, deviation, plate_noise, out, json }) => {
+            if !(deviation.is_finite() && deviation >= 0.0) || !(plate_noise.is_finite() && plate_noise >= 0.0) {
+                anyhow::bail!("--deviation and --plate-noise must be finite and >= 0");
+            }
+            let osim = model::osim::read_osim(&model)?;
+            let config = dynid::sim::osim_lab::OsimLabConfig { seed, deviation, plate_noise };
+            let f = dynid::sim::osim_lab::osim_lab(&osim, &out, &config)?;
+            let files = serde_json::json!({
+                "truth": f.truth, "train": [f.train.0, f.train.1], "unseen": [f.unseen.0, f.unseen.1],
+                "static": f.static_grf, "truth_json": f.truth_json, "truth_mass": f.truth_mass,
+            });
+            if json {
+                println!("{}", serde_json::to_string_pretty(&files)?);
+            } else {
+                cli::status(format_args!(
+                    "wrote {}: truth.osim ({:.2} kg), train.mot + train_grf.mot, unseen.mot + unseen_grf.mot, static_grf.mot, truth.json",
+                    out.display(),
+                    f.truth_mass
+                ));
+            }
+        }
         Command::Sim(SimCommand::Lab {
             series,
             subject,

@@ -23,10 +23,15 @@ fn noisy_positions_csv(m: &Model, traj: &Trajectory, rng: &mut Rng) -> String {
         let (q, _, _) = traj.sample(i);
         let mut q = q.to_vec();
         for j in m.joints() {
-            match j.kind {
+            match &j.kind {
                 JointKind::FreeFlyer => {
                     for k in 0..3 {
                         q[j.q_index + k] += 0.3e-3 * rng.normal();
+                    }
+                }
+                JointKind::Function(f) => {
+                    for k in 0..f.coordinates.len() {
+                        q[j.q_index + k] += 0.1f64.to_radians() * rng.normal();
                     }
                 }
                 JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {

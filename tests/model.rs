@@ -28,7 +28,12 @@ fn random_q(m: &Model, rng: &mut Rng) -> Vec<f64> {
     let mut q = m.neutral_configuration();
     for j in m.joints() {
         let i = j.q_index;
-        match j.kind {
+        match &j.kind {
+            JointKind::Function(f) => {
+                for k in 0..f.coordinates.len() {
+                    q[i + k] = rng.range(-1.0, 1.0);
+                }
+            }
             JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
                 q[i] = match j.limits {
                     Some(l) => rng.range(l.lower.max(-1.5), l.upper.min(1.5)),

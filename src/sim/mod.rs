@@ -7,6 +7,7 @@ pub mod imu;
 pub mod imu_eval;
 pub mod lab;
 pub mod motion;
+pub mod osim_lab;
 pub mod plates;
 pub mod rng;
 pub mod score;
