@@ -63,7 +63,7 @@ enum Command {
     #[command(
         after_help = "The wrench is the ground-on-body wrench in world axes, moments about the world origin (see docs/formats.md, \"Interchange formats\").\n\nExamples:\n  dynid identify --model builtin:human:mass=72,height=1.78 --trials trials.csv --out id.json --out-urdf subject.urdf\n  dynid identify --model builtin:human:mass=72,height=1.78 --trajectory walk.csv --wrench walk_wrench.csv --out id.json\n  dynid identify --model subject.urdf --floating-base --trajectory t.csv --wrench w.csv --prior builtin:human --validate t2.csv w2.csv --out id.json\n  dynid identify --model builtin:human:mass=72,height=1.78 --trials trials.csv --holdout 5 --out id.json"
     )]
-    Identify(cli::identify::IdentifyArgs),
+    Identify(Box<cli::identify::IdentifyArgs>),
     /// Predict the wrench of a trajectory from identified parameters, processed as identification processes a
     /// trial; with --wrench, compared with the measurement beside the prior's body.
     #[command(
@@ -387,7 +387,7 @@ fn read_trial(
         differentiation: csv::DifferentiationOptions { cutoff_hz: cutoff, ..Default::default() },
         length_unit,
     };
-    let t = dynid::io::read_kinematics(traj, model, &opts)?;
+    let t = dynid::io::csv::read_trajectory(traj, model, &opts)?;
     let loads = external_loads(read)?;
     let w = dynid::io::read_wrench_file(
         wrench,
@@ -500,7 +500,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Demo { kinematics: true, .. } => demo()?,
         Command::Demo { out, repetitions, json, .. } => cli::demo::demo(&out, repetitions, json)?,
         Command::Sim(SimCommand::OsimLab { model, seed, deviation, plate_noise, out, json }) => {
-            if !(deviation.is_finite() && deviation >= 0.0) || !(plate_noise.is_finite() && plate_noise >= 0.0) {
+            if !(deviation.is_finite() && deviation >= 0.0 && plate_noise.is_finite() && plate_noise >= 0.0) {
                 anyhow::bail!("--deviation and --plate-noise must be finite and >= 0");
             }
             let osim = model::osim::read_osim(&model)?;

@@ -182,26 +182,60 @@ fn plate_file(names: &[([String; 3], [String; 3], [String; 3])], values: &[[f64;
 /// Every naming of OpenSim ground-reaction columns found in the wild gives the same wrench as the canonical one.
 #[test]
 fn grf_naming_variants_read_alike() {
-    let xyz = |f: &dyn Fn(&str) -> String| ["x", "y", "z"].map(|c| f(c));
+    let xyz = |f: &dyn Fn(&str) -> String| ["x", "y", "z"].map(f);
     let a = [100.0, 700.0, -20.0, 0.1, 0.0, 0.3, 1.0, 2.0, 3.0];
     let b = [-50.0, 650.0, 10.0, 0.4, 0.0, -0.2, -1.0, 0.5, 0.0];
     let canonical = plate_file(
         &[
-            (xyz(&|c| format!("ground_force_v{c}")), xyz(&|c| format!("ground_force_p{c}")), xyz(&|c| format!("ground_torque_{c}"))),
-            (xyz(&|c| format!("1_ground_force_v{c}")), xyz(&|c| format!("1_ground_force_p{c}")), xyz(&|c| format!("1_ground_torque_{c}"))),
+            (
+                xyz(&|c| format!("ground_force_v{c}")),
+                xyz(&|c| format!("ground_force_p{c}")),
+                xyz(&|c| format!("ground_torque_{c}")),
+            ),
+            (
+                xyz(&|c| format!("1_ground_force_v{c}")),
+                xyz(&|c| format!("1_ground_force_p{c}")),
+                xyz(&|c| format!("1_ground_torque_{c}")),
+            ),
         ],
         &[a, b],
     );
     let want = grf_to_wrench(&parse_storage(&canonical, "c.mot").unwrap(), "c.mot", UpAxis::Y).unwrap();
-    let schemes: Vec<Box<dyn Fn(&str, &str) -> [([String; 3], [String; 3], [String; 3]); 1]>> = vec![
+    type Columns = ([String; 3], [String; 3], [String; 3]);
+    type Scheme<'a> = Box<dyn Fn(&str, &str) -> [Columns; 1] + 'a>;
+    let schemes: Vec<Scheme> = vec![
         // r_ / calcn_r_ prefixes
-        Box::new(|id, _| [(xyz(&|c| format!("{id}ground_force_v{c}")), xyz(&|c| format!("{id}ground_force_p{c}")), xyz(&|c| format!("{id}ground_torque_{c}")))]),
+        Box::new(|id, _| {
+            [(
+                xyz(&|c| format!("{id}ground_force_v{c}")),
+                xyz(&|c| format!("{id}ground_force_p{c}")),
+                xyz(&|c| format!("{id}ground_torque_{c}")),
+            )]
+        }),
         // ground_force_r_vx with ground_torque_r_x
-        Box::new(|_, id| [(xyz(&|c| format!("ground_force_{id}v{c}")), xyz(&|c| format!("ground_force_{id}p{c}")), xyz(&|c| format!("ground_torque_{id}{c}")))]),
+        Box::new(|_, id| {
+            [(
+                xyz(&|c| format!("ground_force_{id}v{c}")),
+                xyz(&|c| format!("ground_force_{id}p{c}")),
+                xyz(&|c| format!("ground_torque_{id}{c}")),
+            )]
+        }),
         // ground_force_1_vx with ground_force_1_p* and ground_force_1_m*
-        Box::new(|_, id| [(xyz(&|c| format!("ground_force_{id}v{c}")), xyz(&|c| format!("ground_force_{id}p{c}")), xyz(&|c| format!("ground_force_{id}m{c}")))]),
+        Box::new(|_, id| {
+            [(
+                xyz(&|c| format!("ground_force_{id}v{c}")),
+                xyz(&|c| format!("ground_force_{id}p{c}")),
+                xyz(&|c| format!("ground_force_{id}m{c}")),
+            )]
+        }),
         // ground_moment_
-        Box::new(|_, id| [(xyz(&|c| format!("ground_force_{id}v{c}")), xyz(&|c| format!("ground_force_{id}p{c}")), xyz(&|c| format!("ground_moment_{id}{c}")))]),
+        Box::new(|_, id| {
+            [(
+                xyz(&|c| format!("ground_force_{id}v{c}")),
+                xyz(&|c| format!("ground_force_{id}p{c}")),
+                xyz(&|c| format!("ground_moment_{id}{c}")),
+            )]
+        }),
     ];
     for (k, scheme) in schemes.iter().enumerate() {
         for (pa, pb) in [("r_", "l_"), ("calcn_r_", "calcn_l_"), ("1_", "2_")] {
@@ -241,10 +275,10 @@ fn external_loads_name_the_columns() {
     );
     std::fs::write(dir.join("loads.xml"), &xml).unwrap();
     let xyz = |p: &str| ["x", "y", "z"].map(|c| format!("{p}{c}"));
-    let text = plate_file(&[(xyz("FR"), xyz("CR"), xyz("TR")), (xyz("FL"), xyz("CL"), xyz("UNUSED"))], &[
-        [0.0, 800.0, 0.0, 0.2, 0.0, 0.1, 0.0, 3.0, 0.0],
-        [0.0, 100.0, 0.0, -0.2, 0.0, 0.1, 0.0, 99.0, 0.0],
-    ]);
+    let text = plate_file(
+        &[(xyz("FR"), xyz("CR"), xyz("TR")), (xyz("FL"), xyz("CL"), xyz("UNUSED"))],
+        &[[0.0, 800.0, 0.0, 0.2, 0.0, 0.1, 0.0, 3.0, 0.0], [0.0, 100.0, 0.0, -0.2, 0.0, 0.1, 0.0, 99.0, 0.0]],
+    );
     std::fs::write(dir.join("grf.mot"), &text).unwrap();
     let loads = read_external_loads(&dir.join("loads.xml")).unwrap();
     assert_eq!(loads.datafile.as_deref(), Some(dir.join("grf.mot").as_path()));

@@ -5,10 +5,10 @@
 
 use dynid::dynamics::external_wrench;
 use dynid::dynamics::residuals::{generalized_forces, root_generalized_forces};
+use dynid::io::opensim::UpAxis;
 use dynid::model::function::{ScalarFunction, Spline};
 use dynid::model::osim::{OsimOptions, read_osim, read_osim_with, world_from_ground};
 use dynid::model::{Workspace, forward_kinematics};
-use dynid::io::opensim::UpAxis;
 use nalgebra::{Matrix3, Vector3};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -41,8 +41,12 @@ fn check_functions(golden: &Path) {
     for case in doc["cases"].as_array().unwrap() {
         let kind = case["type"].as_str().unwrap();
         let f = match kind {
-            "SimmSpline" => ScalarFunction::SimmSpline(Spline::new(floats(&case["x"]), floats(&case["y"]), "t").unwrap()),
-            "PiecewiseLinearFunction" => ScalarFunction::piecewise_linear(floats(&case["x"]), floats(&case["y"]), "t").unwrap(),
+            "SimmSpline" => {
+                ScalarFunction::SimmSpline(Spline::new(floats(&case["x"]), floats(&case["y"]), "t").unwrap())
+            }
+            "PiecewiseLinearFunction" => {
+                ScalarFunction::piecewise_linear(floats(&case["x"]), floats(&case["y"]), "t").unwrap()
+            }
             "MultiplierFunction" => ScalarFunction::Multiplier {
                 scale: case["scale"].as_f64().unwrap(),
                 function: Box::new(ScalarFunction::SimmSpline(
@@ -62,14 +66,30 @@ fn check_functions(golden: &Path) {
             let got = f.jet(*t);
             // OpenSim's piecewise-linear second derivative and, at a knot, which side's slope it takes are its own
             // business: the value must agree everywhere, the derivatives away from knots.
-            let at_knot = case["x"].as_array().is_some_and(|x| x.iter().any(|k| (k.as_f64().unwrap() - t).abs() < 1e-12));
+            let at_knot =
+                case["x"].as_array().is_some_and(|x| x.iter().any(|k| (k.as_f64().unwrap() - t).abs() < 1e-12));
             let tol = |x: f64| 1e-10 * (1.0 + x.abs());
-            assert!((got.value - want[0]).abs() < tol(want[0]), "{kind} (n = {n}) at {t}: value {} vs OpenSim {}", got.value, want[0]);
+            assert!(
+                (got.value - want[0]).abs() < tol(want[0]),
+                "{kind} (n = {n}) at {t}: value {} vs OpenSim {}",
+                got.value,
+                want[0]
+            );
             if !at_knot || kind != "PiecewiseLinearFunction" {
-                assert!((got.d1 - want[1]).abs() < tol(want[1]), "{kind} (n = {n}) at {t}: d1 {} vs OpenSim {}", got.d1, want[1]);
+                assert!(
+                    (got.d1 - want[1]).abs() < tol(want[1]),
+                    "{kind} (n = {n}) at {t}: d1 {} vs OpenSim {}",
+                    got.d1,
+                    want[1]
+                );
             }
             if kind != "PiecewiseLinearFunction" && !at_knot {
-                assert!((got.d2 - want[2]).abs() < tol(want[2]), "{kind} (n = {n}) at {t}: d2 {} vs OpenSim {}", got.d2, want[2]);
+                assert!(
+                    (got.d2 - want[2]).abs() < tol(want[2]),
+                    "{kind} (n = {n}) at {t}: d2 {} vs OpenSim {}",
+                    got.d2,
+                    want[2]
+                );
             }
             checked += 1;
         }
@@ -103,7 +123,11 @@ fn check_model(models: &Path, golden: &Path, stem: &str, simbody_hdot: bool, tol
             let got_p = ground_from_world * pose.translation.vector;
             let got_r = (ground_from_world * pose.rotation).to_rotation_matrix().into_inner();
             assert!((got_p - p).amax() < 1e-9, "{stem} sample {s}: body {} at {got_p:?}, OpenSim {p:?}", body.name);
-            assert!((got_r - r).amax() < 1e-9, "{stem} sample {s}: body {} rotation {got_r:?}, OpenSim {r:?}", body.name);
+            assert!(
+                (got_r - r).amax() < 1e-9,
+                "{stem} sample {s}: body {} rotation {got_r:?}, OpenSim {r:?}",
+                body.name
+            );
         }
         let mut dws = dynid::dynamics::DynamicsWorkspace::new(model);
         dynid::dynamics::body_motion(model, &mut dws, &q, &v, &a).unwrap();
@@ -113,8 +137,16 @@ fn check_model(models: &Path, golden: &Path, stem: &str, simbody_hdot: bool, tol
             let vel = Vector3::from_vec(floats(&want["v"]));
             let got_w = ground_from_world * dws.omega[b];
             let got_v = ground_from_world * dws.velocity[b];
-            assert!((got_w - w).amax() < 1e-9 * (1.0 + w.amax()), "{stem} sample {s}: body {} ω {got_w:?}, OpenSim {w:?}", body.name);
-            assert!((got_v - vel).amax() < 1e-9 * (1.0 + vel.amax()), "{stem} sample {s}: body {} v {got_v:?}, OpenSim {vel:?}", body.name);
+            assert!(
+                (got_w - w).amax() < 1e-9 * (1.0 + w.amax()),
+                "{stem} sample {s}: body {} ω {got_w:?}, OpenSim {w:?}",
+                body.name
+            );
+            assert!(
+                (got_v - vel).amax() < 1e-9 * (1.0 + vel.amax()),
+                "{stem} sample {s}: body {} v {got_v:?}, OpenSim {vel:?}",
+                body.name
+            );
         }
         // Every coordinate's generalized force (OpenSim splits a coupled coordinate's share off).
         let tau = generalized_forces(model, &q, &v, &a, &osim.gravity).unwrap();
@@ -248,10 +280,26 @@ fn body_motion_matches_finite_differences_on_shared_models() {
                 let omega = dr.scaled_axis() / (2.0 * h);
                 let domega = (plus.omega[b] - minus.omega[b]) / (2.0 * h);
                 let what = format!("{stem} sample {i} body {}", body.name);
-                assert!((vel - ws.velocity[b]).amax() < 1e-6 * (1.0 + vel.amax()), "{what}: v {vel:?} vs {:?}", ws.velocity[b]);
-                assert!((omega - ws.omega[b]).amax() < 1e-6 * (1.0 + omega.amax()), "{what}: ω {omega:?} vs {:?}", ws.omega[b]);
-                assert!((acc - ws.acceleration[b]).amax() < 1e-3 * (1.0 + acc.amax()), "{what}: a {acc:?} vs {:?}", ws.acceleration[b]);
-                assert!((domega - ws.domega[b]).amax() < 1e-5 * (1.0 + domega.amax()), "{what}: ω̇ {domega:?} vs {:?}", ws.domega[b]);
+                assert!(
+                    (vel - ws.velocity[b]).amax() < 1e-6 * (1.0 + vel.amax()),
+                    "{what}: v {vel:?} vs {:?}",
+                    ws.velocity[b]
+                );
+                assert!(
+                    (omega - ws.omega[b]).amax() < 1e-6 * (1.0 + omega.amax()),
+                    "{what}: ω {omega:?} vs {:?}",
+                    ws.omega[b]
+                );
+                assert!(
+                    (acc - ws.acceleration[b]).amax() < 1e-3 * (1.0 + acc.amax()),
+                    "{what}: a {acc:?} vs {:?}",
+                    ws.acceleration[b]
+                );
+                assert!(
+                    (domega - ws.domega[b]).amax() < 1e-5 * (1.0 + domega.amax()),
+                    "{what}: ω̇ {domega:?} vs {:?}",
+                    ws.domega[b]
+                );
             }
         }
     }
@@ -267,11 +315,15 @@ fn small_model(extra_joint: &str, constraints: &str, version: &str) -> String {
         )
     };
     let axis = |name: &str, coord: &str, axis: &str, f: &str| {
-        format!("<TransformAxis name=\"{name}\"><coordinates>{coord}</coordinates><axis>{axis}</axis>{f}</TransformAxis>")
+        format!(
+            "<TransformAxis name=\"{name}\"><coordinates>{coord}</coordinates><axis>{axis}</axis>{f}</TransformAxis>"
+        )
     };
     let lin = "<LinearFunction name=\"function\"><coefficients> 1 0</coefficients></LinearFunction>";
     let zero = "<Constant name=\"function\"><value>0</value></Constant>";
-    let coordinate = |n: &str| format!("<Coordinate name=\"{n}\"><default_value>0</default_value><locked>false</locked></Coordinate>");
+    let coordinate = |n: &str| {
+        format!("<Coordinate name=\"{n}\"><default_value>0</default_value><locked>false</locked></Coordinate>")
+    };
     format!(
         r#"<?xml version="1.0" encoding="UTF-8" ?>
 <OpenSimDocument Version="{version}">
@@ -321,7 +373,12 @@ fn small_model(extra_joint: &str, constraints: &str, version: &str) -> String {
         axis("rotation1", "hip_flexion", "0 0 1", lin),
         axis("rotation2", "", "1 0 0", zero),
         axis("rotation3", "", "0 1 0", zero),
-        axis("translation1", "hip_flexion", "1 0 0", "<SimmSpline name=\"function\"><x> -2 -1 0 1 2</x><y> 0.01 0.004 0 0.003 0.012</y></SimmSpline>"),
+        axis(
+            "translation1",
+            "hip_flexion",
+            "1 0 0",
+            "<SimmSpline name=\"function\"><x> -2 -1 0 1 2</x><y> 0.01 0.004 0 0.003 0.012</y></SimmSpline>"
+        ),
         axis("translation2", "", "0 1 0", zero),
         axis("translation3", "", "0 0 1", zero),
         coordinate("knee_angle"),
@@ -329,7 +386,12 @@ fn small_model(extra_joint: &str, constraints: &str, version: &str) -> String {
         axis("rotation1", "beta", "0 0 1", lin),
         axis("rotation2", "", "1 0 0", zero),
         axis("rotation3", "", "0 1 0", zero),
-        axis("translation1", "beta", "0 1 0", "<PolynomialFunction name=\"function\"><coefficients> 0.01 -0.02 0.05</coefficients></PolynomialFunction>"),
+        axis(
+            "translation1",
+            "beta",
+            "0 1 0",
+            "<PolynomialFunction name=\"function\"><coefficients> 0.01 -0.02 0.05</coefficients></PolynomialFunction>"
+        ),
         axis("translation2", "", "0 1 0", zero),
         axis("translation3", "", "0 0 1", zero),
     )
@@ -339,13 +401,31 @@ fn small_model(extra_joint: &str, constraints: &str, version: &str) -> String {
 /// the ignored parts are listed, and the regressor reproduces the Newton–Euler wrench.
 #[test]
 fn small_model_reads_and_moves_consistently() {
-    use dynid::dynamics::{DynamicsWorkspace, body_motion, stack_base_regressor, ParameterLayout};
+    use dynid::dynamics::{DynamicsWorkspace, ParameterLayout, body_motion, stack_base_regressor};
     use dynid::model::osim::parse_osim;
     let osim = parse_osim(small_model("", "", "40600"), "small.osim").unwrap();
     let m = &osim.model;
-    assert_eq!(m.q_names(), ["pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz", "hip_flexion", "knee_angle"]);
+    assert_eq!(
+        m.q_names(),
+        [
+            "pelvis_tilt",
+            "pelvis_list",
+            "pelvis_rotation",
+            "pelvis_tx",
+            "pelvis_ty",
+            "pelvis_tz",
+            "hip_flexion",
+            "knee_angle"
+        ]
+    );
     assert_eq!(m.floating_base_dofs(), Some(0..6));
-    assert_eq!(osim.held, [("beta".to_string(), "coupled to hip_flexion by <CoordinateCouplerConstraint name=\"patella_con\">".to_string())]);
+    assert_eq!(
+        osim.held,
+        [(
+            "beta".to_string(),
+            "coupled to hip_flexion by <CoordinateCouplerConstraint name=\"patella_con\">".to_string()
+        )]
+    );
     assert_eq!(osim.ignored, ["1 forces (muscles and others)"]);
     let traj = dynid::dynamics::base::random_trajectory(m, 5, 3);
     let layout = ParameterLayout::new(m).unwrap();
@@ -375,20 +455,34 @@ fn bad_models_are_refused_naming_the_element() {
     use dynid::model::osim::parse_osim;
     let refuse = |text: String| parse_osim(text, "bad.osim").unwrap_err().to_string();
     let m = refuse(small_model("", "", "30000"));
-    assert!(m.starts_with("bad.osim:2: <OpenSimDocument>") && m.contains("OpenSim 4") && m.contains("save it again"), "{m}");
+    assert!(
+        m.starts_with("bad.osim:2: <OpenSimDocument>") && m.contains("OpenSim 4") && m.contains("save it again"),
+        "{m}"
+    );
     let m = refuse(small_model("<EllipsoidJoint name=\"e\"/>", "", "40000"));
     assert!(m.contains("<EllipsoidJoint name=\"e\">") && m.contains("unsupported joint type"), "{m}");
-    let m = refuse(small_model("", "", "40000").replace("<SimmSpline name=\"function\">", "<GCVSpline name=\"function\">").replace("</SimmSpline>", "</GCVSpline>"));
+    let m = refuse(
+        small_model("", "", "40000")
+            .replace("<SimmSpline name=\"function\">", "<GCVSpline name=\"function\">")
+            .replace("</SimmSpline>", "</GCVSpline>"),
+    );
     assert!(m.contains("<GCVSpline name=\"function\">") && m.contains("unsupported function"), "{m}");
     let cycle = "<CoordinateCouplerConstraint name=\"back\"><isEnforced>true</isEnforced><coupled_coordinates_function><LinearFunction><coefficients> 1 0</coefficients></LinearFunction></coupled_coordinates_function>\
                  <independent_coordinate_names>beta</independent_coordinate_names><dependent_coordinate_name>hip_flexion</dependent_coordinate_name></CoordinateCouplerConstraint>";
     let m = refuse(small_model("", cycle, "40000"));
     assert!(m.contains("cycle") && m.contains("CoordinateCouplerConstraint"), "{m}");
-    let m = refuse(small_model("", "<WeldConstraint name=\"w\"><isEnforced>true</isEnforced></WeldConstraint>", "40000"));
+    let m =
+        refuse(small_model("", "<WeldConstraint name=\"w\"><isEnforced>true</isEnforced></WeldConstraint>", "40000"));
     assert!(m.contains("<WeldConstraint name=\"w\">") && m.contains("not supported"), "{m}");
-    let m = refuse(small_model("", "", "40000").replace("<SimmSpline name=\"function\"><x> -2 -1 0 1 2</x>", "<SimmSpline name=\"function\"><x> -2 -1 0 0 2</x>"));
+    let m = refuse(small_model("", "", "40000").replace(
+        "<SimmSpline name=\"function\"><x> -2 -1 0 1 2</x>",
+        "<SimmSpline name=\"function\"><x> -2 -1 0 0 2</x>",
+    ));
     assert!(m.contains("SimmSpline") && m.contains("increase strictly"), "{m}");
-    let m = refuse(small_model("", "", "40000").replace("<socket_child_frame>/bodyset/shank", "<socket_child_frame>/bodyset/nothing"));
+    let m = refuse(
+        small_model("", "", "40000")
+            .replace("<socket_child_frame>/bodyset/shank", "<socket_child_frame>/bodyset/nothing"),
+    );
     assert!(m.contains("nothing") && m.contains("neither ground, a body"), "{m}");
     let m = refuse(small_model("", "", "40000").replace("<mass>3</mass>", "<mass>heavy</mass>"));
     assert!(m.contains("<mass>") && m.contains("not a number"), "{m}");
@@ -409,15 +503,40 @@ fn coordinates_mot_by_name() {
     let mut text = format!("{header}{labels}");
     for i in 0..20 {
         let k = i as f64;
-        text.push_str(&format!("{}\t{}\t0\t0\t{}\t0.9\t0\t{}\t-20\t999\n", 0.01 * k, 10.0 + k, 0.5 + 0.01 * k, 30.0 + k));
+        text.push_str(&format!(
+            "{}\t{}\t0\t0\t{}\t0.9\t0\t{}\t-20\t999\n",
+            0.01 * k,
+            10.0 + k,
+            0.5 + 0.01 * k,
+            30.0 + k
+        ));
     }
-    let t = coordinates_to_trajectory(&parse_storage(&text, "ik.mot").unwrap(), "ik.mot", m, None, UpAxis::Y, &Default::default()).unwrap();
+    let t = coordinates_to_trajectory(
+        &parse_storage(&text, "ik.mot").unwrap(),
+        "ik.mot",
+        m,
+        None,
+        UpAxis::Y,
+        &Default::default(),
+    )
+    .unwrap();
     let (q, _, _) = t.trajectory.sample(0);
-    assert!((q[0] - 10f64.to_radians()).abs() < 1e-12 && (q[3] - 0.5).abs() < 1e-12 && (q[6] - 30f64.to_radians()).abs() < 1e-12);
+    assert!(
+        (q[0] - 10f64.to_radians()).abs() < 1e-12
+            && (q[3] - 0.5).abs() < 1e-12
+            && (q[6] - 30f64.to_radians()).abs() < 1e-12
+    );
     let extra = text.replace("\tbeta\n", "\tfoo\n");
-    let m2 = coordinates_to_trajectory(&parse_storage(&extra, "ik.mot").unwrap(), "ik.mot", m, None, UpAxis::Y, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let m2 = coordinates_to_trajectory(
+        &parse_storage(&extra, "ik.mot").unwrap(),
+        "ik.mot",
+        m,
+        None,
+        UpAxis::Y,
+        &Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(m2.contains("ik.mot") && m2.contains("foo") && m2.contains("no coordinate"), "{m2}");
     let missing: String = text
         .lines()
@@ -429,9 +548,16 @@ fn coordinates_mot_by_name() {
             cells.join("\t") + "\n"
         })
         .collect();
-    let m3 = coordinates_to_trajectory(&parse_storage(&missing, "ik.mot").unwrap(), "ik.mot", m, None, UpAxis::Y, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let m3 = coordinates_to_trajectory(
+        &parse_storage(&missing, "ik.mot").unwrap(),
+        "ik.mot",
+        m,
+        None,
+        UpAxis::Y,
+        &Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(m3.contains("ik.mot") && m3.contains("knee_angle") && m3.contains("no such column"), "{m3}");
 }
 
@@ -451,7 +577,11 @@ fn static_trial_weighs_the_subject() {
     // standard deviation of the sine, n − 1 in the denominator).
     let se = 5.0 / 2f64.sqrt() * (1000.0f64 / 999.0).sqrt() / 9.80665 / 19f64.sqrt();
     assert!((sd - (se * se + (0.002 * m).powi(2)).sqrt()).abs() < 1e-3 * sd, "{sd}");
-    let walking: Vec<[f64; 6]> = values.iter().enumerate().map(|(i, v)| [v[0], v[1], if i % 100 < 50 { 1200.0 } else { 200.0 }, 0.0, 0.0, 0.0]).collect();
+    let walking: Vec<[f64; 6]> = values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| [v[0], v[1], if i % 100 < 50 { 1200.0 } else { 200.0 }, 0.0, 0.0, 0.0])
+        .collect();
     let e = weigh_static(&WrenchSeries { time, values: walking }, &g).unwrap_err().to_string();
     assert!(e.contains("not quiet standing"), "{e}");
 }

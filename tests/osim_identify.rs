@@ -46,7 +46,10 @@ fn opensim_subject_identified_from_opensim_files() {
         &g,
     )
     .unwrap();
-    assert!((weighed - truth_mass).abs() < 2.0 * weighed_sd && weighed_sd < 0.3, "{weighed} ± {weighed_sd} vs {truth_mass}");
+    assert!(
+        (weighed - truth_mass).abs() < 2.0 * weighed_sd && weighed_sd < 0.3,
+        "{weighed} ± {weighed_sd} vs {truth_mass}"
+    );
     // The unseen motion with its exact derivatives, and its plates (no noise).
     let unseen = dynid::sim::osim_lab::osim_motion(model, 4.0, 100.0, 0.37 + 1.9).unwrap();
     let unseen_w = dynid::io::read_wrench_file(&lab.unseen.1, &Default::default(), None).unwrap();
@@ -87,19 +90,25 @@ fn opensim_subject_identified_from_opensim_files() {
         within += usize::from((m - true_mass).abs() <= 2.0 * sd);
         n += 1;
     }
-    eprintln!("segment masses: identified {id_err:.3} kg total |error|, prior {prior_err:.3} kg; {within}/{n} within 2σ");
+    eprintln!(
+        "segment masses: identified {id_err:.3} kg total |error|, prior {prior_err:.3} kg; {within}/{n} within 2σ"
+    );
     assert!(id_err < 0.7 * prior_err, "identified {id_err} kg vs prior {prior_err} kg");
     assert!(within as f64 >= 0.8 * n as f64, "σ: only {within}/{n} segments' truth within 2σ");
 
     // Root residuals on the unseen trial: the identified body far below the prior's.
     let unseen_r = json["root_residuals"].as_array().unwrap().iter().find(|r| r["set"] == "unseen").unwrap().clone();
     let rms = |b: &str| -> f64 { unseen_r[b]["rms"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum() };
-    eprintln!("unseen root residual RMS (sum over the six): prior {:.3}, identified {:.3}", rms("baseline"), rms("identified"));
+    eprintln!(
+        "unseen root residual RMS (sum over the six): prior {:.3}, identified {:.3}",
+        rms("baseline"),
+        rms("identified")
+    );
     assert!(rms("identified") < 0.5 * rms("baseline"), "{unseen_r}");
 
     // The truth's residuals on the unseen files are at numerical zero, the prior's are not (q from the .mot as
     // read back, the motion's exact derivatives).
-    let read = dynid::io::read_kinematics(Path::new(&unseen_mot), model, &Default::default()).unwrap();
+    let read = dynid::io::csv::read_trajectory(Path::new(&unseen_mot), model, &Default::default()).unwrap();
     let grf = dynid::io::read_wrench_file(Path::new(&unseen_grf), &Default::default(), None).unwrap();
     let (mut truth_max, mut prior_max): (f64, f64) = (0.0, 0.0);
     let mut prior_sq = [0.0; 6];
@@ -161,7 +170,8 @@ fn opensim_subject_identified_from_opensim_files() {
         let o = Command::new(&python).args(["-c", &script]).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let total: f64 = String::from_utf8_lossy(&o.stdout).trim().lines().last().unwrap().parse().unwrap();
-        let want: f64 = json["session"]["segments"].as_array().unwrap().iter().map(|s| s["mass"].as_f64().unwrap()).sum();
+        let want: f64 =
+            json["session"]["segments"].as_array().unwrap().iter().map(|s| s["mass"].as_f64().unwrap()).sum();
         assert!((total - want).abs() < 1e-9 * want, "OpenSim's total mass {total} vs identified {want}");
 
         // OpenSim's own root residuals on the unseen motion (the plates' wrench applied): the identified model's
@@ -186,16 +196,25 @@ fn opensim_subject_identified_from_opensim_files() {
         let opensim_rms = |m: &Path| -> Vec<f64> {
             let o = Command::new(&python).arg(&script).arg("--residuals").arg(m).arg(&motion).output().unwrap();
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-            let v: Value = serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim().lines().last().unwrap()).unwrap();
+            let v: Value =
+                serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim().lines().last().unwrap()).unwrap();
             model.v_names()[..6].iter().map(|c| v["rms"][c].as_f64().unwrap()).collect()
         };
         let prior_os = opensim_rms(&path);
         let identified_os = opensim_rms(&out_osim);
-        eprintln!("OpenSim's unseen root residual RMS: prior {prior_os:.3?}, identified {identified_os:.3?} (dynid's prior {prior_rms:.3?})");
+        eprintln!(
+            "OpenSim's unseen root residual RMS: prior {prior_os:.3?}, identified {identified_os:.3?} (dynid's prior {prior_rms:.3?})"
+        );
         for k in 0..6 {
-            assert!((prior_os[k] - prior_rms[k]).abs() < 1e-6 * prior_rms[k].max(1.0), "OpenSim {prior_os:?} vs dynid {prior_rms:?}");
+            assert!(
+                (prior_os[k] - prior_rms[k]).abs() < 1e-6 * prior_rms[k].max(1.0),
+                "OpenSim {prior_os:?} vs dynid {prior_rms:?}"
+            );
         }
-        assert!(identified_os.iter().sum::<f64>() < 0.5 * prior_os.iter().sum::<f64>(), "{identified_os:?} vs {prior_os:?}");
+        assert!(
+            identified_os.iter().sum::<f64>() < 0.5 * prior_os.iter().sum::<f64>(),
+            "{identified_os:?} vs {prior_os:?}"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -226,7 +226,7 @@ fn read_trajectory_arg(
         length_unit,
     };
     if let Some(p) = as_path(obj)? {
-        return obj.py().detach(|| dynid::io::read_kinematics(&p, model, &options)).py();
+        return obj.py().detach(|| dynid::io::csv::read_trajectory(&p, model, &options)).py();
     }
     if let Ok(d) = obj.cast::<PyDict>() {
         let text = dict_to_csv(d, what)?;
@@ -677,7 +677,15 @@ fn identify(
     json["session"] = msession::session_json(&result, &options);
     json["seconds"] = serde_json::json!(started.elapsed().as_secs_f64());
     json["gravity"] = serde_json::json!([options.gravity.x, options.gravity.y, options.gravity.z]);
-    Ok(Identification { model: m.clone(), layout, options, result, json, recognitions: None, spec: Some(model.spec.clone()) })
+    Ok(Identification {
+        model: m.clone(),
+        layout,
+        options,
+        result,
+        json,
+        recognitions: None,
+        spec: Some(model.spec.clone()),
+    })
 }
 
 /// `(time, samples × 6)`.

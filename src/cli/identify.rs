@@ -16,12 +16,12 @@ use anyhow::{Result, bail};
 use clap::Args;
 use dynid::dynamics::ParameterLayout;
 use dynid::dynamics::identify::Method;
+use dynid::dynamics::residuals::{RootResiduals, TrialResiduals, trial_residuals};
 use dynid::dynamics::session::{
     Cutoff, DEFAULT_OFFSET_SD, Estimator, Offsets, SessionOptions, SessionResult, SessionTrial,
     identify_session_with_progress,
 };
 use dynid::io::csv::{TrajectoryFile, WrenchSeries};
-use dynid::dynamics::residuals::{RootResiduals, TrialResiduals, trial_residuals};
 use dynid::model::Model;
 use serde_json::json;
 use std::path::PathBuf;
@@ -208,10 +208,7 @@ fn print_residuals(residuals: &[(&str, TrialResiduals)]) {
          1 % of COM height × that force):"
     );
     for (set, r) in residuals {
-        println!(
-            "  {} ({set}; thresholds {:.1} N, {:.1} N·m):",
-            r.name, r.thresholds.force, r.thresholds.moment
-        );
+        println!("  {} ({set}; thresholds {:.1} N, {:.1} N·m):", r.name, r.thresholds.force, r.thresholds.moment);
         let id_pass = r.passes(&r.identified);
         let base_pass = r.baseline.as_ref().map(|b| r.passes(b));
         for k in 0..6 {
@@ -385,7 +382,8 @@ fn session_command(
     method: Method,
 ) -> Result<()> {
     let options = settings(args, method)?.options(model, &args.model.model, prior.as_deref())?;
-    if args.out_urdf.is_some() && model.joints().iter().any(|j| matches!(j.kind, dynid::model::JointKind::Function(_))) {
+    if args.out_urdf.is_some() && model.joints().iter().any(|j| matches!(j.kind, dynid::model::JointKind::Function(_)))
+    {
         bail!("--out-urdf: model {} has OpenSim joints, which URDF cannot describe; use --out-osim", args.model.model);
     }
     if args.out_osim.is_some() && !dynid::model::osim::is_osim_path(std::path::Path::new(&args.model.model)) {

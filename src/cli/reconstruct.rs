@@ -116,7 +116,7 @@ pub fn reconstruct_command(args: &ReconstructArgs) -> Result<()> {
                 length_unit: csv::LengthUnit::parse(&args.read.length_unit)?,
                 ..Default::default()
             };
-            (dynid::io::read_kinematics(&args.trajectory, &model, &opts)?, None)
+            (dynid::io::csv::read_trajectory(&args.trajectory, &model, &opts)?, None)
         }
     };
     let (kinematics_cutoff, wrench_cutoff) = if args.no_filter {

@@ -110,14 +110,17 @@ pub struct TrialResiduals {
 impl TrialResiduals {
     /// Whether a body's peaks pass the thresholds, per root coordinate.
     pub fn passes(&self, r: &RootResiduals) -> [bool; 6] {
-        std::array::from_fn(|k| r.max[k] <= if self.rotational[k] { self.thresholds.moment } else { self.thresholds.force })
+        std::array::from_fn(|k| {
+            r.max[k] <= if self.rotational[k] { self.thresholds.moment } else { self.thresholds.force }
+        })
     }
 }
 
 /// The root coordinates' units: rotational or translational.
 fn root_rotational(model: &Model) -> Result<[bool; 6]> {
     use crate::model::{CoordinateUnit, JointKind};
-    let root = model.roots().next().ok_or_else(|| Error::Model { model: model.name().into(), message: "no root".into() })?;
+    let root =
+        model.roots().next().ok_or_else(|| Error::Model { model: model.name().into(), message: "no root".into() })?;
     Ok(match &model.joints()[root].kind {
         JointKind::FreeFlyer => [false, false, false, true, true, true],
         JointKind::Function(f) if f.coordinates.len() == 6 => {
@@ -205,7 +208,10 @@ pub fn weigh_static(wrench: &crate::io::csv::WrenchSeries, gravity: &Vector3<f64
     let f: Vec<f64> = wrench.values.iter().map(|w| Vector3::new(w[0], w[1], w[2]).dot(&up)).collect();
     let mean = f.iter().sum::<f64>() / n as f64;
     if !(mean > 0.0) {
-        return Err(Error::invalid("static trial", format!("the mean vertical force is {mean:.1} N: nobody stands on the plates")));
+        return Err(Error::invalid(
+            "static trial",
+            format!("the mean vertical force is {mean:.1} N: nobody stands on the plates"),
+        ));
     }
     let sd = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
     if sd > 0.05 * mean {

@@ -7,22 +7,8 @@ pub mod opensim;
 
 pub use crate::fsutil::write_atomic;
 
-use crate::model::Model;
 use crate::Result;
 use std::path::Path;
-
-/// Reads a trial's kinematics by the file's kind: an OpenSim coordinates file (`.mot`, `.sto`: coordinates by
-/// name, [`opensim::read_coordinates`] with OpenSim's Y-up ground) or a trajectory CSV ([`csv::read_trajectory`]).
-///
-/// # Errors
-/// Those of the reader.
-pub fn read_kinematics(path: &Path, model: &Model, options: &csv::TrajectoryReadOptions) -> Result<csv::TrajectoryFile> {
-    if opensim::is_storage_path(path) {
-        opensim::read_coordinates(path, model, None, opensim::UpAxis::Y, options)
-    } else {
-        csv::read_trajectory(path, model, options)
-    }
-}
 
 /// Reads a trial's ground-on-body wrench by the file's kind: an OpenSim ground-reaction file (`.mot`, `.sto`; its
 /// plates by their column names, or by `external_loads` when given) or a wrench CSV ([`csv::read_wrench`]).

@@ -263,7 +263,7 @@ pub fn grf_plates(table: &StorageTable, file: &str) -> Result<Vec<PlateColumns>>
         if !(pre.is_empty() || pre.ends_with('_')) || !(id.is_empty() || id.ends_with('_')) {
             continue;
         }
-        let xyz = |f: &dyn Fn(&str) -> String| -> [String; 3] { ["x", "y", "z"].map(|c| f(c)) };
+        let xyz = |f: &dyn Fn(&str) -> String| -> [String; 3] { ["x", "y", "z"].map(f) };
         let force = xyz(&|c| format!("{pre}ground_force_{id}v{c}"));
         let point = xyz(&|c| format!("{pre}ground_force_{id}p{c}"));
         let torque_options = [
@@ -390,7 +390,9 @@ pub fn parse_external_loads(text: &str, file: &str) -> Result<ExternalLoads> {
                 Some(t) => Ok(Some(t)),
                 None if required => Err(err(
                     f,
-                    format!("<{tag}> is missing or empty (a force without its point acts at a body's origin, which needs that body's motion: not supported)"),
+                    format!(
+                        "<{tag}> is missing or empty (a force without its point acts at a body's origin, which needs that body's motion: not supported)"
+                    ),
                 )),
                 None => Ok(None),
             }

@@ -18,14 +18,23 @@ use crate::{Error, Result};
 pub enum ScalarFunction {
     Constant(f64),
     /// `slope · x + intercept`.
-    Linear { slope: f64, intercept: f64 },
+    Linear {
+        slope: f64,
+        intercept: f64,
+    },
     /// Coefficients from the highest power down: `c[0] x^(n−1) + … + c[n−1]`.
     Polynomial(Vec<f64>),
     /// Knots and per-interval cubic coefficients (`y + b·dx + c·dx² + d·dx³`).
     SimmSpline(Spline),
-    PiecewiseLinear { x: Vec<f64>, y: Vec<f64> },
+    PiecewiseLinear {
+        x: Vec<f64>,
+        y: Vec<f64>,
+    },
     /// `scale · f(x)`.
-    Multiplier { scale: f64, function: Box<ScalarFunction> },
+    Multiplier {
+        scale: f64,
+        function: Box<ScalarFunction>,
+    },
 }
 
 /// Forsythe–Malcolm–Moler spline coefficients.
@@ -208,11 +217,7 @@ pub fn compose(chain: &[ScalarFunction], t: f64) -> Jet {
     for f in chain {
         let outer = f.jet(jet.value);
         // (f∘g)' = f'(g) g',  (f∘g)'' = f''(g) g'² + f'(g) g''.
-        jet = Jet {
-            value: outer.value,
-            d1: outer.d1 * jet.d1,
-            d2: outer.d2 * jet.d1 * jet.d1 + outer.d1 * jet.d2,
-        };
+        jet = Jet { value: outer.value, d1: outer.d1 * jet.d1, d2: outer.d2 * jet.d1 * jet.d1 + outer.d1 * jet.d2 };
     }
     jet
 }

@@ -113,8 +113,12 @@ impl FunctionJoint {
     }
 
     /// Rotations and the rotated axes `u_i` (in F), and the position of M in F.
-    fn geometry(&self, jets: &[(Jet, Option<usize>); 6]) -> ([UnitQuaternion<f64>; 3], [Vector3<f64>; 3], Vector3<f64>) {
-        let rot: [UnitQuaternion<f64>; 3] = std::array::from_fn(|i| UnitQuaternion::from_axis_angle(&self.axes[i].axis, jets[i].0.value));
+    fn geometry(
+        &self,
+        jets: &[(Jet, Option<usize>); 6],
+    ) -> ([UnitQuaternion<f64>; 3], [Vector3<f64>; 3], Vector3<f64>) {
+        let rot: [UnitQuaternion<f64>; 3] =
+            std::array::from_fn(|i| UnitQuaternion::from_axis_angle(&self.axes[i].axis, jets[i].0.value));
         let u0 = self.axes[0].axis.into_inner();
         let u1 = rot[0] * self.axes[1].axis.into_inner();
         let u2 = rot[0] * rot[1] * self.axes[2].axis.into_inner();
@@ -145,10 +149,7 @@ impl FunctionJoint {
             // first two (all of them unless it has more than two).
             let n = self.coordinates.len();
             let upto = |m: usize| -> Vector3<f64> {
-                (0..3)
-                    .filter(|&k| jets[k].1.is_some_and(|c| c < self.first_index + m))
-                    .map(|k| u[k] * r[k].0)
-                    .sum()
+                (0..3).filter(|&k| jets[k].1.is_some_and(|c| c < self.first_index + m)).map(|k| u[k] * r[k].0).sum()
             };
             (upto(if n > 1 { 1 } else { n }), upto(if n > 2 { 2 } else { n }))
         } else {

@@ -56,13 +56,13 @@ pub use crate::linalg::{
     DampedInverse, Damping, PseudoInverse, damped_pseudo_inverse, pseudo_inverse, pseudo_inverse_full_row_rank,
 };
 pub use builtin::{ArmLengths, Planar3rLengths, arm3, arm6, builtin, builtin_names, planar3r};
+pub use function_joint::{AxisValue, CoordinateUnit, FunctionJoint, JointCoordinate, RelativeMotion, TransformAxis};
 pub use human::{
     HumanGeometry, HumanParams, SegmentRow, Sex, human, human_geometry, human_segment_names, segment_table,
 };
 pub use kinematics::{
     ReferenceFrame, Workspace, forward_kinematics, frame_jacobian, frame_pose, integrate, point_jacobian,
 };
-pub use function_joint::{AxisValue, CoordinateUnit, FunctionJoint, JointCoordinate, RelativeMotion, TransformAxis};
 pub use mdh::{MdhJoint, MdhRow};
 pub use trajectory::Trajectory;
 pub use urdf::{UrdfOptions, from_urdf_file, from_urdf_str, inertia_problem, to_urdf_string, write_urdf};

@@ -397,10 +397,9 @@ fn parse_inner(text: &str, source_name: &str, options: &OsimOptions) -> Result<P
         let independent = cx.text(cx.required(c, "independent_coordinate_names")?).to_string();
         let names: Vec<&str> = independent.split_whitespace().collect();
         if names.len() != 1 {
-            return Err(cx.err(
-                c,
-                format!("a coupler of {} independent coordinates is not supported (one only)", names.len()),
-            ));
+            return Err(
+                cx.err(c, format!("a coupler of {} independent coordinates is not supported (one only)", names.len()))
+            );
         }
         let dependent = cx.text(cx.required(c, "dependent_coordinate_name")?).to_string();
         let fnode = cx.required(c, "coupled_coordinates_function")?;
@@ -444,7 +443,9 @@ fn parse_inner(text: &str, source_name: &str, options: &OsimOptions) -> Result<P
         loop {
             if seen.contains(&current) {
                 let (node, _, _) = &couplers[name];
-                return Err(cx.err(*node, format!("coordinate couplers form a cycle: {} → {current}", seen.join(" → "))));
+                return Err(
+                    cx.err(*node, format!("coordinate couplers form a cycle: {} → {current}", seen.join(" → ")))
+                );
             }
             seen.push(current.clone());
             let c = coordinate(&current).expect("checked above");
@@ -472,7 +473,8 @@ fn parse_inner(text: &str, source_name: &str, options: &OsimOptions) -> Result<P
             }
         }
         if let Some(c) = j.coordinates.iter().find(|c| {
-            cx.flag(c.node, "prescribed").unwrap_or(false) && cx.child(c.node, "prescribed_function").is_some_and(|p| p.has_children())
+            cx.flag(c.node, "prescribed").unwrap_or(false)
+                && cx.child(c.node, "prescribed_function").is_some_and(|p| p.has_children())
         }) {
             return Err(cx.err(c.node, "a prescribed coordinate is not supported"));
         }
@@ -523,8 +525,12 @@ fn parse_inner(text: &str, source_name: &str, options: &OsimOptions) -> Result<P
         return Err(cx.err(
             body_nodes[b],
             match parent_of[b] {
-                None => "no joint attaches this body (every body needs a joint to ground or to another body)".to_string(),
-                Some(ji) => format!("joint {:?} does not connect this body to ground (a closed loop?)", joints[ji].name),
+                None => {
+                    "no joint attaches this body (every body needs a joint to ground or to another body)".to_string()
+                }
+                Some(ji) => {
+                    format!("joint {:?} does not connect this body to ground (a closed loop?)", joints[ji].name)
+                }
             },
         ));
     }
@@ -582,7 +588,9 @@ fn parse_inner(text: &str, source_name: &str, options: &OsimOptions) -> Result<P
                     Some(name) => {
                         let (ind, mut chain, constant) = resolve(name)?;
                         match ind {
-                            None => AxisValue::Constant(super::function::compose(&[f.clone()], constant).value),
+                            None => {
+                                AxisValue::Constant(super::function::compose(std::slice::from_ref(f), constant).value)
+                            }
                             Some(ind) => {
                                 chain.push(f.clone());
                                 AxisValue::Coordinate { coordinate: ind, chain, index: 0 }
@@ -623,8 +631,16 @@ fn coordinate_unit(j: &JointInfo, name: &str) -> CoordinateUnit {
 fn parse_joint<'n, 'i>(cx: &Cx<'_, 'i>, j: Node<'n, 'i>, bodies: &HashMap<String, usize>) -> Result<JointInfo<'n, 'i>> {
     let kind = j.tag_name().name();
     let name = j.attribute("name").ok_or_else(|| cx.err(j, "a joint without a name"))?.to_string();
-    let supported =
-        ["CustomJoint", "PinJoint", "SliderJoint", "UniversalJoint", "GimbalJoint", "BallJoint", "FreeJoint", "WeldJoint"];
+    let supported = [
+        "CustomJoint",
+        "PinJoint",
+        "SliderJoint",
+        "UniversalJoint",
+        "GimbalJoint",
+        "BallJoint",
+        "FreeJoint",
+        "WeldJoint",
+    ];
     if !supported.contains(&kind) {
         return Err(cx.err(j, format!("unsupported joint type (supported: {})", supported.join(", "))));
     }
@@ -786,11 +802,7 @@ fn resolve_frame(
     let segments: Vec<&str> = path.split('/').filter(|s| !s.is_empty() && *s != "." && *s != "..").collect();
     let last = segments.last().copied().unwrap_or("");
     let body_or_ground = |name: &str| -> Option<Anchor> {
-        if name == "ground" {
-            Some(Anchor::Ground)
-        } else {
-            bodies.get(name).map(|&b| Anchor::Body(b))
-        }
+        if name == "ground" { Some(Anchor::Ground) } else { bodies.get(name).map(|&b| Anchor::Body(b)) }
     };
     // A frame of this joint (`femur_r_offset`, `/jointset/knee_r/femur_r_offset`), else a body or ground.
     let in_jointset = segments.len() >= 2 && segments[segments.len() - 2] != "bodyset";
@@ -799,7 +811,10 @@ fn resolve_frame(
         let translation = cx.optional_vector(*f, "translation")?;
         let orientation = cx.optional_vector(*f, "orientation")?;
         let (anchor, base) = resolve_frame(cx, &parent_path, *f, own, bodies, depth + 1)?;
-        return Ok((anchor, base * Isometry3::from_parts(Translation3::from(translation), body_fixed_xyz(&orientation))));
+        return Ok((
+            anchor,
+            base * Isometry3::from_parts(Translation3::from(translation), body_fixed_xyz(&orientation)),
+        ));
     }
     match body_or_ground(last) {
         Some(a) => Ok((a, Isometry3::identity())),

@@ -49,7 +49,7 @@ pub struct OsimLabFiles {
 
 /// A smooth motion of every coordinate of `model`'s function joints, sampled at `rate` Hz for `seconds`: the
 /// pelvis walking slowly forward and bobbing, knees between about 9° and 60° of flexion, every other rotation
-/// ±0.25 rad about its default, translations ±2 cm, each coordinate the sum of two incommensurate sinusoids (0.6–5
+/// ±0.25 rad about its default, translations ±2 cm, each coordinate the sum of two incommensurate sinusoids (0.3–2.7
 /// Hz); `phase` shifts every sinusoid (another trial). Velocities and accelerations are exact.
 pub fn osim_motion(model: &Model, seconds: f64, rate: f64, phase: f64) -> Result<Trajectory> {
     let mut traj = Trajectory::new(model);
@@ -72,12 +72,12 @@ pub fn osim_motion(model: &Model, seconds: f64, rate: f64, phase: f64) -> Result
                 ("pelvis_ty", _) => (0.95, 0.03, 1.7),
                 ("pelvis_tz", _) => (0.0, 0.08, 0.5),
                 (n, _) if n.starts_with("knee_angle") => (-0.6, 0.45, 0.9 + 0.05 * ci as f64),
-                (_, CoordinateUnit::Rotational) => (*default, 0.25, 0.6 + 0.07 * ci as f64),
+                (_, CoordinateUnit::Rotational) => (*default, 0.25, 0.5 + 0.04 * ci as f64),
                 (_, CoordinateUnit::Translational) => (*default, 0.02, 0.8),
             };
             // Two incommensurate sinusoids per coordinate, so that no two coordinates move in lockstep.
             let w1 = 2.0 * std::f64::consts::PI * f;
-            let w2 = w1 * 2.31;
+            let w2 = w1 * 1.47;
             let (a1, a2) = (0.75 * amp, 0.25 * amp);
             let (x1, x2) = (w1 * t + p, w2 * t + 1.7 * p);
             q[*idx] = center + a1 * x1.sin() + a2 * x2.sin();
