@@ -216,5 +216,54 @@ fn opensim_subject_identified_from_opensim_files() {
             "{identified_os:?} vs {prior_os:?}"
         );
     }
+
+    // --symmetric: the model's own left/right bodies are mirror images under the pairs' mirror (the convention's
+    // check), and the tied identification gives every right body its left's values mirrored.
+    let layout = dynid::dynamics::ParameterLayout::new(model).unwrap();
+    let pairs = dynid::dynamics::session::symmetric_pairs(model, &layout).unwrap();
+    assert_eq!(pairs.len(), 5, "femur, tibia, talus, calcn, toes");
+    let phi = layout.model_parameters(model);
+    for p in &pairs {
+        for k in 0..10 {
+            let (l, r) = (phi[10 * p.left + k], phi[10 * p.right + k]);
+            assert!(
+                (r - p.mirror[k] * l).abs() < 1e-9 * (1.0 + l.abs()),
+                "{} param {k}: {r} vs {l}",
+                layout.body_names[p.right]
+            );
+        }
+    }
+    let sym = dir.join("id_sym.json");
+    let o = dynid(&[
+        "identify",
+        "--model",
+        path.to_str().unwrap(),
+        "--trajectory",
+        &train_mot,
+        "--wrench",
+        &train_grf,
+        "--static",
+        &static_grf,
+        "--symmetric",
+        "--out",
+        sym.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sym: Value = serde_json::from_str(&std::fs::read_to_string(&sym).unwrap()).unwrap();
+    let seg =
+        |name: &str| sym["session"]["segments"].as_array().unwrap().iter().find(|s| s["body"] == name).unwrap().clone();
+    for stem in ["femur", "tibia", "talus", "calcn", "toes"] {
+        let (l, r) = (seg(&format!("{stem}_l")), seg(&format!("{stem}_r")));
+        let (ml, mr) = (l["mass"].as_f64().unwrap(), r["mass"].as_f64().unwrap());
+        assert!((ml - mr).abs() < 1e-3 * ml, "{stem}: {ml} vs {mr}");
+        let (zl, zr) = (l["com"][2].as_f64().unwrap(), r["com"][2].as_f64().unwrap());
+        assert!((zl + zr).abs() < 1e-4, "{stem}: lateral CoM {zl} vs {zr}");
+    }
+    let arm = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/opensim/arm26.osim");
+    let arm = read_osim(&arm).unwrap().model;
+    let e = dynid::dynamics::session::symmetric_pairs(&arm, &dynid::dynamics::ParameterLayout::new(&arm).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no left/right body pairs"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -131,6 +131,10 @@ pub struct IdentifyArgs {
     /// mass_center and inertia changed, every other byte as it was.
     #[arg(long)]
     out_osim: Option<PathBuf>,
+    /// Tie every left/right pair of bodies (NAME_l/NAME_r or l_NAME/r_NAME): the right's parameters are the left's
+    /// mirrored about the sagittal plane (bayes).
+    #[arg(long)]
+    symmetric: bool,
     /// Report the floating base's residual generalized forces per trial (OpenSim's inverse-dynamics residuals
     /// for the root coordinates), for the prior's body and the identified one, beside Hicks et al. (2015)'s
     /// thresholds. On by default for an OpenSim model.
@@ -289,6 +293,7 @@ fn settings(args: &IdentifyArgs, method: Method) -> Result<SessionSettings> {
         joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
         data_weight: args.weight.resolve(1.0)?,
         prior_conflict: args.prior_conflict,
+        symmetric: args.symmetric,
     })
 }
 

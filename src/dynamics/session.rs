@@ -94,7 +94,7 @@ use super::regressor::{DynamicsWorkspace, GRAVITY, default_threads, stack_base_r
 use super::session_frame::SessionFrame;
 use super::trial::{ParallelFilter, smooth_kinematics, uniform_sample_rate};
 use crate::io::csv::{DerivativeSource, TrajectoryFile, WrenchSeries, check_same_times};
-use crate::model::{JointKind, Model, Trajectory};
+use crate::model::{JointKind, Model, Trajectory, forward_kinematics};
 use crate::signal::{BandType, Padding, butter, sosfiltfilt};
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
@@ -160,10 +160,25 @@ pub enum Estimator {
     Ols,
 }
 
+/// A left/right pair tied by symmetry: the right body's parameters are the left's mirrored about the sagittal
+/// plane ([`symmetric_pairs`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SymmetricPair {
+    /// Indices in the [`ParameterLayout`]'s bodies.
+    pub left: usize,
+    pub right: usize,
+    /// Per standard parameter: `φ_right[k] = mirror[k] · φ_left[k]` (±1).
+    pub mirror: [f64; 10],
+}
+
 #[derive(Clone, Debug)]
 pub struct SessionOptions {
     pub estimator: Estimator,
     pub prior: Option<GaussianPrior>,
+    /// Left/right pairs whose parameters are tied (Bayes): each tie is a pseudo-measurement of `φ_r − M φ_l = 0`
+    /// with σ 10⁻⁴ of the prior's σ for that parameter — as good as exact, and the factorisation stays well
+    /// conditioned.
+    pub symmetric: Vec<SymmetricPair>,
     /// The weighed body mass and its standard deviation, kg.
     pub measured_mass: Option<(f64, f64)>,
     pub offsets: Offsets,
@@ -303,6 +318,7 @@ impl Default for SessionOptions {
         SessionOptions {
             estimator: Estimator::Bayes,
             prior: None,
+            symmetric: Vec::new(),
             measured_mass: None,
             offsets: Offsets::Constant,
             offset_sd: DEFAULT_OFFSET_SD,
@@ -1410,6 +1426,23 @@ fn solve_bayes(
         row[(0, pe)] = m / s;
         row
     });
+    let symmetry_rows = if options.symmetric.is_empty() {
+        None
+    } else {
+        let prior = options.prior.as_ref().ok_or_else(|| {
+            Error::invalid("symmetric identification", "tying left and right needs the Bayesian estimator and a prior")
+        })?;
+        let sd = prior.std();
+        let mut rows = DMatrix::zeros(10 * options.symmetric.len(), pe + 1);
+        for (i, pair) in options.symmetric.iter().enumerate() {
+            for k in 0..10 {
+                let s = 1e-4 * sd[10 * pair.right + k].max(sd[10 * pair.left + k]).max(1e-12);
+                rows[(10 * i + k, 10 * pair.right + k)] = 1.0 / s;
+                rows[(10 * i + k, 10 * pair.left + k)] = -pair.mirror[k] / s;
+            }
+        }
+        Some(rows)
+    };
     let groups = noise_groups(acc, nuisance, raw_rows, k, pe, options.noise);
     let ng = groups.len();
     let var_f: Vec<f64> = (0..6)
@@ -1474,6 +1507,9 @@ fn solve_bayes(
         }
         blocks.push(prior_rows.clone());
         if let Some(r) = &mass_row {
+            blocks.push(r.clone());
+        }
+        if let Some(r) = &symmetry_rows {
             blocks.push(r.clone());
         }
         let total: usize = blocks.iter().map(|b| b.nrows()).sum();
@@ -2090,6 +2126,68 @@ pub fn prepared_kinematics(
     let layout = ParameterLayout::new(model)?;
     let prior_model = prior_body_model(model, &layout, options)?;
     prepare_kinematics(model, file, wrench, name, options, prior_model.as_ref())
+}
+
+/// The model's left/right body pairs (`<name>_l`/`<name>_r`, OpenSim's naming, or `l_<name>`/`r_<name>`,
+/// builtin:human's) with their mirror about the sagittal plane: the body axis that is lateral (along the world's
+/// y, dynid's left, at the neutral configuration) flips its first moment and the two products of inertia that
+/// involve it.
+///
+/// # Errors
+/// No pair; a pair whose frames are not both aligned with the world's axes at the neutral configuration (within
+/// 0.1 of each axis), or whose lateral axes differ.
+pub fn symmetric_pairs(model: &Model, layout: &ParameterLayout) -> Result<Vec<SymmetricPair>> {
+    let mut ws = crate::model::Workspace::new(model);
+    forward_kinematics(model, &mut ws, &model.neutral_configuration())?;
+    let lateral = |k: usize| -> Result<usize> {
+        let r = ws.body_poses[layout.bodies[k]].rotation.to_rotation_matrix();
+        let y = r.matrix().transpose() * nalgebra::Vector3::y();
+        let j = (0..3).max_by(|&a, &b| y[a].abs().total_cmp(&y[b].abs())).expect("three axes");
+        if y[j].abs() < 0.995 {
+            return Err(Error::invalid(
+                format!("--symmetric: body {}", layout.body_names[k]),
+                "its frame is not aligned with the world's axes at the neutral configuration: its mirror image is not defined",
+            ));
+        }
+        Ok(j)
+    };
+    let mut pairs = Vec::new();
+    for (l, name) in layout.body_names.iter().enumerate() {
+        let right = if let Some(stem) = name.strip_suffix("_l") {
+            format!("{stem}_r")
+        } else if let Some(stem) = name.strip_prefix("l_") {
+            format!("r_{stem}")
+        } else {
+            continue;
+        };
+        let Some(r) = layout.body_names.iter().position(|n| *n == right) else { continue };
+        let (jl, jr) = (lateral(l)?, lateral(r)?);
+        if jl != jr {
+            return Err(Error::invalid(
+                format!("--symmetric: bodies {name} and {right}"),
+                "their lateral axes differ: they are not mirror images",
+            ));
+        }
+        // (m, mSx, mSy, mSz, XX, YY, ZZ, YZ, XZ, XY)
+        let mut mirror = [1.0; 10];
+        mirror[1 + jl] = -1.0;
+        let products = match jl {
+            0 => [8, 9],
+            1 => [7, 9],
+            _ => [7, 8],
+        };
+        for k in products {
+            mirror[k] = -1.0;
+        }
+        pairs.push(SymmetricPair { left: l, right: r, mirror });
+    }
+    if pairs.is_empty() {
+        return Err(Error::invalid(
+            "--symmetric",
+            format!("model {} has no left/right body pairs (named NAME_l/NAME_r or l_NAME/r_NAME)", model.name()),
+        ));
+    }
+    Ok(pairs)
 }
 
 /// The model with the prior mean's inertials, when there is a prior (for the kinematics-cutoff rule).

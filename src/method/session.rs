@@ -242,6 +242,8 @@ pub struct SessionSettings {
     /// Temper the data further when the estimate lies further from the tables than their spread allows
     /// ([`SessionOptions::prior_conflict`]); default off: the kinematics are the subject's own.
     pub prior_conflict: bool,
+    /// Tie every left/right pair of bodies (mirror images: [`crate::dynamics::session::symmetric_pairs`]); bayes.
+    pub symmetric: bool,
 }
 
 impl Default for SessionSettings {
@@ -259,6 +261,7 @@ impl Default for SessionSettings {
             joint_offset_sd: None,
             data_weight: DataWeight::AtMost(1.0),
             prior_conflict: false,
+            symmetric: false,
         }
     }
 }
@@ -343,6 +346,16 @@ impl SessionSettings {
             ..Default::default()
         };
         self.data_weight.apply(&mut options);
+        if self.symmetric {
+            if estimator != Estimator::Bayes {
+                return Err(Error::invalid(
+                    "--symmetric",
+                    "ties left and right through the prior: it needs method bayes",
+                ));
+            }
+            options.symmetric =
+                crate::dynamics::session::symmetric_pairs(model, &crate::dynamics::ParameterLayout::new(model)?)?;
+        }
         options.prior_conflict = self.prior_conflict;
         Ok(options)
     }
