@@ -68,6 +68,25 @@ def test_osim_model_matches_cli(cli, name):
     assert not any(n.endswith("_beta") for n in m.q_names)
 
 
+@pytest.mark.skipif(not (SHARED_DATA / "opensim").is_dir(), reason="no ../shared/data/opensim")
+def test_osim_identify_and_to_osim_match_cli(cli, lab, tmp_path):
+    model_path = SHARED_DATA / "opensim" / "subject01.osim"
+    files = cli.json("sim", "osim-lab", "--model", model_path, "--out", tmp_path / "lab")
+    train = (files["train"][0], files["train"][1])
+    mass = files["truth_mass"]
+    res = dynid.identify(dynid.Model.load(model_path), trials=[train], subject_mass=mass)
+    cli.run("identify", "--model", model_path, "--trajectory", train[0], "--wrench", train[1], "--subject-mass",
+            mass, "--out", tmp_path / "id.json", "--out-osim", tmp_path / "cli.osim")
+    ref = __import__("json").loads((tmp_path / "id.json").read_text())
+    assert res.to_dict()["gravity"] == ref["gravity"]  # the model's own
+    for a, b in zip(res.segments, ref["session"]["segments"]):
+        assert a["mass"] == pytest.approx(b["mass"], rel=1e-9)
+    res.to_osim(tmp_path / "py.osim")
+    assert (tmp_path / "py.osim").read_text() == (tmp_path / "cli.osim").read_text()
+    with pytest.raises(ValueError, match="not loaded from an .osim"):
+        dynid.identify(dynid.Model.load(HUMAN), trials=lab / "trials.csv").to_osim(tmp_path / "x.osim")
+
+
 def test_urdf_model_with_floating_base(cli, lab):
     urdf = lab / "s2" / "S2.urdf"
     m = dynid.Model.load(urdf)
