@@ -585,3 +585,46 @@ fn static_trial_weighs_the_subject() {
     let e = weigh_static(&WrenchSeries { time, values: walking }, &g).unwrap_err().to_string();
     assert!(e.contains("not quiet standing"), "{e}");
 }
+
+/// A prior inertia that breaks the triangle inequality is repaired to the nearest one that does not (closed
+/// form), and `prior_for` repairs an OpenSim prior's body with a warning while leaving consistent ones exactly.
+#[test]
+fn inconsistent_prior_inertias_are_repaired() {
+    use dynid::method::session::{prior_for, repair_inertia};
+    let bad = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 3.0));
+    let fixed = repair_inertia(&bad);
+    // t = ((1 + δ)·3 − 1 − 1)/(3 + δ): the Frobenius-nearest point of I1 + I2 ≥ (1 + δ) I3, δ = 1e-4.
+    let t: f64 = (3.0003 - 2.0) / 3.0001;
+    let want = Matrix3::from_diagonal(&Vector3::new(1.0 + t, 1.0 + t, 3.0 - t));
+    assert!((want[(0, 0)] + want[(1, 1)] - 1.0001 * want[(2, 2)]).abs() < 1e-12);
+    assert!((fixed - want).amax() < 1e-12, "{fixed}");
+    assert!(dynid::model::inertia_problem(&fixed).is_none());
+    // Rotated, the same repair in the rotated axes.
+    let r = nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.1).into_inner();
+    assert!((repair_inertia(&(r * bad * r.transpose())) - r * want * r.transpose()).amax() < 1e-12);
+    let good = Matrix3::new(2.0, 0.1, 0.0, 0.1, 1.5, 0.05, 0.0, 0.05, 1.8);
+    assert!((repair_inertia(&good) - good).amax() < 1e-12);
+
+    let text = small_model("", "", "40000").replacen(
+        "<inertia>0.1 0.05 0.1 0 0 0</inertia>",
+        "<inertia>0.01 0.01 0.2 0 0 0</inertia>",
+        1,
+    );
+    let dir = std::env::temp_dir().join(format!("dynid-repair-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad_prior.osim");
+    std::fs::write(&path, text).unwrap();
+    let model = read_osim(&path).unwrap().model;
+    let spec = path.to_str().unwrap();
+    let (phi, source) = prior_for(&model, spec, None).unwrap();
+    let phi = phi.unwrap();
+    assert!(source.contains("OpenSim model's own inertials"), "{source}");
+    let layout = dynid::dynamics::ParameterLayout::new(&model).unwrap();
+    let raw = layout.model_parameters(&model);
+    // The pelvis (the first body) repaired; every other body exactly as in the file.
+    assert!(phi[..10].iter().zip(&raw[..10]).any(|(a, b)| (a - b).abs() > 1e-6));
+    assert_eq!(&phi[10..], &raw[10..]);
+    let p = dynid::dynamics::StandardParams(phi[..10].try_into().unwrap());
+    assert!(p.is_physically_consistent());
+    let _ = std::fs::remove_dir_all(&dir);
+}

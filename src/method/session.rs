@@ -160,16 +160,19 @@ pub fn prior_for(model: &Model, model_spec: &str, prior_spec: Option<&str>) -> R
     Ok((Some(phi), source))
 }
 
-/// The nearest (Frobenius) inertia about the centre of mass that a rigid body has: principal moments clipped at
-/// zero, then, when `I1 + I2 < I3`, moved along the constraint's normal onto `I1 + I2 = I3` (`d = (I3 − I1 − I2)/3`
-/// added to I1 and I2 and taken from I3); the principal axes kept.
+/// The nearest (Frobenius) inertia about the centre of mass that a rigid body has, strictly: principal moments
+/// clipped at zero, then, when `I1 + I2 < (1 + δ) I3` (δ = 10⁻⁴, so that the body is strictly inside the
+/// consistent set, as the estimator's Cholesky test needs), moved along the constraint's normal onto
+/// `I1 + I2 = (1 + δ) I3` (`t = ((1 + δ) I3 − I1 − I2)/(3 + δ)` added to I1 and I2 and taken from I3); the
+/// principal axes kept.
 pub fn repair_inertia(inertia_com: &nalgebra::Matrix3<f64>) -> nalgebra::Matrix3<f64> {
     let sym = (inertia_com + inertia_com.transpose()) * 0.5;
     let eig = sym.symmetric_eigen();
     let mut order: Vec<usize> = (0..3).collect();
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
     let mut e: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].max(0.0)).collect();
-    let d = (e[2] - e[0] - e[1]) / 3.0;
+    const DELTA: f64 = 1e-4;
+    let d = ((1.0 + DELTA) * e[2] - e[0] - e[1]) / (3.0 + DELTA);
     if d > 0.0 {
         e[0] += d;
         e[1] += d;
