@@ -573,7 +573,7 @@ fn print_session(
     if !result.segments.is_empty() {
         println!(
             "{:<12} {:>16} {:>10} {:>32} {:>30}",
-            "segment", "mass kg (±σ)", "tables", "CoM mm x, y, z (±σ of z)", "Ixx, Iyy, Izz at CoM kg·m²"
+            "segment", "mass kg (±σ)", "prior", "CoM mm x, y, z (±σ of z)", "Ixx, Iyy, Izz at CoM kg·m²"
         );
         for s in &result.segments {
             println!(
