@@ -542,7 +542,8 @@ fn joint_offset_sd_rad(deg: Option<f64>) -> PyResult<Option<f64>> {
 #[pyo3(signature = (
     model, trials, method = None, prior = None, prior_spread = 1.0, subject_mass = None, mass_sigma = 0.1,
     offsets = None, kinematics_cutoff = None, cutoff = None, gravity = None, ignore_extra_columns = false,
-    length_unit = "m", joint_offset_sd = None, max_data_weight = None, data_weight = None, prior_conflict = false
+    length_unit = "m", joint_offset_sd = None, max_data_weight = None, data_weight = None, prior_conflict = false,
+    symmetric = false
 ))]
 #[allow(clippy::too_many_arguments)]
 fn identify(
@@ -564,6 +565,7 @@ fn identify(
     max_data_weight: Option<f64>,
     data_weight: Option<f64>,
     prior_conflict: bool,
+    symmetric: bool,
 ) -> PyResult<Identification> {
     let m = &model.inner;
     let length_unit = csv::LengthUnit::parse(length_unit).py()?;
@@ -603,6 +605,7 @@ fn identify(
         joint_offset_sd: joint_offset_sd_rad(joint_offset_sd)?,
         data_weight: DataWeight::choose(data_weight, max_data_weight, 1.0, ["data_weight", "max_data_weight"]).py()?,
         prior_conflict,
+        symmetric,
         ..SessionSettings::default()
     };
     let options = settings.options(m, &model.spec, prior_params.as_deref()).py()?;

@@ -83,6 +83,15 @@ def test_osim_identify_and_to_osim_match_cli(cli, lab, tmp_path):
         assert a["mass"] == pytest.approx(b["mass"], rel=1e-9)
     res.to_osim(tmp_path / "py.osim")
     assert (tmp_path / "py.osim").read_text() == (tmp_path / "cli.osim").read_text()
+    # symmetric=True is identify --symmetric.
+    sym = dynid.identify(dynid.Model.load(model_path), trials=[train], subject_mass=mass, symmetric=True)
+    cli.run("identify", "--model", model_path, "--trajectory", train[0], "--wrench", train[1], "--subject-mass",
+            mass, "--symmetric", "--out", tmp_path / "sym.json")
+    ref = __import__("json").loads((tmp_path / "sym.json").read_text())
+    for a, b in zip(sym.segments, ref["session"]["segments"]):
+        assert a["mass"] == pytest.approx(b["mass"], rel=1e-9)
+    by = {s["body"]: s for s in sym.segments}
+    assert by["femur_l"]["mass"] == pytest.approx(by["femur_r"]["mass"], rel=1e-3)
     with pytest.raises(ValueError, match="not loaded from an .osim"):
         dynid.identify(dynid.Model.load(HUMAN), trials=lab / "trials.csv").to_osim(tmp_path / "x.osim")
 
