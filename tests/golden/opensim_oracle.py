@@ -106,22 +106,45 @@ def mobility_order(model, state):
     return order
 
 
-def sample_states(path, out, samples, seed):
+def load_without_forces(path):
+    """The model with every force disabled (muscles would otherwise act), its initial state and u order."""
     model = osim.Model(path)
     for i in range(model.getForceSet().getSize()):
         model.getForceSet().get(i).set_appliesForce(False)
     state = model.initSystem()
-    rng = random.Random(seed)
-    coupled = couplers(model)
-    coords = model.getCoordinateSet()
-    order = mobility_order(model, state)
+    return model, state, mobility_order(model, state)
+
+
+def root_joint(model):
+    """The first joint whose parent is ground (the first joint when none is), and its coordinate names."""
     root = model.getJointSet().get(0)
     for j in range(model.getJointSet().getSize()):
         jj = model.getJointSet().get(j)
         if jj.getParentFrame().findBaseFrame().getName() == "ground":
             root = jj
             break
-    root_coords = [root.get_coordinates(k).getName() for k in range(root.numCoordinates())]
+    return root, [root.get_coordinates(k).getName() for k in range(root.numCoordinates())]
+
+
+def set_state(model, state, order, q, u, ud):
+    """Sets every coordinate's value and speed, realizes velocities, and returns udot in u order."""
+    coords = model.getCoordinateSet()
+    for name, value in q.items():
+        coords.get(name).setValue(state, value, False)
+        coords.get(name).setSpeedValue(state, u[name])
+    model.realizeVelocity(state)
+    udot = osim.Vector(len(order), 0.0)
+    for k, name in enumerate(order):
+        udot.set(k, ud[name])
+    return udot
+
+
+def sample_states(path, out, samples, seed):
+    model, state, order = load_without_forces(path)
+    rng = random.Random(seed)
+    coupled = couplers(model)
+    coords = model.getCoordinateSet()
+    root, root_coords = root_joint(model)
     records = []
     for _ in range(samples):
         q, u, ud = {}, {}, {}
@@ -152,13 +175,7 @@ def sample_states(path, out, samples, seed):
                     ud[dep] = scale * (d2 * u[ind] ** 2 + d1 * ud[ind])
                     coupling[dep] = {"independent": ind, "slope": scale * d1}
                     del pending[dep]
-        for name, value in q.items():
-            coords.get(name).setValue(state, value, False)
-            coords.get(name).setSpeedValue(state, u[name])
-        model.realizeVelocity(state)
-        udot = osim.Vector(len(order), 0.0)
-        for k, name in enumerate(order):
-            udot.set(k, ud[name])
+        udot = set_state(model, state, order, q, u, ud)
         solver = osim.InverseDynamicsSolver(model)
         tau = solver.solve(state, udot)
         bodies = {}
@@ -202,20 +219,10 @@ def sample_states(path, out, samples, seed):
 
 
 def residuals(path, motion_path):
-    model = osim.Model(path)
-    for i in range(model.getForceSet().getSize()):
-        model.getForceSet().get(i).set_appliesForce(False)
-    state = model.initSystem()
-    order = mobility_order(model, state)
+    model, state, order = load_without_forces(path)
     coupled = couplers(model)
     coords = model.getCoordinateSet()
-    root = None
-    for j in range(model.getJointSet().getSize()):
-        jj = model.getJointSet().get(j)
-        if jj.getParentFrame().findBaseFrame().getName() == "ground":
-            root = jj
-            break
-    root_coords = [root.get_coordinates(k).getName() for k in range(root.numCoordinates())]
+    root, root_coords = root_joint(model)
     root_body = root.getChildFrame().findBaseFrame()
     body_index = osim.PhysicalFrame.safeDownCast(root_body).getMobilizedBodyIndex()
     with open(motion_path) as fh:
@@ -232,13 +239,7 @@ def residuals(path, motion_path):
             c = coords.get(i)
             if c.getName() not in q:
                 q[c.getName()], u[c.getName()], ud[c.getName()] = c.get_default_value(), 0.0, 0.0
-        for name, value in q.items():
-            coords.get(name).setValue(state, value, False)
-            coords.get(name).setSpeedValue(state, u[name])
-        model.realizeVelocity(state)
-        udot = osim.Vector(len(order), 0.0)
-        for k, name in enumerate(order):
-            udot.set(k, ud[name])
+        udot = set_state(model, state, order, q, u, ud)
         w = sample["wrench"]
         p = root_body.getPositionInGround(state)
         f = osim.Vec3(w[0], w[1], w[2])
