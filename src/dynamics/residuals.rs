@@ -57,19 +57,30 @@ pub fn root_generalized_forces(model: &Model, q: &[f64], wrench: &[f64; 6]) -> R
         model: model.name().to_string(),
         message: "no floating base (a root joint of six coordinates): root residuals are not defined".into(),
     })?;
-    let root = model.roots().next().expect("a floating base is a root");
     let mut ws = crate::model::Workspace::new(model);
+    let mut jac = DMatrix::zeros(6, model.nv());
     forward_kinematics(model, &mut ws, q)?;
+    Ok(apply_twists(&root_twists(model, &ws, dofs.start, &mut jac)?, wrench))
+}
+
+/// The root joint's six twists (world axes, velocity of the point at the world origin then angular velocity), per
+/// unit rate of each root coordinate, after forward kinematics in `ws`; `jac` is 6 × nv scratch.
+fn root_twists(
+    model: &Model,
+    ws: &crate::model::Workspace,
+    first: usize,
+    jac: &mut DMatrix<f64>,
+) -> Result<[[f64; 6]; 6]> {
+    let root = model.roots().next().expect("a floating base is a root");
     // The root body's point at the world origin.
     let origin_in_body = ws.body_poses[root].inverse_transform_point(&nalgebra::Point3::origin()).coords;
-    let mut jac = DMatrix::zeros(6, model.nv());
-    point_jacobian(model, &ws, root, &origin_in_body, ReferenceFrame::World, &mut jac)?;
-    let mut out = [0.0; 6];
-    for (k, o) in out.iter_mut().enumerate() {
-        let col = jac.column(dofs.start + k);
-        *o = (0..3).map(|i| col[i] * wrench[i] + col[3 + i] * wrench[3 + i]).sum();
-    }
-    Ok(out)
+    point_jacobian(model, ws, root, &origin_in_body, ReferenceFrame::World, jac)?;
+    Ok(std::array::from_fn(|k| std::array::from_fn(|i| jac[(i, first + k)])))
+}
+
+/// `ŝ_kᵀ W` for each of the six twists.
+fn apply_twists(twists: &[[f64; 6]; 6], wrench: &[f64; 6]) -> [f64; 6] {
+    twists.map(|s| (0..6).map(|i| s[i] * wrench[i]).sum())
 }
 
 /// Hicks et al. (2015)'s thresholds for one trial: residual forces below 5 % of the peak external force, residual
@@ -146,25 +157,15 @@ pub fn trial_residuals(model: &Model, p: &super::prediction::UnseenPrediction) -
     let dofs = model.floating_base_dofs().expect("checked by root_rotational");
     let nq = model.nq();
     let n = p.samples();
-    let series = |pred: &[[f64; 6]]| -> Result<RootResiduals> {
-        let (mut sq, mut max) = ([0.0; 6], [0.0f64; 6]);
-        for i in 0..n {
-            let q = &p.configurations[i * nq..(i + 1) * nq];
-            let w: [f64; 6] = std::array::from_fn(|c| pred[i][c] - p.measured[i][c]);
-            let r = root_generalized_forces(model, q, &w)?;
-            for k in 0..6 {
-                sq[k] += r[k] * r[k];
-                max[k] = max[k].max(r[k].abs());
-            }
-        }
-        Ok(RootResiduals { rms: sq.map(|s| (s / n.max(1) as f64).sqrt()), max })
-    };
-    let peak_force = p.measured.iter().map(|w| Vector3::new(w[0], w[1], w[2]).norm()).fold(0.0, f64::max);
+    // One kinematic pass per sample: the root's twists (for both bodies' residuals) and the centre of mass.
     let mut ws = crate::model::Workspace::new(model);
+    let mut jac = DMatrix::zeros(6, model.nv());
+    let mut twists = Vec::with_capacity(n);
     let mut height = 0.0;
     let total = model.total_mass();
     for i in 0..n {
         forward_kinematics(model, &mut ws, &p.configurations[i * nq..(i + 1) * nq])?;
+        twists.push(root_twists(model, &ws, dofs.start, &mut jac)?);
         let mut mz = 0.0;
         for (b, body) in model.bodies().iter().enumerate() {
             if let Some(inertia) = body.inertia {
@@ -174,6 +175,19 @@ pub fn trial_residuals(model: &Model, p: &super::prediction::UnseenPrediction) -
         height += mz / total.max(f64::MIN_POSITIVE);
     }
     let com_height = height / n.max(1) as f64;
+    let series = |pred: &[[f64; 6]]| -> RootResiduals {
+        let (mut sq, mut max) = ([0.0; 6], [0.0f64; 6]);
+        for i in 0..n {
+            let w: [f64; 6] = std::array::from_fn(|c| pred[i][c] - p.measured[i][c]);
+            let r = apply_twists(&twists[i], &w);
+            for k in 0..6 {
+                sq[k] += r[k] * r[k];
+                max[k] = max[k].max(r[k].abs());
+            }
+        }
+        RootResiduals { rms: sq.map(|s| (s / n.max(1) as f64).sqrt()), max }
+    };
+    let peak_force = p.measured.iter().map(|w| Vector3::new(w[0], w[1], w[2]).norm()).fold(0.0, f64::max);
     let v_names = model.v_names();
     Ok(TrialResiduals {
         name: p.name.clone(),
@@ -185,8 +199,8 @@ pub fn trial_residuals(model: &Model, p: &super::prediction::UnseenPrediction) -
             force: 0.05 * peak_force,
             moment: 0.01 * com_height * peak_force,
         },
-        identified: series(&p.identified)?,
-        baseline: p.baseline.as_deref().map(series).transpose()?,
+        identified: series(&p.identified),
+        baseline: p.baseline.as_deref().map(series),
     })
 }
 
