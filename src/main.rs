@@ -162,7 +162,7 @@ struct ModelArg {
 enum SimCommand {
     /// Record series of motions of a subject (deterministic for a seed) into a directory with a manifest.
     #[command(
-        after_help = "Examples:\n  dynid sim lab --series taisou1 --subject S1 --repetitions 27 --seed 1 --out lab\n  dynid sim lab --series taisou1,taisou2,warmup --subject custom --mass 64 --height 1.70 --sex female --experience beginner --repetitions 3 --out lab2"
+        after_help = "Examples:\n  dynid sim lab --series taisou1 --subject S1 --repetitions 27 --seed 1 --out lab\n  dynid sim lab --series taisou1,taisou2,warmup --subject custom --mass 64 --height 1.70 --sex female --experience beginner --repetitions 3 --out lab2\n  dynid sim lab --series taisou1,taisou2,warmup --subject S2 --repetitions 2 --seed 2 --imu-set suit --imu-grade research --out s2r"
     )]
     Lab {
         /// Comma-separated series: taisou1 (9 motions), taisou2 (11), warmup (6).
@@ -196,9 +196,15 @@ enum SimCommand {
         /// Force-plate errors: `lab` (white noise, offset and slow drift per channel) or `none` (exact readings).
         #[arg(long, default_value = "lab", value_parser = ["none", "lab"])]
         plate_errors: String,
-        /// Motion-capture errors: `lab` (0.2° joint-angle and 0.5 mm base white noise) or `none` (the true positions).
-        #[arg(long, default_value = "lab", value_parser = ["none", "lab"])]
+        /// Motion-capture errors: `lab` (0.2° joint-angle and 0.5 mm base white noise plus soft-tissue
+        /// artefacts: motion-correlated, per joint, of published magnitudes), `white` (the white noise alone) or
+        /// `none` (the true positions).
+        #[arg(long, default_value = "lab", value_parser = ["none", "white", "lab"])]
         mocap_errors: String,
+        /// The IMUs' grade: `ideal`, `research`, `consumer` (chip, unknown mounting, soft tissue, magnetometer),
+        /// `lab` (consumer chips mounted as imu_sensors.csv says), or a spec file FILE.json (docs/simulation.md).
+        #[arg(long, default_value = "lab", value_name = "GRADE")]
+        imu_grade: String,
         /// How far the subject's segments are from the tables, as a factor of the published inter-individual
         /// spreads (mass 10 %, centre of mass 3 % of the segment's extent, second moments 15 %): 1 = as far as
         /// real people are, 0 = the tables themselves.
@@ -534,6 +540,7 @@ fn run(cli: Cli) -> Result<()> {
             imu_set,
             plate_errors,
             mocap_errors,
+            imu_grade,
             deviation,
             out,
             json,
@@ -566,6 +573,7 @@ fn run(cli: Cli) -> Result<()> {
             let series: Vec<String> =
                 series.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
             let mut config = dynid::sim::lab::LabConfig::new(series, profile, seed);
+            config.set_imu_grade(dynid::sim::grade::ImuGrade::parse(&imu_grade)?);
             if no_imu {
                 config.imu_errors = None;
             }

@@ -579,6 +579,84 @@ fn constant_joint_errors_shared_by_all_trials_are_estimated_and_marginalised() {
     assert!(e.contains("Bayesian"), "{e}");
 }
 
+/// Kinematics with an error proportional to two joints' angles, the same in every trial (skin moving with the
+/// tissue, a strap turning as the muscle under it contracts): measured = true + c·true (rates and accelerations
+/// too). With every joint's gain modelled (`SessionOptions::kinematic_gains`, σ 0.1 a priori, the estimator not told
+/// which joints are wrong) the two gains are recovered within 2σ and the segment masses come back near those of the
+/// exact kinematics; without, they do not. A gain of an unknown joint and one with OLS are refused.
+#[test]
+fn proportional_joint_errors_shared_by_all_trials_are_estimated_and_marginalised() {
+    use dynid::dynamics::session::KinematicOffset;
+    let tables = tables();
+    let layout = ParameterLayout::new(&tables).unwrap();
+    let mut rng = Rng::new(78);
+    let truth = subject(&tables, &mut rng);
+    let tl = layout.model_parameters(&truth);
+    let gains = [("l_knee", 0.06), ("r_hip_y", -0.05)];
+    let joint = |name: &str| tables.joints().iter().find(|j| j.name == name).unwrap().clone();
+    let coords: Vec<(usize, usize, f64)> = gains
+        .iter()
+        .map(|&(n, c)| {
+            let j = joint(n);
+            (j.q_index, j.v_index, c)
+        })
+        .collect();
+    let (mut exact, mut biased, mut wrenches) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..4u64 {
+        let traj = smooth_trajectory(&truth, 5.0, 100.0, 600 + k, 0.5);
+        wrenches.push(with_plate_noise(wrench_of(&truth, &traj), &mut rng));
+        biased.push(exact_file(dynid::sim::grade::with_proportional_errors(&traj, &coords)));
+        exact.push(exact_file(traj));
+    }
+    let names = ["1", "2", "3", "4"];
+    let session = |files: &[TrajectoryFile], opts: &SessionOptions| {
+        let trials: Vec<SessionTrial> = (0..4)
+            .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
+            .collect();
+        identify_session(&tables, &trials, opts)
+    };
+    let every_joint: Vec<KinematicOffset> = tables
+        .joints()
+        .iter()
+        .filter(|j| matches!(j.kind, dynid::model::JointKind::Revolute { .. }))
+        .map(|j| KinematicOffset { joint: j.name.clone(), sd: 0.1 })
+        .collect();
+    let with = SessionOptions { kinematic_gains: every_joint.clone(), ..options(&tables) };
+    let mass_error = |r: &dynid::dynamics::session::SessionResult| {
+        let phi = r.identification.standard.as_ref().unwrap();
+        (0..15).map(|b| (phi[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0
+    };
+    let reference = session(&exact, &options(&tables)).unwrap();
+    let plain = session(&biased, &options(&tables)).unwrap();
+    let modelled = session(&biased, &with).unwrap();
+    eprintln!(
+        "mass error kg: exact {:.4}, biased {:.4}, biased with gains {:.4}",
+        mass_error(&reference),
+        mass_error(&plain),
+        mass_error(&modelled)
+    );
+    assert_eq!(modelled.kinematic_gains.len(), every_joint.len());
+    for (name, c) in gains {
+        let o = modelled.kinematic_gains.iter().find(|o| o.joint == name).unwrap();
+        eprintln!("{name}: {:.4} ± {:.4} (error {c})", o.value, o.sd);
+        // The estimator's gain corrects the measurement (true = measured + g·measured): g = −c/(1 + c).
+        let expected = -c / (1.0 + c);
+        assert!((o.value - expected).abs() < 2.0 * o.sd + 0.05 * c.abs(), "{name}: {o:?} against {expected}");
+        assert!(o.sd < 0.5 * o.prior_sd, "{name}: the data did not determine its gain: {o:?}");
+    }
+    assert!(mass_error(&plain) > 1.2 * mass_error(&reference), "the error did no harm: the test is not testing");
+    assert!(mass_error(&modelled) < 1.25 * mass_error(&reference));
+    let refused = |gains: Vec<KinematicOffset>, estimator: Estimator| {
+        let o = SessionOptions { kinematic_gains: gains, estimator, ..options(&tables) };
+        session(&biased, &o).unwrap_err().to_string()
+    };
+    let one = |joint: &str| vec![KinematicOffset { joint: joint.into(), sd: 0.1 }];
+    let e = refused(one("l_kneee"), Estimator::Bayes);
+    assert!(e.contains("kinematic gain of joint l_kneee") && e.contains("no joint"), "{e}");
+    let e = refused(one("l_knee"), Estimator::Ols);
+    assert!(e.contains("Bayesian"), "{e}");
+}
+
 /// The noise and tempering iteration stopped before it settled says so in the result's warnings; settled, it does
 /// not.
 #[test]

@@ -224,7 +224,9 @@ fn subject_part(
         unseen: &unseen,
         recognize: RecognizeOptions { eps: 0.05, ..Default::default() },
         joint_offset_sd: None,
-        data_weight: dynid::dynamics::session::DataWeight::AtMost(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT),
+        // The demo's suits are the lab's default grade.
+        imu_grade: Some(dynid::sim::grade::ImuGrade::preset("lab")?),
+        data_weight: dynid::dynamics::session::DataWeight::AtMost(1.0),
     };
     let t = std::time::Instant::now();
     let rungs = run_ladder(&input, &mut |_| {})?;

@@ -25,6 +25,7 @@ pub struct LadderArgs<'a> {
     pub recognize: dynid::recognition::recognize::RecognizeOptions,
     /// rad.
     pub joint_offset_sd: Option<f64>,
+    pub imu_grade: Option<dynid::sim::grade::ImuGrade>,
     pub data_weight: dynid::dynamics::session::DataWeight,
     pub out: Option<&'a Path>,
     pub json: bool,
@@ -162,6 +163,7 @@ pub fn ladder(args: &LadderArgs) -> Result<()> {
         unseen: &unseen,
         recognize: args.recognize.clone(),
         joint_offset_sd: args.joint_offset_sd,
+        imu_grade: args.imu_grade.clone(),
         data_weight: args.data_weight,
     };
     let spin = super::spinner("evaluation ladder");

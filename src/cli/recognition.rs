@@ -272,6 +272,12 @@ pub struct EvalIdentifyArgs {
     /// with the parameters and marginalised out of their σ (bayes; docs/identification.md, "Shared joint offsets").
     #[arg(long, value_name = "DEG")]
     joint_offset_sd: Option<f64>,
+    /// With --session and --imu-sensors: the sensors' grade (`ideal`, `research`, `consumer`, `lab`, or a spec
+    /// FILE.json, as `sim lab --imu-grade`): the IMU rungs model what it gets wrong (unknown mounting, soft
+    /// tissue, the suit's and the chip's time-varying error) and their data weigh what that leaves
+    /// (docs/identification.md, "What the sensors are worth"). Without: the trials' noise and dispersion alone.
+    #[arg(long, value_name = "GRADE")]
+    imu_grade: Option<String>,
     /// With --session: the data weight of the rungs without motion capture (own motion capture: estimated, no
     /// bound).
     #[command(flatten)]
@@ -890,13 +896,20 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
             imu_sensors: args.imu_sensors.as_deref(),
             recognize: options_from(&args.scoring, &Database::open(&args.db)?, None)?.0,
             joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
-            data_weight: args.weight.resolve(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT)?,
+            imu_grade: args.imu_grade.as_deref().map(dynid::sim::grade::ImuGrade::parse).transpose()?,
+            data_weight: args.weight.resolve(1.0)?,
             out: args.out.as_deref(),
             json: args.json,
         });
     }
-    if args.joint_offset_sd.is_some() || args.weight.data_weight.is_some() || args.weight.max_data_weight.is_some() {
-        bail!("--joint-offset-sd, --data-weight and --max-data-weight apply to the session ladder: add --session");
+    if args.joint_offset_sd.is_some()
+        || args.imu_grade.is_some()
+        || args.weight.data_weight.is_some()
+        || args.weight.max_data_weight.is_some()
+    {
+        bail!(
+            "--joint-offset-sd, --imu-grade, --data-weight and --max-data-weight apply to the session ladder: add --session"
+        );
     }
     use dynid::dynamics::ParameterLayout;
     use dynid::dynamics::identify::{IdentifyOptions, Method};

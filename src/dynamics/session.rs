@@ -222,6 +222,14 @@ pub struct SessionOptions {
     /// joint (rad, m), a priori `N(0, sd²)`, estimated with Φ and marginalised out of its posterior (Bayes only;
     /// module docs). Empty (the default): none.
     pub kinematic_offsets: Vec<KinematicOffset>,
+    /// Errors of the kinematics that every trial shares and that grow with the motion: per listed joint an
+    /// error `c · q_j(t)` of its angle (and `c · q̇_j`, `c · q̈_j` of its rates), `c ~ N(0, sd²)` (rad per rad) —
+    /// skin or a strap moving with the tissue the same way in every repetition. Estimated with Φ and marginalised
+    /// as [`Self::kinematic_offsets`] are (module docs). Empty (the default): none.
+    pub kinematic_gains: Vec<KinematicOffset>,
+    /// The kinematic source's time-varying error (errors-in-variables, module docs): propagated through the prior
+    /// body's sensitivities into every trial's noise model. `None` (the default): the noise is the residuals'.
+    pub kinematic_noise: Option<KinematicNoise>,
     /// The most iterations of the noise variances, correlation and tempering (Bayes; each a full posterior solve);
     /// the result warns when they stop before settling (a relative change below 10⁻³).
     pub max_noise_iterations: usize,
@@ -292,6 +300,26 @@ pub struct KinematicOffset {
     pub sd: f64,
 }
 
+/// The time-varying part of a kinematic source's error (errors-in-variables, module docs): per joint the
+/// standard deviations of its angle's, rate's and acceleration's errors after the session's smoothing, and one
+/// correlation time for all.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KinematicNoise {
+    pub joints: Vec<JointNoise>,
+    /// The error's correlation time τ, s (> 0): decimated rows Δt apart are taken as AR(1)-correlated with
+    /// ρ = exp(−Δt/τ) (the weights use the variance times (1 + ρ)/(1 − ρ)).
+    pub correlation_s: f64,
+}
+
+/// One joint's time-varying kinematic error ([`KinematicNoise`]), the three parts independent.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointNoise {
+    /// A one-degree-of-freedom joint of the model.
+    pub joint: String,
+    /// σ of the angle's error (rad; m for prismatic), its rate's (rad/s) and its acceleration's (rad/s²).
+    pub sd: [f64; 3],
+}
+
 /// The estimate of one [`KinematicOffset`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct OffsetEstimate {
@@ -339,6 +367,8 @@ impl Default for SessionOptions {
             prior_conflict: true,
             shared_kinematic_error: SHARED_KINEMATIC_ERROR,
             kinematic_offsets: Vec::new(),
+            kinematic_gains: Vec::new(),
+            kinematic_noise: None,
             max_noise_iterations: MAX_NOISE_ITERATIONS,
         }
     }
@@ -436,6 +466,11 @@ pub struct SessionResult {
     pub frame: SessionFrame,
     /// The shared kinematic offsets' estimates ([`SessionOptions::kinematic_offsets`], same order).
     pub kinematic_offsets: Vec<OffsetEstimate>,
+    /// The shared proportional errors' estimates ([`SessionOptions::kinematic_gains`], same order; rad per rad).
+    pub kinematic_gains: Vec<OffsetEstimate>,
+    /// Per trial and channel, the wrench variance the kinematic source's time-varying error gives a decimated row
+    /// ([`SessionOptions::kinematic_noise`], correlation included; N², (N·m)²; zeros without it).
+    pub kinematic_variance: Vec<[f64; 6]>,
 }
 
 /// Channel data folded so far.
@@ -838,28 +873,43 @@ pub fn every_joint_offset(model: &Model, sd: f64) -> Vec<KinematicOffset> {
 
 /// The configuration coordinate of each [`SessionOptions::kinematic_offsets`] joint.
 fn shared_offset_coordinates(model: &Model, options: &SessionOptions) -> Result<Vec<usize>> {
-    let mut out = Vec::with_capacity(options.kinematic_offsets.len());
-    for o in &options.kinematic_offsets {
+    joint_coordinates(model, &options.kinematic_offsets, "kinematic offset")
+}
+
+/// The (configuration, velocity) coordinates of `list`'s one-degree-of-freedom joints, each listed once with a
+/// σ > 0 (`what` names the list in errors).
+fn joint_velocity_coordinates(model: &Model, list: &[KinematicOffset], what: &str) -> Result<Vec<(usize, usize)>> {
+    let q = joint_coordinates(model, list, what)?;
+    Ok(list
+        .iter()
+        .zip(q)
+        .map(|(o, qi)| (qi, model.joints().iter().find(|j| j.name == o.joint).expect("checked").v_index))
+        .collect())
+}
+
+fn joint_coordinates(model: &Model, list: &[KinematicOffset], what: &str) -> Result<Vec<usize>> {
+    let mut out = Vec::with_capacity(list.len());
+    for o in list {
         if !(o.sd.is_finite() && o.sd > 0.0) {
             return Err(Error::invalid(
-                format!("kinematic offset of joint {}", o.joint),
+                format!("{what} of joint {}", o.joint),
                 format!("its a-priori σ must be > 0, found {}", o.sd),
             ));
         }
         let joint = model.joints().iter().find(|j| j.name == o.joint).ok_or_else(|| {
-            Error::invalid(format!("kinematic offset of joint {}", o.joint), "the model has no joint of that name")
+            Error::invalid(format!("{what} of joint {}", o.joint), "the model has no joint of that name")
         })?;
         match joint.kind {
             JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {}
             _ => {
                 return Err(Error::invalid(
-                    format!("kinematic offset of joint {}", o.joint),
+                    format!("{what} of joint {}", o.joint),
                     "only one-degree-of-freedom joints (revolute, prismatic) take an offset",
                 ));
             }
         }
         if out.contains(&joint.q_index) {
-            return Err(Error::invalid(format!("kinematic offset of joint {}", o.joint), "listed twice"));
+            return Err(Error::invalid(format!("{what} of joint {}", o.joint), "listed twice"));
         }
         out.push(joint.q_index);
     }
@@ -897,6 +947,97 @@ fn offset_sensitivities(
         }
     }
     Ok(out)
+}
+
+/// ∂F/∂c_j of every sample of `seg`: the change of the wrench (the prior's body `phi0`) per unit proportional
+/// error `c` of coordinate `coords[j]` = (q index, v index): the directional derivative along
+/// (q_j e_j, q̇_j e_j, q̈_j e_j). By central differences; `out[j][6 i + c]`.
+#[allow(clippy::too_many_arguments)]
+fn gain_sensitivities(
+    model: &Model,
+    layout: &ParameterLayout,
+    ws: &mut DynamicsWorkspace,
+    seg: &Trajectory,
+    coords: &[(usize, usize)],
+    phi0: &[f64],
+    gravity: &Vector3<f64>,
+) -> Result<Vec<Vec<f64>>> {
+    const STEP: f64 = 1e-5;
+    let m = seg.len();
+    let mut out = vec![vec![0.0; 6 * m]; coords.len()];
+    let (mut q, mut v, mut a) = (vec![0.0; seg.nq], vec![0.0; seg.nv], vec![0.0; seg.nv]);
+    for i in 0..m {
+        let (q0, v0, a0) = seg.sample(i);
+        for (j, &(cq, cv)) in coords.iter().enumerate() {
+            let mut at = |h: f64| {
+                q.copy_from_slice(q0);
+                v.copy_from_slice(v0);
+                a.copy_from_slice(a0);
+                q[cq] += h * q0[cq];
+                v[cv] += h * v0[cv];
+                a[cv] += h * a0[cv];
+                wrench_of_parameters(model, layout, ws, &q, &v, &a, phi0, gravity)
+            };
+            let up = at(STEP)?;
+            let down = at(-STEP)?;
+            for ch in 0..6 {
+                out[j][6 * i + ch] = (up[ch] - down[ch]) / (2.0 * STEP);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The wrench variance (per channel) that independent errors of the listed coordinates' angles, rates and
+/// accelerations (σ per coordinate: `sds[j]`) give at one sample, through the prior body's sensitivities (central
+/// differences in q and q̇; the wrench is linear in q̈).
+#[allow(clippy::too_many_arguments)]
+fn kinematic_variance_at(
+    model: &Model,
+    layout: &ParameterLayout,
+    ws: &mut DynamicsWorkspace,
+    sample: (&[f64], &[f64], &[f64]),
+    coords: &[(usize, usize)],
+    sds: &[[f64; 3]],
+    phi0: &[f64],
+    gravity: &Vector3<f64>,
+) -> Result<[f64; 6]> {
+    const STEP: f64 = 1e-5;
+    let (q0, v0, a0) = sample;
+    let (mut q, mut v, mut a) = (q0.to_vec(), v0.to_vec(), a0.to_vec());
+    let here = wrench_of_parameters(model, layout, ws, q0, v0, a0, phi0, gravity)?;
+    let mut u = [0.0; 6];
+    for (&(cq, cv), scales) in coords.iter().zip(sds) {
+        for (kind, scale) in scales.iter().enumerate() {
+            if *scale == 0.0 {
+                continue;
+            }
+            let d = match kind {
+                0 | 1 => {
+                    let x = if kind == 0 { &mut q } else { &mut v };
+                    let c = if kind == 0 { cq } else { cv };
+                    x[c] += STEP;
+                    let up = wrench_of_parameters(model, layout, ws, &q, &v, &a, phi0, gravity)?;
+                    let x = if kind == 0 { &mut q } else { &mut v };
+                    x[c] -= 2.0 * STEP;
+                    let down = wrench_of_parameters(model, layout, ws, &q, &v, &a, phi0, gravity)?;
+                    let x = if kind == 0 { &mut q } else { &mut v };
+                    x[c] += STEP;
+                    std::array::from_fn::<f64, 6, _>(|ch| (up[ch] - down[ch]) / (2.0 * STEP))
+                }
+                _ => {
+                    a[cv] += 1.0;
+                    let up = wrench_of_parameters(model, layout, ws, &q, &v, &a, phi0, gravity)?;
+                    a[cv] -= 1.0;
+                    std::array::from_fn::<f64, 6, _>(|ch| up[ch] - here[ch])
+                }
+            };
+            for ch in 0..6 {
+                u[ch] += (d[ch] * scale).powi(2);
+            }
+        }
+    }
+    Ok(u)
 }
 
 /// Identifies the subject of `trials` (see the module docs).
@@ -983,14 +1124,40 @@ fn identify_in_frame(
     let prior_model = prior_body_model(model, &layout, options)?;
     let k = options.offsets.columns();
     let shared = shared_offset_coordinates(model, options)?;
-    if !shared.is_empty() && options.estimator != Estimator::Bayes {
+    let gains = joint_velocity_coordinates(model, &options.kinematic_gains, "kinematic gain")?;
+    let noise_coords = match &options.kinematic_noise {
+        Some(n) => {
+            if !(n.correlation_s.is_finite() && n.correlation_s > 0.0) {
+                return Err(Error::invalid(
+                    "kinematic noise",
+                    format!("its correlation time must be > 0 s, found {}", n.correlation_s),
+                ));
+            }
+            for j in &n.joints {
+                if !j.sd.iter().all(|s| s.is_finite() && *s >= 0.0) {
+                    return Err(Error::invalid(
+                        format!("kinematic noise of joint {}", j.joint),
+                        format!("its σ must be finite and >= 0, found {:?}", j.sd),
+                    ));
+                }
+            }
+            let list: Vec<KinematicOffset> =
+                n.joints.iter().map(|j| KinematicOffset { joint: j.joint.clone(), sd: 1.0 }).collect();
+            joint_velocity_coordinates(model, &list, "kinematic noise")?
+        }
+        None => Vec::new(),
+    };
+    let noise_sds: Vec<[f64; 3]> =
+        options.kinematic_noise.as_ref().map_or(Vec::new(), |n| n.joints.iter().map(|j| j.sd).collect());
+    if (!shared.is_empty() || !gains.is_empty() || !noise_coords.is_empty()) && options.estimator != Estimator::Bayes {
         return Err(Error::invalid(
             "session identification",
-            "shared kinematic offsets need the Bayesian estimator (their prior keeps them apart from Φ)",
+            "a kinematic error model (shared offsets, gains, noise) needs the Bayesian estimator (the prior's body carries it)",
         ));
     }
-    // The columns after the offsets: Φ, then the shared kinematic offsets δ; then the wrench.
-    let pe = p + shared.len();
+    // The columns after the offsets: Φ, then the shared kinematic offsets δ and gains c; then the wrench.
+    let pe = p + shared.len() + gains.len();
+    let mut kin_var: Vec<[f64; 6]> = Vec::with_capacity(trials.len());
     let ncols = k + pe + 1;
     let mut acc: Vec<ChannelAcc> =
         (0..6).map(|_| ChannelAcc { r: DMatrix::zeros(pe + 1, pe + 1), rows: 0, sum: 0.0, sum_sq: 0.0 }).collect();
@@ -1031,6 +1198,7 @@ fn identify_in_frame(
         // Per channel, the trial's decimated rows [N | Y | F], gathered over the segments.
         let mut blocks: Vec<Vec<f64>> = vec![Vec::new(); 6];
         let mut trial_rows = 0;
+        let mut kin_sum = [0.0f64; 6];
         let segment = options.segment_samples.max(64);
         let mut s0 = lo;
         while s0 < hi {
@@ -1043,15 +1211,35 @@ fn identify_in_frame(
             let m = seg.len();
             let clock = std::time::Instant::now();
             let y = stack_base_regressor(model, &layout, &seg, &options.gravity, options.threads)?;
-            let g = match &options.prior {
+            let mut g = match &options.prior {
                 Some(prior) if !shared.is_empty() => {
                     offset_sensitivities(model, &layout, &mut dws, &seg, &shared, &prior.mean, &options.gravity)?
                 }
                 _ => Vec::new(),
             };
+            if let Some(prior) = options.prior.as_ref().filter(|_| !gains.is_empty()) {
+                g.extend(gain_sensitivities(model, &layout, &mut dws, &seg, &gains, &prior.mean, &options.gravity)?);
+            }
             timing[1] += clock.elapsed().as_secs_f64();
             let clock = std::time::Instant::now();
             let keep: Vec<usize> = (0..m).step_by(decimation).collect();
+            if let Some(prior) = options.prior.as_ref().filter(|_| !noise_coords.is_empty()) {
+                for &i in &keep {
+                    let u = kinematic_variance_at(
+                        model,
+                        &layout,
+                        &mut dws,
+                        seg.sample(i),
+                        &noise_coords,
+                        &noise_sds,
+                        &prior.mean,
+                        &options.gravity,
+                    )?;
+                    for c in 0..6 {
+                        kin_sum[c] += u[c];
+                    }
+                }
+            }
             let filt = |x: &[f64]| -> Result<Vec<f64>> {
                 match &sos {
                     Some(sos) if x.len() > 3 * (2 * sos.sections.len() + 1) => sosfiltfilt(sos, x, Padding::Scipy),
@@ -1131,6 +1319,11 @@ fn identify_in_frame(
         timing[3] += clock.elapsed().as_secs_f64();
         nuisance.push(kept);
         raw_rows.push(raw);
+        // The propagated variance of a decimated row, with the error's correlation between rows Δt apart.
+        let tau = options.kinematic_noise.as_ref().map_or(1.0, |n| n.correlation_s);
+        let rho = (-(decimation as f64) / prep.fs / tau).exp();
+        let inflation = (1.0 + rho) / (1.0 - rho).max(1e-12);
+        kin_var.push(std::array::from_fn(|c| trial.weight * inflation * kin_sum[c] / trial_rows.max(1) as f64));
         summaries.push(TrialSummary {
             name: trial.name.to_string(),
             samples: n,
@@ -1159,7 +1352,7 @@ fn identify_in_frame(
     let clock = std::time::Instant::now();
     let solved = match options.estimator {
         Estimator::Bayes => {
-            solve_bayes(model, &layout, &base, &acc, &nuisance, &raw_rows, summaries, options, total_rows)
+            solve_bayes(model, &layout, &base, &acc, &nuisance, &raw_rows, &kin_var, summaries, options, total_rows)
         }
         Estimator::Ols => solve_ols(&layout, &base, &acc, &nuisance, summaries, options, total_rows, k * trials.len()),
     };
@@ -1386,22 +1579,26 @@ fn solve_bayes(
     acc: &[ChannelAcc],
     nuisance: &[[Option<NuisanceRows>; 6]],
     raw_rows: &[Vec<DMatrix<f64>>],
+    kin_var: &[[f64; 6]],
     mut summaries: Vec<TrialSummary>,
     options: &SessionOptions,
     total_rows: usize,
 ) -> Result<SessionResult> {
     let _ = model;
     let p = layout.len();
+    // The shared kinematic terms after Φ: the offsets, then the gains.
+    let shared_terms: Vec<&KinematicOffset> =
+        options.kinematic_offsets.iter().chain(&options.kinematic_gains).collect();
     let k = options.offsets.columns();
     // The unknowns θ = [Φ | δ]: the standard parameters and the shared kinematic offsets.
-    let nd = options.kinematic_offsets.len();
+    let nd = shared_terms.len();
     let pe = p + nd;
     let prior = options.prior.as_ref().expect("checked by the caller");
     let mut prior_theta = prior.mean.clone();
     prior_theta.resize(pe, 0.0);
     // Prior square-root rows: Σ_b = L Lᵀ, rows L⁻¹ on body b's columns, right-hand side L⁻¹ Φ₀; δ_j ~ N(0, sd_j²).
     let mut prior_rows = DMatrix::zeros(pe, pe + 1);
-    for (j, o) in options.kinematic_offsets.iter().enumerate() {
+    for (j, o) in shared_terms.iter().enumerate() {
         prior_rows[(p + j, p + j)] = 1.0 / o.sd;
     }
     for (b, blk) in prior.blocks.iter().enumerate() {
@@ -1445,6 +1642,11 @@ fn solve_bayes(
     };
     let groups = noise_groups(acc, nuisance, raw_rows, k, pe, options.noise);
     let ng = groups.len();
+    // Each group's propagated kinematic variance (errors-in-variables): its noise is at least that.
+    let kin_floor: Vec<f64> = groups
+        .iter()
+        .map(|g| g.trials.iter().map(|&t| kin_var.get(t).map_or(0.0, |v| v[g.channel])).sum::<f64>() / g.trials.len().max(1) as f64)
+        .collect();
     let var_f: Vec<f64> = (0..6)
         .map(|c| {
             let n = acc[c].rows.max(1) as f64;
@@ -1535,7 +1737,8 @@ fn solve_bayes(
     loop {
         iterations += 1;
         let scale = temper * conflict;
-        let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * scale)).collect();
+        let var: Vec<f64> =
+            (0..ng).map(|g| (sigma2[g] * kappa[g]).max(kin_floor[g]) / (options.data_scale * scale)).collect();
         let (m, ranges) = build(&var);
         r_post = triangular_factor(m.clone());
         let (x, inv) = solve_triangular(&r_post, pe)?;
@@ -1677,10 +1880,18 @@ fn solve_bayes(
             o.sd.to_degrees()
         );
     }
+    if kin_floor.iter().any(|&f| f > 0.0) {
+        let binding = (0..ng).filter(|&g| kin_floor[g] > sigma2[g] * kappa[g]).count();
+        let ratio: f64 = (0..ng).map(|g| kin_floor[g] / (sigma2[g] * kappa[g])).sum::<f64>() / ng.max(1) as f64;
+        log::debug!(
+            "session: the propagated kinematic variance exceeds the residuals' in {binding} of {ng} trial-channels (mean ratio {ratio:.3})"
+        );
+    }
     let conflict_tempering = conflict;
     let temper = temper * conflict;
     // Final solve at the converged variances.
-    let var: Vec<f64> = (0..ng).map(|g| sigma2[g] * kappa[g] / (options.data_scale * temper)).collect();
+    let var: Vec<f64> =
+        (0..ng).map(|g| (sigma2[g] * kappa[g]).max(kin_floor[g]) / (options.data_scale * temper)).collect();
     let (m, _) = build(&var);
     r_post = triangular_factor(m);
     let (x, inv) = solve_triangular(&r_post, pe)?;
@@ -1809,6 +2020,21 @@ fn solve_bayes(
                 prior_sd: o.sd,
             })
             .collect(),
+        kinematic_gains: options
+            .kinematic_gains
+            .iter()
+            .enumerate()
+            .map(|(j, o)| {
+                let j = j + options.kinematic_offsets.len();
+                OffsetEstimate {
+                    joint: o.joint.clone(),
+                    value: theta[p + j],
+                    sd: cov_theta[(p + j, p + j)].sqrt(),
+                    prior_sd: o.sd,
+                }
+            })
+            .collect(),
+        kinematic_variance: kin_var.to_vec(),
     })
 }
 
@@ -1906,6 +2132,8 @@ fn solve_ols(
         data_weight_bounded: false,
         frame: SessionFrame::world(),
         kinematic_offsets: Vec::new(),
+        kinematic_gains: Vec::new(),
+        kinematic_variance: Vec::new(),
     })
 }
 
@@ -2204,6 +2432,59 @@ fn prior_body_model(model: &Model, layout: &ParameterLayout, options: &SessionOp
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The propagated kinematic variance against Monte Carlo: independent Gaussian errors of the listed angles,
+    /// rates and accelerations, pushed through the prior body's exact
+    /// wrench (not linearised), give per channel the variance [`kinematic_variance_at`] computes (20 000 draws:
+    /// within 5 %, the Monte Carlo spread being 1 %; the errors small enough for first order to hold).
+    #[test]
+    fn the_propagated_kinematic_variance_is_the_monte_carlo_variance() {
+        let model = crate::model::builtin("human:mass=70,height=1.75,sex=male").unwrap();
+        let layout = ParameterLayout::new(&model).unwrap();
+        let phi = layout.model_parameters(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
+        let g = GRAVITY;
+        let mut rng = crate::sim::SimRng::new(5);
+        let mut q = model.neutral_configuration();
+        let v: Vec<f64> = (0..model.nv()).map(|_| 0.8 * rng.normal()).collect();
+        let a: Vec<f64> = (0..model.nv()).map(|_| 3.0 * rng.normal()).collect();
+        let joints: Vec<KinematicOffset> = ["l_knee", "r_hip_y", "lumbar_x", "l_shoulder_z", "r_elbow"]
+            .iter()
+            .enumerate()
+            .map(|(k, j)| KinematicOffset { joint: j.to_string(), sd: (0.5 + 0.4 * k as f64).to_radians() })
+            .collect();
+        for j in model.joints() {
+            if matches!(j.kind, JointKind::Revolute { .. }) {
+                q[j.q_index] = 0.4 * rng.normal();
+            }
+        }
+        let coords = joint_velocity_coordinates(&model, &joints, "kinematic noise").unwrap();
+        let tau = 0.3;
+        let sds: Vec<[f64; 3]> = joints.iter().map(|o| [o.sd, o.sd / tau, 3.0 * o.sd / (tau * tau)]).collect();
+        let u = kinematic_variance_at(&model, &layout, &mut ws, (&q, &v, &a), &coords, &sds, &phi, &g).unwrap();
+        let f0 = wrench_of_parameters(&model, &layout, &mut ws, &q, &v, &a, &phi, &g).unwrap();
+        let n = 20_000;
+        let mut var = [0.0; 6];
+        let (mut qq, mut vv, mut aa) = (q.clone(), v.clone(), a.clone());
+        for _ in 0..n {
+            qq.copy_from_slice(&q);
+            vv.copy_from_slice(&v);
+            aa.copy_from_slice(&a);
+            for (&(cq, cv), sd) in coords.iter().zip(&sds) {
+                qq[cq] += sd[0] * rng.normal();
+                vv[cv] += sd[1] * rng.normal();
+                aa[cv] += sd[2] * rng.normal();
+            }
+            let f = wrench_of_parameters(&model, &layout, &mut ws, &qq, &vv, &aa, &phi, &g).unwrap();
+            for c in 0..6 {
+                var[c] += (f[c] - f0[c]).powi(2) / n as f64;
+            }
+        }
+        for c in 0..6 {
+            assert!(u[c] > 0.0, "channel {c}: no propagated variance");
+            assert!((var[c] / u[c] - 1.0).abs() < 0.05, "channel {c}: Monte Carlo {} against propagated {}", var[c], u[c]);
+        }
+    }
 
     /// The marginal factor gives Φ's marginal posterior: its information is the inverse of the joint covariance's
     /// Φ block, and its solution the joint solution's Φ part (the top-left block, Φ's posterior given δ, is not).

@@ -36,6 +36,8 @@ pub struct LadderInput<'a> {
     pub recognize: crate::recognition::recognize::RecognizeOptions,
     /// [`MethodOptions::joint_offset_sd`] for every rung that identifies (own motion capture included).
     pub joint_offset_sd: Option<f64>,
+    /// The IMUs' grade ([`ImuSetup::grade`]) for the IMU rungs.
+    pub imu_grade: Option<crate::sim::grade::ImuGrade>,
     /// [`MethodOptions::data_weight`] for the rungs without motion capture (own motion capture: estimated, no bound).
     pub data_weight: DataWeight,
 }
@@ -127,7 +129,10 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
         }
         for (label, pick) in sets {
             progress(label);
-            options.imu = Some(ImuSetup::new(pick.iter().map(|&i| all[i].clone()).collect()));
+            options.imu = Some(ImuSetup {
+                grade: input.imu_grade.clone(),
+                ..ImuSetup::new(pick.iter().map(|&i| all[i].clone()).collect())
+            });
             let recs: Vec<Recording> = input
                 .recordings
                 .iter()

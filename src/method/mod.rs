@@ -34,6 +34,7 @@ use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
 pub mod batch;
+pub mod kinematic_errors;
 pub mod ladder;
 pub mod session;
 pub mod unseen;
@@ -150,6 +151,9 @@ pub struct ImuSetup {
     /// Give each replaced left/right joint's counterpart the mirrored values (symmetric motions).
     pub mirror: bool,
     pub ik: IkOptions,
+    /// The sensors' grade: identification models what it gets wrong ([`kinematic_errors::KinematicErrorModel::suit`]).
+    /// `None`: no error model (the trials' noise and dispersion alone).
+    pub grade: Option<crate::sim::grade::ImuGrade>,
 }
 
 impl ImuSetup {
@@ -160,6 +164,7 @@ impl ImuSetup {
             sensors,
             mirror: false,
             ik: IkOptions { velocity_limit: None, position_limit: None, correction_gain: 1.0, ..Default::default() },
+            grade: None,
         }
     }
 }
@@ -429,13 +434,19 @@ pub fn identify_without_mocap(
     }
     let layout = ParameterLayout::new(&model)?;
     let tables = options.subject.as_ref().map(|_| layout.model_parameters(&model));
-    let session_options = kinematics_session_options(
+    let mut session_options = kinematics_session_options(
         &model,
         tables.as_deref(),
         options.subject.as_ref().map(|s| s.mass),
         options.joint_offset_sd,
         Some(options.data_weight),
     )?;
+    if let (Some(setup), Some(grade), Some(_)) =
+        (&options.imu, options.imu.as_ref().and_then(|s| s.grade.as_ref()), tables.as_ref())
+    {
+        kinematic_errors::KinematicErrorModel::suit(&model, &setup.sensors, grade, setup.ik.correction_gain)?
+            .apply(&mut session_options);
+    }
     // The database subject stood elsewhere on the plates than this one: move each borrowed movement to where the
     // measured moments put it (with the tables' body; without tables there is no body to place).
     if let Some(t) = tables.as_ref().filter(|_| options.place_on_plates) {

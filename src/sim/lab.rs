@@ -23,23 +23,32 @@
 //!     imu_<name>.csv 60 Hz, time, gx, gy, gz (rad/s), ax, ay, az (m/s²), sensor frame
 //! ```
 //!
-//! What it does not model: stepping or feet leaving the plates, soft tissue and marker artefacts (mocap noise
-//! is white on joint angles and the base position), plate crosstalk and calibration errors, IMU saturation,
-//! quantisation, temperature and timing jitter, and clocks that are not synchronised.
+//! Motion capture's errors (`--mocap-errors`) and the IMUs' grade (`--imu-grade`: chip, unknown mounting, soft
+//! tissue, magnetometer) are those of [`super::grade`]. With a grade that has a magnetometer, `imu_<name>.csv`
+//! also has `mx, my, mz` (µT).
+//!
+//! What it does not model: stepping or feet leaving the plates, marker dropouts and relabelling, plate crosstalk
+//! and calibration errors, IMU saturation, quantisation, temperature and timing jitter, and clocks that are not
+//! synchronised.
 
 use super::SimRng;
-use super::imu::{ImuErrors, placement_json, sensor_errors_json, simulate_imu, write_imu_csv};
+use super::imu::{
+    ImuErrors, ImuPlacement, default_earth_field, placement_json, sensor_errors_json, simulate_imu, simulate_magnetometer,
+    write_imu_csv_with_mag,
+};
 use super::motion::{Variation, generate_series, series, stance};
 use super::plates::{
     FootSize, PlateNoise, PlateRecording, ground_wrench_from_plate, lab_plates, plates_json, simulate_plates,
     write_plates_csv,
 };
 use super::subject::{SubjectProfile, make_subject};
+use super::grade::{ImuGrade, MocapErrors, SoftTissue, segment_joint_coordinates, with_proportional_errors};
 use super::suit::{ImuSet, sensor_placement};
 use crate::dynamics::{GRAVITY, ParameterLayout};
 use crate::io::csv::{WrenchSeries, trajectory_columns, write_wrench};
 use crate::model::{JointKind, Model, Trajectory};
 use crate::{Error, Result};
+use nalgebra::Vector3;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -101,8 +110,14 @@ pub struct LabConfig {
     /// they are: a seed gives the same plates, cuts and IMUs whatever the mocap noise.
     pub mocap_joint_noise_rad: f64,
     pub mocap_base_noise_m: f64,
-    /// `None`: no IMUs.
+    /// Soft-tissue artefacts on motion capture ([`super::grade::MocapErrors::Lab`]; drawn from their own stream,
+    /// so switching them changes nothing else).
+    pub mocap_soft_tissue: bool,
+    /// The IMUs' chip errors; `None`: no IMUs.
     pub imu_errors: Option<ImuErrors>,
+    /// The IMUs' mounting, soft tissue and magnetometer ([`ImuGrade`]; its `chip` is `imu_errors`'s source when
+    /// set with [`LabConfig::set_imu_grade`]). Default: `lab` (mounting known exactly, no soft tissue).
+    pub imu_grade: ImuGrade,
     /// Also write each motion's plates as `plates.c3d` (TYPE-2 plates, the same readings as `plates.csv`).
     pub write_c3d: bool,
     /// Which sensors are strapped on (with `imu_errors`): the report's four or a full-body suit.
@@ -126,7 +141,9 @@ impl LabConfig {
             plate_noise: PlateNoise::default(),
             mocap_joint_noise_rad: MOCAP_JOINT_NOISE_RAD,
             mocap_base_noise_m: MOCAP_BASE_NOISE_M,
+            mocap_soft_tissue: true,
             imu_errors: Some(ImuErrors::consumer()),
+            imu_grade: ImuGrade::preset("lab").expect("a preset"),
             write_c3d: false,
             imu_set: ImuSet::Report,
         }
@@ -141,13 +158,20 @@ impl LabConfig {
         };
     }
 
-    /// The motion-capture errors: 0.2° and 0.5 mm white noise, or none (the same random numbers are drawn
-    /// either way).
-    pub fn set_mocap_errors(&mut self, errors: MeasurementErrors) {
+    /// The motion-capture errors: 0.2° and 0.5 mm white noise with soft-tissue artefacts (`lab`), without
+    /// (`white`), or none (the same random numbers are drawn either way).
+    pub fn set_mocap_errors(&mut self, errors: MocapErrors) {
         (self.mocap_joint_noise_rad, self.mocap_base_noise_m) = match errors {
-            MeasurementErrors::Lab => (MOCAP_JOINT_NOISE_RAD, MOCAP_BASE_NOISE_M),
-            MeasurementErrors::None => (0.0, 0.0),
+            MocapErrors::Lab | MocapErrors::White => (MOCAP_JOINT_NOISE_RAD, MOCAP_BASE_NOISE_M),
+            MocapErrors::None => (0.0, 0.0),
         };
+        self.mocap_soft_tissue = errors == MocapErrors::Lab;
+    }
+
+    /// The IMUs' grade: its chip errors become [`LabConfig::imu_errors`] (IMUs on).
+    pub fn set_imu_grade(&mut self, grade: ImuGrade) {
+        self.imu_errors = Some(grade.chip);
+        self.imu_grade = grade;
     }
 
     /// `lab`, `none`, or `custom` when [`LabConfig::plate_noise`] was set to other values.
@@ -161,15 +185,14 @@ impl LabConfig {
         }
     }
 
-    /// `lab`, `none`, or `custom` when the mocap noise was set to other values.
+    /// `lab`, `white`, `none`, or `custom` when the mocap noise was set to other values.
     pub fn mocap_errors_name(&self) -> &'static str {
         let noise = (self.mocap_joint_noise_rad, self.mocap_base_noise_m);
-        if noise == (MOCAP_JOINT_NOISE_RAD, MOCAP_BASE_NOISE_M) {
-            MeasurementErrors::Lab.name()
-        } else if noise == (0.0, 0.0) {
-            MeasurementErrors::None.name()
-        } else {
-            "custom"
+        match (noise == (MOCAP_JOINT_NOISE_RAD, MOCAP_BASE_NOISE_M), noise == (0.0, 0.0), self.mocap_soft_tissue) {
+            (true, _, true) => MocapErrors::Lab.name(),
+            (true, _, false) => MocapErrors::White.name(),
+            (_, true, false) => MocapErrors::None.name(),
+            _ => "custom",
         }
     }
 }
@@ -220,16 +243,27 @@ fn plate_window(rec: &PlateRecording, t0: f64, t1: f64) -> PlateRecording {
     }
 }
 
-/// Motion-capture positions with white noise on every joint angle and the base position, as trajectory-CSV
-/// text (positions only: derivatives are for the reader to compute, as from a real mocap export). The normal
+/// Motion-capture positions with the subject's soft-tissue artefact (when given) and white noise on every joint
+/// angle and the base position, as trajectory-CSV text (positions only: derivatives are for the reader to compute, as from a real mocap export). The normal
 /// deviates are drawn whatever the noise (zero noise multiplies them by zero), so that `rng`'s later draws do not
 /// depend on it.
-fn mocap_csv(model: &Model, traj: &Trajectory, joint_noise: f64, base_noise: f64, rng: &mut SimRng) -> Result<String> {
+fn mocap_csv(
+    model: &Model,
+    traj: &Trajectory,
+    joint_noise: f64,
+    base_noise: f64,
+    soft_tissue: Option<&SoftTissue>,
+    rng: &mut SimRng,
+) -> Result<String> {
     let cols = trajectory_columns(model)?;
+    let base_q = model.joints().iter().find(|j| matches!(j.kind, JointKind::FreeFlyer)).map(|j| j.q_index);
     let mut s = format!("time,{}\n", cols.positions.join(","));
     for i in 0..traj.len() {
         let (q, _, _) = traj.sample(i);
         let mut q = q.to_vec();
+        if let Some(st) = soft_tissue {
+            st.apply(&mut q, base_q);
+        }
         for j in model.joints() {
             match &j.kind {
                 JointKind::FreeFlyer => {
@@ -286,6 +320,27 @@ pub fn record_lab(
     let plates = lab_plates(&st.left_sole, &st.right_sole);
     let feet = FootSize::for_subject(&config.subject.body)?;
     let placements = if config.imu_errors.is_some() { config.imu_set.placements(model)? } else { Vec::new() };
+    // The grade's mounting and soft tissue, per sensor, from their own stream (the `lab` grade draws them at zero:
+    // nothing else changes). The lab writes the nominal placements; the sensors sit at the misaligned ones.
+    let mut grade_rng = root.fork(tag(&format!("{}/imu-grade", config.subject.id)));
+    let grade = &config.imu_grade;
+    let mounted: Vec<(ImuPlacement, Vec<(usize, usize, f64)>)> = placements
+        .iter()
+        .map(|p| -> Result<_> {
+            let mis = grade.draw_misalignment(&mut grade_rng);
+            let body = model.frames()[model.frame_id(&p.frame)?].body;
+            let gains = segment_joint_coordinates(model, body)
+                .into_iter()
+                .map(|(qi, vi)| (qi, vi, grade.soft_tissue_gain * grade_rng.normal()))
+                .filter(|g| g.2 != 0.0)
+                .collect();
+            Ok((ImuPlacement { frame_from_sensor: p.frame_from_sensor * mis, ..p.clone() }, gains))
+        })
+        .collect::<Result<_>>()?;
+    let soft_tissue = config
+        .mocap_soft_tissue
+        .then(|| SoftTissue::draw(model, &mut root.fork(tag(&format!("{}/mocap-soft-tissue", config.subject.id)))));
+    let earth = default_earth_field(&GRAVITY)?;
     let specs: Vec<Vec<super::motion::MotionSpec>> = config.series.iter().map(|s| series(s)).collect::<Result<_>>()?;
     let takes: Vec<(usize, usize)> =
         (0..config.series.len()).flat_map(|s| (1..=config.repetitions).map(move |r| (s, r))).collect();
@@ -322,12 +377,35 @@ pub fn record_lab(
         }
         let imu_recs = if let Some(errors) = &config.imu_errors {
             let (traj_imu, _) = generate_series(model, specs, &variations, config.imu_rate_hz)?;
-            placements
+            mounted
                 .iter()
-                .map(|p| simulate_imu(model, &traj_imu, p, errors, &GRAVITY, &mut rng))
+                .map(|(p, gains)| {
+                    if gains.is_empty() {
+                        simulate_imu(model, &traj_imu, p, errors, &GRAVITY, &mut rng)
+                    } else {
+                        simulate_imu(model, &with_proportional_errors(&traj_imu, gains), p, errors, &GRAVITY, &mut rng)
+                    }
+                })
                 .collect::<Result<Vec<_>>>()?
         } else {
             Vec::new()
+        };
+        // The grade's magnetometers: the earth's field disturbed, at each sensor, by a constant of the grade's
+        // size and a drawn direction over the take (the floor, the plates and the furniture are near some
+        // sensors and not others).
+        let mags = match grade.magnetometer.filter(|_| !imu_recs.is_empty()) {
+            Some((errors, disturbance)) => {
+                let mut mag_rng = root.fork(tag(&format!("{}/{series_name}/{rep}/magnetometer", config.subject.id)));
+                imu_recs
+                    .iter()
+                    .map(|r| {
+                        let d = Vector3::new(mag_rng.normal(), mag_rng.normal(), mag_rng.normal());
+                        let field = earth + d.normalize() * disturbance;
+                        simulate_magnetometer(r, &errors, &field, &mut mag_rng).map(Some)
+                    })
+                    .collect::<Result<Vec<_>>>()?
+            }
+            None => vec![None; imu_recs.len()],
         };
         let end_time = traj_plates.time.last().copied().unwrap_or(0.0);
         for (k, (spec, &(start, end))) in specs.iter().zip(&windows).enumerate() {
@@ -364,9 +442,16 @@ pub fn record_lab(
             write_wrench(&dir.join("wrench.csv"), &wrench)?;
             // The true motion at the mocap samples, with exact velocities and accelerations.
             crate::io::csv::write_trajectory(&dir.join("truth.csv"), model, &mw)?;
-            let text = mocap_csv(model, &mw, config.mocap_joint_noise_rad, config.mocap_base_noise_m, &mut rng)?;
+            let text = mocap_csv(
+                model,
+                &mw,
+                config.mocap_joint_noise_rad,
+                config.mocap_base_noise_m,
+                soft_tissue.as_ref(),
+                &mut rng,
+            )?;
             crate::io::write_atomic(&dir.join("mocap.csv"), text.as_bytes())?;
-            for rec in &imu_recs {
+            for (rec, mag) in imu_recs.iter().zip(&mags) {
                 let idx: Vec<usize> =
                     (0..rec.time.len()).filter(|&i| rec.time[i] >= cut0 && rec.time[i] < cut1).collect();
                 let pick = |v: &Vec<[f64; 3]>| idx.iter().map(|&i| v[i]).collect::<Vec<_>>();
@@ -385,7 +470,16 @@ pub fn record_lab(
                         errors: rec.truth.errors,
                     },
                 };
-                write_imu_csv(&dir.join(format!("imu_{}.csv", rec.name)), &part)?;
+                let mag_part = mag.as_ref().map(|m| super::imu::MagRecording {
+                    mag: pick(&m.mag),
+                    truth: super::imu::MagTruth {
+                        field: m.truth.field,
+                        mag_true: pick(&m.truth.mag_true),
+                        bias_mag: pick(&m.truth.bias_mag),
+                        errors: m.truth.errors,
+                    },
+                });
+                write_imu_csv_with_mag(&dir.join(format!("imu_{}.csv", rec.name)), &part, mag_part.as_ref())?;
             }
             let _ =
                 writeln!(manifest, "{rel},{series_name},M{},{},{rep},{rel}/mocap.csv", spec.index, config.subject.id);
@@ -464,6 +558,16 @@ pub fn record_lab(
         "plates": plates_json(&plates),
         "imus": placements.iter().map(placement_json).collect::<Vec<_>>(),
         "imu_errors_model": config.imu_errors.map(|e| format!("{e:?}")),
+        "imu_grade": config.imu_errors.map(|_| grade.to_json()),
+        "imu_mounting": mounted.iter().map(|(p, gains)| serde_json::json!({
+            "name": p.name,
+            "true_frame_from_sensor_wxyz": [p.frame_from_sensor.w, p.frame_from_sensor.i, p.frame_from_sensor.j, p.frame_from_sensor.k],
+            "soft_tissue_gains": gains.iter().map(|g| serde_json::json!({"q_index": g.0, "gain": g.2})).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "mocap_soft_tissue": soft_tissue.as_ref().map(|st| serde_json::json!({
+            "joint_gains": st.joints.iter().map(|(i, g)| serde_json::json!({"q_index": i, "gain": g})).collect::<Vec<_>>(),
+            "base_m_per_rad": [st.base.x, st.base.y, st.base.z],
+        })),
         "entries": entries_json,
     });
     // The subject's true model, for tools that want it (identification with exact kinematics, priors).

@@ -3,6 +3,7 @@
 //! (report 4.1.1, 4.2.1, 4.3.1). It is dynid's demo data and the bench on which recognition, identification
 //! and IMU kinematics are measured.
 
+pub mod grade;
 pub mod imu;
 pub mod imu_eval;
 pub mod lab;
