@@ -202,7 +202,7 @@ enum SimCommand {
         #[arg(long, default_value = "lab", value_parser = ["none", "white", "lab"])]
         mocap_errors: String,
         /// The IMUs' grade: `ideal`, `research`, `consumer` (chip, unknown mounting, soft tissue, magnetometer),
-        /// `lab` (consumer chips mounted as imu_sensors.csv says), or a spec file FILE.json (docs/simulation.md).
+        /// `lab` (consumer chips mounted as imu_sensors.csv says), or a spec file FILE.json (docs/commands.md, "Sensor and capture grades").
         #[arg(long, default_value = "lab", value_name = "GRADE")]
         imu_grade: String,
         /// How far the subject's segments are from the tables, as a factor of the published inter-individual

@@ -77,6 +77,8 @@ fn ladder(db: &Database, db_model: &Model, dir: &Path, subject: Subject, name: &
         unseen: &unseen,
         recognize: Default::default(),
         joint_offset_sd: None,
+        imu_grade: None,
+        own_mocap_errors: None,
         data_weight: dynid::dynamics::session::DataWeight::AtMost(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT),
     };
     run_ladder(&input, &mut |_| {}).unwrap()

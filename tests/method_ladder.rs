@@ -108,6 +108,8 @@ fn the_ladder_scores_every_rung_against_the_truth() {
         unseen: &unseen,
         recognize: Default::default(),
         joint_offset_sd: None,
+        imu_grade: None,
+        own_mocap_errors: None,
         data_weight: dynid::dynamics::session::DataWeight::AtMost(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT),
     };
     let mut seen = Vec::new();

@@ -87,7 +87,8 @@ fn graded_sensors_are_mounted_and_read_as_drawn() {
         let mut gains = Vec::new();
         for (s, m) in sensors.iter().zip(mounting) {
             assert_eq!(m["name"], s.name.as_str());
-            let w: Vec<f64> = m["true_frame_from_sensor_wxyz"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            let w: Vec<f64> =
+                m["true_frame_from_sensor_wxyz"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
             let actual = UnitQuaternion::from_quaternion(Quaternion::new(w[0], w[1], w[2], w[3]));
             sq += actual.angle_to(&s.frame_from_sensor.rotation).to_degrees().powi(2);
             gains.extend(m["soft_tissue_gains"].as_array().unwrap().iter().map(|g| g["gain"].as_f64().unwrap()));
@@ -99,7 +100,11 @@ fn graded_sensors_are_mounted_and_read_as_drawn() {
         } else {
             assert!((rms / (3f64.sqrt() * sigma) - 1.0).abs() < 0.4, "{grade}: misalignment RMS {rms}°");
             let g_rms = (gains.iter().map(|g| g * g).sum::<f64>() / gains.len() as f64).sqrt();
-            assert!(gains.len() > 20 && (g_rms / 0.06 - 1.0).abs() < 0.4, "{grade}: gains {g_rms} over {}", gains.len());
+            assert!(
+                gains.len() > 20 && (g_rms / 0.06 - 1.0).abs() < 0.4,
+                "{grade}: gains {g_rms} over {}",
+                gains.len()
+            );
         }
         let earth = dynid::sim::imu::default_earth_field(&dynid::dynamics::GRAVITY).unwrap().norm();
         let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
@@ -164,9 +169,8 @@ fn the_mocap_soft_tissue_artefact_is_the_stated_gain_times_the_angle() {
         assert_eq!(stated.len(), 30);
         let mut sums = vec![(0.0f64, 0.0f64, 0.0f64); stated.len()];
         for m in motions(&dir) {
-            let read = |f: &str| {
-                dynid::io::csv::read_trajectory(&m.join(f), &model, &Default::default()).unwrap().trajectory
-            };
+            let read =
+                |f: &str| dynid::io::csv::read_trajectory(&m.join(f), &model, &Default::default()).unwrap().trajectory;
             let (mocap, truth) = (read("mocap.csv"), read("truth.csv"));
             for i in 0..truth.len() {
                 for (k, &(qi, _)) in stated.iter().enumerate() {
@@ -187,7 +191,11 @@ fn the_mocap_soft_tissue_artefact_is_the_stated_gain_times_the_angle() {
             }
             let slope = xe / xx;
             let se = noise / xx.sqrt();
-            assert!((slope - gain).abs() < 4.0 * se + 1e-3 * gain.abs(), "{}: q{qi} slope {slope} against {gain} ± {se}", errors.name());
+            assert!(
+                (slope - gain).abs() < 4.0 * se + 1e-3 * gain.abs(),
+                "{}: q{qi} slope {slope} against {gain} ± {se}",
+                errors.name()
+            );
             if gain.abs() > 10.0 * se {
                 moved += 1;
             }

@@ -226,7 +226,8 @@ fn subject_part(
         joint_offset_sd: None,
         // The demo's suits are the lab's default grade.
         imu_grade: Some(dynid::sim::grade::ImuGrade::preset("lab")?),
-        data_weight: dynid::dynamics::session::DataWeight::AtMost(1.0),
+        own_mocap_errors: None,
+        data_weight: dynid::dynamics::session::DataWeight::AtMost(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT),
     };
     let t = std::time::Instant::now();
     let rungs = run_ladder(&input, &mut |_| {})?;

@@ -26,6 +26,7 @@ pub struct LadderArgs<'a> {
     /// rad.
     pub joint_offset_sd: Option<f64>,
     pub imu_grade: Option<dynid::sim::grade::ImuGrade>,
+    pub mocap_soft_tissue: bool,
     pub data_weight: dynid::dynamics::session::DataWeight,
     pub out: Option<&'a Path>,
     pub json: bool,
@@ -164,6 +165,9 @@ pub fn ladder(args: &LadderArgs) -> Result<()> {
         recognize: args.recognize.clone(),
         joint_offset_sd: args.joint_offset_sd,
         imu_grade: args.imu_grade.clone(),
+        own_mocap_errors: args
+            .mocap_soft_tissue
+            .then(|| dynid::method::kinematic_errors::KinematicErrorModel::skin_markers(&model)),
         data_weight: args.data_weight,
     };
     let spin = super::spinner("evaluation ladder");

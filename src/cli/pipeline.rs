@@ -70,6 +70,11 @@ pub struct PipelineArgs {
     /// Give each replaced left/right joint's counterpart the mirrored values (symmetric motions).
     #[arg(long, requires = "imu_sensors")]
     imu_mirror: bool,
+    /// The sensors' grade (`ideal`, `research`, `consumer`, `lab`, or a spec FILE.json; docs/commands.md, "Sensor and capture grades"): the
+    /// IMU identification models what it gets wrong (unknown mounting, soft tissue, the suit's and the chip's
+    /// time-varying error; docs/identification.md, "What the sensors are worth").
+    #[arg(long, requires = "imu_sensors", value_name = "GRADE")]
+    imu_grade: Option<String>,
     /// Frames of the feet on the plates: the base is moved so that they stay where the repetition had them
     /// (comma-separated; `none` keeps the repetition's base).
     #[arg(long, value_delimiter = ',', default_value = "l_sole,r_sole")]
@@ -164,6 +169,7 @@ pub fn pipeline_command(args: &PipelineArgs) -> Result<()> {
         Some(s) => {
             let mut setup = ImuSetup::new(s.clone());
             setup.mirror = args.imu_mirror;
+            setup.grade = args.imu_grade.as_deref().map(dynid::sim::grade::ImuGrade::parse).transpose()?;
             options.imu = Some(setup);
             let bar = super::progress_bar(recordings.len(), "identifying with the IMUs");
             let r = identify_without_mocap(&db, &model, &recordings, &options, &mut |d, _| bar.set_position(d as u64))?;

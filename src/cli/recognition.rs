@@ -278,6 +278,10 @@ pub struct EvalIdentifyArgs {
     /// (docs/identification.md, "What the sensors are worth"). Without: the trials' noise and dispersion alone.
     #[arg(long, value_name = "GRADE")]
     imu_grade: Option<String>,
+    /// With --session: the own-motion-capture rung models skin markers' soft-tissue artefact (per joint a shared
+    /// error proportional to its angle, of the published size of its region; estimated and marginalised).
+    #[arg(long)]
+    mocap_soft_tissue: bool,
     /// With --session: the data weight of the rungs without motion capture (own motion capture: estimated, no
     /// bound).
     #[command(flatten)]
@@ -897,7 +901,8 @@ fn eval_identify(args: &EvalIdentifyArgs) -> Result<()> {
             recognize: options_from(&args.scoring, &Database::open(&args.db)?, None)?.0,
             joint_offset_sd: super::joint_offset_sd(args.joint_offset_sd)?,
             imu_grade: args.imu_grade.as_deref().map(dynid::sim::grade::ImuGrade::parse).transpose()?,
-            data_weight: args.weight.resolve(1.0)?,
+            mocap_soft_tissue: args.mocap_soft_tissue,
+            data_weight: args.weight.resolve(dynid::method::BORROWED_KINEMATICS_MAX_WEIGHT)?,
             out: args.out.as_deref(),
             json: args.json,
         });

@@ -1645,7 +1645,10 @@ fn solve_bayes(
     // Each group's propagated kinematic variance (errors-in-variables): its noise is at least that.
     let kin_floor: Vec<f64> = groups
         .iter()
-        .map(|g| g.trials.iter().map(|&t| kin_var.get(t).map_or(0.0, |v| v[g.channel])).sum::<f64>() / g.trials.len().max(1) as f64)
+        .map(|g| {
+            g.trials.iter().map(|&t| kin_var.get(t).map_or(0.0, |v| v[g.channel])).sum::<f64>()
+                / g.trials.len().max(1) as f64
+        })
         .collect();
     let var_f: Vec<f64> = (0..6)
         .map(|c| {
@@ -2482,7 +2485,12 @@ mod tests {
         }
         for c in 0..6 {
             assert!(u[c] > 0.0, "channel {c}: no propagated variance");
-            assert!((var[c] / u[c] - 1.0).abs() < 0.05, "channel {c}: Monte Carlo {} against propagated {}", var[c], u[c]);
+            assert!(
+                (var[c] / u[c] - 1.0).abs() < 0.05,
+                "channel {c}: Monte Carlo {} against propagated {}",
+                var[c],
+                u[c]
+            );
         }
     }
 

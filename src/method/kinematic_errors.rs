@@ -67,7 +67,10 @@ impl KinematicErrorModel {
     /// A sensor on a frame the model does not have; a gain that is not > 0.
     pub fn suit(model: &Model, sensors: &[SensorPlacement], grade: &ImuGrade, correction_gain: f64) -> Result<Self> {
         if !(correction_gain.is_finite() && correction_gain > 0.0) {
-            return Err(Error::invalid("IMU error model", format!("the correction gain must be > 0, found {correction_gain}")));
+            return Err(Error::invalid(
+                "IMU error model",
+                format!("the correction gain must be > 0, found {correction_gain}"),
+            ));
         }
         let segment = |frame: &str| -> Result<usize> {
             Ok(crate::imu::body::rigid_body(model, model.frames()[model.frame_id(frame)?].body))
@@ -77,7 +80,9 @@ impl KinematicErrorModel {
             let c = &grade.chip;
             let k = correction_gain;
             let g = crate::dynamics::GRAVITY.norm();
-            ((c.gyro_bias / k).powi(2) + c.gyro_noise_density.powi(2) / (2.0 * k) + (c.acc_noise_density / g).powi(2) * k / 2.0)
+            ((c.gyro_bias / k).powi(2)
+                + c.gyro_noise_density.powi(2) / (2.0 * k)
+                + (c.acc_noise_density / g).powi(2) * k / 2.0)
                 .sqrt()
         };
         let mut out = KinematicErrorModel::default();
@@ -118,8 +123,26 @@ impl KinematicErrorModel {
                 noise.push(JointNoise { joint: name, sd: [(q * q + 2.0 * chip * chip).sqrt(), v, a] });
             }
         }
-        out.noise = (!noise.is_empty()).then_some(KinematicNoise { joints: noise, correlation_s: SUIT_ERROR_CORRELATION_S });
+        out.noise =
+            (!noise.is_empty()).then_some(KinematicNoise { joints: noise, correlation_s: SUIT_ERROR_CORRELATION_S });
         Ok(out)
+    }
+
+    /// The model of skin-marker motion capture on `model` (`builtin:human` joint names): per one-degree-of-freedom
+    /// joint a shared error proportional to its angle of the published soft-tissue size of its region
+    /// ([`crate::sim::grade::soft_tissue_region_gain`], σ = the gain's spread), estimated and marginalised. Joints of
+    /// no listed region get none.
+    pub fn skin_markers(model: &Model) -> Self {
+        let gains = model
+            .joints()
+            .iter()
+            .filter(|j| matches!(j.kind, JointKind::Revolute { .. }))
+            .filter_map(|j| {
+                let g = crate::sim::grade::soft_tissue_region_gain(&j.name);
+                (g > 0.0).then(|| KinematicOffset { joint: j.name.clone(), sd: g })
+            })
+            .collect();
+        KinematicErrorModel { offsets: Vec::new(), gains, noise: None }
     }
 
     /// Sets the estimator's error model: the offsets join those already listed (a joint listed twice keeps the
@@ -150,5 +173,67 @@ impl KinematicErrorModel {
             })).collect::<Vec<_>>()),
             "noise_correlation_s": self.noise.as_ref().map(|n| n.correlation_s),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The suit's fifteen sensors determine all thirty joints of `builtin:human`; the consumer grade's model has
+    /// √2 × its misalignment and soft-tissue gain on each, and its time-varying angle error is the floor and the
+    /// chip's drift-corrected error in quadrature (√2 of one sensor's: `(b/k)² + n²/(2k) + (n_a/g)² k/2`); the
+    /// `lab` grade has neither offsets nor gains, and the ideal grade's noise is the floor.
+    #[test]
+    fn the_suit_model_follows_the_grade() {
+        let model = crate::model::builtin("human:mass=70,height=1.75,sex=male").unwrap();
+        let sensors: Vec<SensorPlacement> = crate::sim::suit::ImuSet::Suit
+            .placements(&model)
+            .unwrap()
+            .iter()
+            .map(crate::sim::suit::sensor_placement)
+            .collect();
+        let consumer = ImuGrade::preset("consumer").unwrap();
+        let m = KinematicErrorModel::suit(&model, &sensors, &consumer, 1.0).unwrap();
+        assert_eq!(m.offsets.len(), 30);
+        assert_eq!(m.gains.len(), 30);
+        let noise = m.noise.as_ref().unwrap();
+        assert_eq!(noise.joints.len(), 30);
+        let c = &consumer.chip;
+        let g = crate::dynamics::GRAVITY.norm();
+        let chip =
+            (c.gyro_bias.powi(2) + c.gyro_noise_density.powi(2) / 2.0 + (c.acc_noise_density / g).powi(2) / 2.0).sqrt();
+        for (o, n) in m.offsets.iter().zip(&noise.joints) {
+            assert!((o.sd - 2f64.sqrt() * 8f64.to_radians()).abs() < 1e-12, "{o:?}");
+            let floor = suit_floor(&n.joint);
+            assert!((n.sd[0] - (floor[0].powi(2) + 2.0 * chip * chip).sqrt()).abs() < 1e-12, "{n:?}");
+            assert_eq!(&n.sd[1..], &floor[1..]);
+        }
+        assert!(m.gains.iter().all(|o| (o.sd - 2f64.sqrt() * 0.06).abs() < 1e-12));
+        let lab = KinematicErrorModel::suit(&model, &sensors, &ImuGrade::preset("lab").unwrap(), 1.0).unwrap();
+        assert!(lab.offsets.is_empty() && lab.gains.is_empty());
+        let ideal = KinematicErrorModel::suit(&model, &sensors, &ImuGrade::preset("ideal").unwrap(), 1.0).unwrap();
+        for n in &ideal.noise.unwrap().joints {
+            assert_eq!(n.sd, suit_floor(&n.joint), "{}", n.joint);
+        }
+        // The report's four sensors determine only the right wrist's joints (palm on wrist).
+        let four: Vec<SensorPlacement> = sensors
+            .iter()
+            .filter(|s| super::super::ladder::REPORT_SENSORS.contains(&s.name.as_str()))
+            .cloned()
+            .collect();
+        let m = KinematicErrorModel::suit(&model, &four, &consumer, 1.0).unwrap();
+        assert!(m.offsets.len() < 5, "{:?}", m.offsets);
+        // Applied, the offsets join those listed (the larger σ kept) and the gains and noise are set.
+        let mut options = SessionOptions {
+            kinematic_offsets: vec![KinematicOffset { joint: "l_knee".into(), sd: 1.0 }],
+            ..Default::default()
+        };
+        KinematicErrorModel::suit(&model, &sensors, &consumer, 1.0).unwrap().apply(&mut options);
+        assert_eq!(options.kinematic_offsets.len(), 30);
+        assert_eq!(options.kinematic_offsets.iter().find(|o| o.joint == "l_knee").unwrap().sd, 1.0);
+        assert_eq!(options.kinematic_gains.len(), 30);
+        assert!(options.kinematic_noise.is_some());
+        assert!(KinematicErrorModel::suit(&model, &sensors, &consumer, 0.0).is_err());
     }
 }

@@ -38,6 +38,9 @@ pub struct LadderInput<'a> {
     pub joint_offset_sd: Option<f64>,
     /// The IMUs' grade ([`ImuSetup::grade`]) for the IMU rungs.
     pub imu_grade: Option<crate::sim::grade::ImuGrade>,
+    /// The own motion capture's error model (e.g. [`super::kinematic_errors::KinematicErrorModel::skin_markers`]);
+    /// `None`: none (the trials' noise alone, as `dynid identify`).
+    pub own_mocap_errors: Option<super::kinematic_errors::KinematicErrorModel>,
     /// [`MethodOptions::data_weight`] for the rungs without motion capture (own motion capture: estimated, no bound).
     pub data_weight: DataWeight,
 }
@@ -170,6 +173,9 @@ pub fn run_ladder(input: &LadderInput, progress: &mut dyn FnMut(&str)) -> Result
         let mut opts =
             kinematics_session_options(&model, Some(&tables), Some(input.subject.mass), options.joint_offset_sd, None)?;
         opts.prior_conflict = false;
+        if let Some(m) = &input.own_mocap_errors {
+            m.apply(&mut opts);
+        }
         let r = identify_session(&model, &trials, &opts)?;
         let phi = standard(&r)?;
         rungs.push(Rung {

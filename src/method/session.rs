@@ -478,6 +478,19 @@ pub fn session_json(result: &SessionResult, options: &SessionOptions) -> serde_j
         "kinematic_offsets": result.kinematic_offsets.iter().map(|o| json!({
             "joint": o.joint, "value": o.value, "sd": o.sd, "prior_sd": o.prior_sd,
         })).collect::<Vec<_>>(),
+        // The shared errors proportional to each joint's angle (rad per rad; the IMU grade's soft tissue), and
+        // the time-varying error propagated into the noise (errors-in-variables): the error model's inputs and,
+        // per trial and channel, the variance it gave a decimated row.
+        "kinematic_gains": result.kinematic_gains.iter().map(|o| json!({
+            "joint": o.joint, "value": o.value, "sd": o.sd, "prior_sd": o.prior_sd,
+        })).collect::<Vec<_>>(),
+        "kinematic_noise": options.kinematic_noise.as_ref().map(|n| json!({
+            "correlation_s": n.correlation_s,
+            "joints": n.joints.iter().map(|j| json!({
+                "joint": j.joint, "angle_sd_rad": j.sd[0], "rate_sd_rad_s": j.sd[1], "acceleration_sd_rad_s2": j.sd[2],
+            })).collect::<Vec<_>>(),
+            "propagated_variance": result.kinematic_variance,
+        })),
         "segments": result.segments.iter().map(|s| json!({
             "body": s.body,
             "mass": s.mass, "mass_sd": s.mass_sd,

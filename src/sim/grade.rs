@@ -100,7 +100,13 @@ impl ImuGrade {
                 misalignment_rad: 3.0 * deg,
                 soft_tissue_gain: 0.03,
                 magnetometer: Some((
-                    MagnetometerErrors { noise_density: 0.01, bias: 0.2, bias_walk: 0.005, scale: 0.005, cross_axis: 0.005 },
+                    MagnetometerErrors {
+                        noise_density: 0.01,
+                        bias: 0.2,
+                        bias_walk: 0.005,
+                        scale: 0.005,
+                        cross_axis: 0.005,
+                    },
                     5.0,
                 )),
             },
@@ -156,13 +162,17 @@ impl ImuGrade {
         let base = match obj.get("base") {
             None => "ideal",
             Some(Value::String(s)) => s.as_str(),
-            Some(other) => return Err(Error::invalid(format!("{source}: base"), format!("expected a grade name, found {other}"))),
+            Some(other) => {
+                return Err(Error::invalid(format!("{source}: base"), format!("expected a grade name, found {other}")));
+            }
         };
         let mut g = Self::preset(base).map_err(|e| Error::invalid(format!("{source}: base"), e.to_string()))?;
         g.name = match obj.get("name") {
             None => format!("{base}+custom"),
             Some(Value::String(s)) => s.clone(),
-            Some(other) => return Err(Error::invalid(format!("{source}: name"), format!("expected a string, found {other}"))),
+            Some(other) => {
+                return Err(Error::invalid(format!("{source}: name"), format!("expected a string, found {other}")));
+            }
         };
         let deg = 1f64.to_radians();
         let mut mag = g.magnetometer.unwrap_or((MagnetometerErrors::none(), 0.0));
@@ -198,7 +208,7 @@ impl ImuGrade {
                 _ => {
                     return Err(Error::invalid(
                         format!("{source}: {key}"),
-                        "unknown field (see `dynid sim lab --help` and docs/simulation.md, \"IMU grades\")",
+                        "unknown field (see `dynid sim lab --help` and docs/commands.md, \"Sensor and capture grades\")",
                     ));
                 }
             }

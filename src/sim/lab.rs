@@ -9,18 +9,18 @@
 //! OUT/truth.json                        subject parameters, true and manual cut points, plates, sensors, which
 //!                                       measurement errors were on (`measurement_errors`) and their sizes
 //! OUT/<subject>.urdf                    the subject's true model (builtin:human with its deviated inertias)
-//! OUT/imu_sensors.csv                   with IMUs: their placements (`imu::body`'s placement CSV: the exact
-//!                                       sensor-to-segment calibration)
+//! OUT/imu_sensors.csv                   with IMUs: their nominal placements (`imu::body`'s placement CSV; the
+//!                                       exact mounting with the `lab` grade, truth.json's `imu_mounting` else)
 //! OUT/<subject>/<series>/rep<NN>/M<k>/  one entry per cut motion:
 //!     plates.csv    1 kHz, time + plate{1,2}_{fx..mz} (foot on plate, plate frame) + plate{1,2}_cop{x,y,z}
 //!     plates.c3d    with `write_c3d`: the same readings as TYPE-2 plates (no points), from the first 100 Hz
 //!                   frame at or after the cut's start, on the take's clock (its first frame number says when)
 //!     wrench.csv    200 Hz, total ground-on-body wrench from the plates, world frame, about the origin (with
 //!                   `--plate-errors none`, exactly the dynamics of truth.csv's motion)
-//!     mocap.csv     200 Hz, trajectory CSV positions (joint angles, base pose) with measurement noise (with
-//!                   `--mocap-errors none`, the positions of truth.csv)
+//!     mocap.csv     200 Hz, trajectory CSV positions (joint angles, base pose) with measurement noise and
+//!                   soft-tissue artefacts (`--mocap-errors white`: the noise alone; `none`: truth.csv's positions)
 //!     truth.csv     200 Hz, the true trajectory (positions, velocities, accelerations; trajectory CSV)
-//!     imu_<name>.csv 60 Hz, time, gx, gy, gz (rad/s), ax, ay, az (m/s²), sensor frame
+//!     imu_<name>.csv 60 Hz, time, gx, gy, gz (rad/s), ax, ay, az (m/s²)[, mx, my, mz (µT)], sensor frame
 //! ```
 //!
 //! Motion capture's errors (`--mocap-errors`) and the IMUs' grade (`--imu-grade`: chip, unknown mounting, soft
@@ -32,9 +32,10 @@
 //! synchronised.
 
 use super::SimRng;
+use super::grade::{ImuGrade, MocapErrors, SoftTissue, segment_joint_coordinates, with_proportional_errors};
 use super::imu::{
-    ImuErrors, ImuPlacement, default_earth_field, placement_json, sensor_errors_json, simulate_imu, simulate_magnetometer,
-    write_imu_csv_with_mag,
+    ImuErrors, ImuPlacement, default_earth_field, placement_json, sensor_errors_json, simulate_imu,
+    simulate_magnetometer, write_imu_csv_with_mag,
 };
 use super::motion::{Variation, generate_series, series, stance};
 use super::plates::{
@@ -42,7 +43,6 @@ use super::plates::{
     write_plates_csv,
 };
 use super::subject::{SubjectProfile, make_subject};
-use super::grade::{ImuGrade, MocapErrors, SoftTissue, segment_joint_coordinates, with_proportional_errors};
 use super::suit::{ImuSet, sensor_placement};
 use crate::dynamics::{GRAVITY, ParameterLayout};
 use crate::io::csv::{WrenchSeries, trajectory_columns, write_wrench};
