@@ -158,6 +158,8 @@ struct ModelArg {
     floating_base: bool,
 }
 
+// Parsed once per run: the size of the largest variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum SimCommand {
     /// Record series of motions of a subject (deterministic for a seed) into a directory with a manifest.

@@ -37,6 +37,9 @@ fn record(root: &Path, subject: &str, seed: u64, repetitions: usize, suit: bool)
     let mut c =
         LabConfig::new(SERIES.iter().map(|s| s.to_string()).collect(), SubjectProfile::builtin(subject).unwrap(), seed);
     c.repetitions = repetitions;
+    // The white-noise motion capture these figures were measured with (soft tissue: docs/identification.md,
+    // "What the sensors are worth").
+    c.set_mocap_errors(dynid::sim::grade::MocapErrors::White);
     if suit {
         c.imu_set = dynid::sim::suit::ImuSet::Suit;
     } else {

@@ -29,6 +29,8 @@ fn lab() -> &'static Lab {
         let record = |subject: &str, seed: u64, suit: bool| {
             let mut c = LabConfig::new(vec!["warmup".into()], SubjectProfile::builtin(subject).unwrap(), seed);
             c.repetitions = 2;
+            // White-noise motion capture: the own-mocap rung is the ladder's reference here.
+            c.set_mocap_errors(dynid::sim::grade::MocapErrors::White);
             if suit {
                 c.imu_set = dynid::sim::suit::ImuSet::Suit;
             } else {

@@ -126,12 +126,13 @@ fn without_plate_errors_the_wrench_is_the_true_dynamics_and_the_default_plates_e
 #[test]
 fn without_mocap_errors_mocap_reads_the_truth_and_nothing_else_a_seed_draws_changes() {
     let exact = lab("mocap-none", &["--mocap-errors", "none"]);
-    let noisy = lab("mocap-lab", &["--mocap-errors", "lab", "--plate-errors", "lab"]);
+    // The white noise alone (`lab` adds the soft-tissue artefacts: tests/sim_grade.rs).
+    let noisy = lab("mocap-white", &["--mocap-errors", "white", "--plate-errors", "lab"]);
     let t = truth_json(&exact);
     assert_eq!(t["measurement_errors"], serde_json::json!({"plates": "lab", "mocap": "none"}));
     assert_eq!((t["noise"]["mocap_joint_rad"].as_f64(), t["noise"]["mocap_base_m"].as_f64()), (Some(0.0), Some(0.0)));
     let tn = truth_json(&noisy);
-    assert_eq!(tn["measurement_errors"], serde_json::json!({"plates": "lab", "mocap": "lab"}));
+    assert_eq!(tn["measurement_errors"], serde_json::json!({"plates": "lab", "mocap": "white"}));
     assert_eq!(tn["noise"]["mocap_joint_rad"].as_f64(), Some(0.2f64.to_radians()));
     assert_eq!(t["entries"], tn["entries"]);
 
@@ -177,13 +178,13 @@ fn without_mocap_errors_mocap_reads_the_truth_and_nothing_else_a_seed_draws_chan
 
 #[test]
 fn an_unknown_error_setting_is_a_usage_error() {
-    for flag in ["--plate-errors", "--mocap-errors"] {
+    for (flag, values) in [("--plate-errors", "none, lab"), ("--mocap-errors", "none, white, lab")] {
         let out = std::env::temp_dir().join(format!("dynid-ablation-refused-{}", std::process::id()));
         let o = dynid(&["sim", "lab", "--series", "warmup", flag, "some", "--out", out.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2), "{flag} some");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains("invalid value 'some'") && err.contains(flag), "{err}");
-        assert!(err.contains("[possible values: none, lab]"), "{err}");
+        assert!(err.contains(&format!("[possible values: {values}]")), "{err}");
         assert!(!out.exists(), "nothing recorded");
     }
 }

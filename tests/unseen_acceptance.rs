@@ -49,6 +49,10 @@ fn check(subject: &str, seed: u64, spec: &str) {
         LabConfig::new(SERIES.iter().map(|s| s.to_string()).collect(), SubjectProfile::builtin(subject).unwrap(), seed);
     c.repetitions = 2;
     c.imu_errors = None;
+    // White-noise motion capture, as these figures were measured (with soft tissue the identified body's error
+    // is the artefact's, which the floor, fitted to the same kinematics, does not see: docs/identification.md,
+    // "What the sensors are worth").
+    c.set_mocap_errors(dynid::sim::grade::MocapErrors::White);
     record_lab(&c, &root, &mut |_, _| {}).unwrap();
     let model = Model::load(spec, &Default::default()).unwrap();
     let truth_model = Model::load(root.join(format!("{subject}.urdf")).to_str().unwrap(), &Default::default()).unwrap();

@@ -2447,7 +2447,21 @@ mod tests {
         let phi = layout.model_parameters(&model);
         let mut ws = DynamicsWorkspace::new(&model);
         let g = GRAVITY;
-        let mut rng = crate::sim::SimRng::new(5);
+        // A small normal generator (xorshift64* and Box–Muller): the layers below `sim` have no random numbers.
+        struct Normal(u64);
+        impl Normal {
+            fn uniform(&mut self) -> f64 {
+                self.0 ^= self.0 >> 12;
+                self.0 ^= self.0 << 25;
+                self.0 ^= self.0 >> 27;
+                ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            }
+            fn normal(&mut self) -> f64 {
+                let (u, v) = (self.uniform(), self.uniform());
+                (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+            }
+        }
+        let mut rng = Normal(0x9e37_79b9_7f4a_7c15);
         let mut q = model.neutral_configuration();
         let v: Vec<f64> = (0..model.nv()).map(|_| 0.8 * rng.normal()).collect();
         let a: Vec<f64> = (0..model.nv()).map(|_| 3.0 * rng.normal()).collect();

@@ -206,6 +206,9 @@ pub struct LabOutput {
     pub entries: usize,
 }
 
+/// A sensor where it truly sits and its soft-tissue gains `(q index, v index, gain)`.
+type Mounted = (ImuPlacement, Vec<(usize, usize, f64)>);
+
 /// How many times a take is performed again when it is not statically plausible.
 const MAX_ATTEMPTS: usize = 20;
 
@@ -324,7 +327,7 @@ pub fn record_lab(
     // nothing else changes). The lab writes the nominal placements; the sensors sit at the misaligned ones.
     let mut grade_rng = root.fork(tag(&format!("{}/imu-grade", config.subject.id)));
     let grade = &config.imu_grade;
-    let mounted: Vec<(ImuPlacement, Vec<(usize, usize, f64)>)> = placements
+    let mounted: Vec<Mounted> = placements
         .iter()
         .map(|p| -> Result<_> {
             let mis = grade.draw_misalignment(&mut grade_rng);
