@@ -1078,13 +1078,15 @@ impl Database {
     /// The report's method without motion capture (`dynid pipeline --session`): each recording (a C3D file, a
     /// wrench CSV or a lab motion directory; or `(path, imu_dir)` with `imu_sensors`) is recognised, the closest
     /// repetition's motion is borrowed and aligned to its wrench (IMU joints spliced in with `imu_sensors`, a
-    /// placements CSV), and all are identified together. With `subject_mass` and `subject_height`, on
+    /// placements CSV; `imu_grade` — `ideal`, `research`, `consumer`, `lab` or a spec file — models what the
+    /// sensors get wrong, as `pipeline --imu-grade`), and all are identified together. With `subject_mass` and
+    /// `subject_height`, on
     /// `builtin:human` scaled to the subject under its tables (bayes); without, least squares on the database's
     /// model (`model`, default the spec stored in the database).
     #[pyo3(signature = (recordings, subject_mass = None, subject_height = None, subject_sex = "male", model = None,
                         floating_base = false, eps = None, elastic = None, series = None, imu_sensors = None,
                         imu_mirror = false, backend = "cpu", joint_offset_sd = None, max_data_weight = None,
-                        data_weight = None))]
+                        data_weight = None, imu_grade = None))]
     #[allow(clippy::too_many_arguments)]
     fn identify(
         &self,
@@ -1104,8 +1106,13 @@ impl Database {
         joint_offset_sd: Option<f64>,
         max_data_weight: Option<f64>,
         data_weight: Option<f64>,
+        imu_grade: Option<&str>,
     ) -> PyResult<Identification> {
         use dynid::method::{ImuSetup, MethodOptions, Recording, Subject, identify_without_mocap};
+        if imu_grade.is_some() && imu_sensors.is_none() {
+            return Err(PyValueError::new_err("imu_grade goes with imu_sensors"));
+        }
+        let grade = imu_grade.map(dynid::sim::grade::ImuGrade::parse).transpose().py()?;
         let db = &self.inner;
         let spec = match model {
             Some(m) => m.to_string(),
@@ -1191,6 +1198,7 @@ impl Database {
         if let Some(s) = sensors {
             let mut setup = ImuSetup::new(s);
             setup.mirror = imu_mirror;
+            setup.grade = grade;
             options.imu = Some(setup);
         }
         let started = std::time::Instant::now();

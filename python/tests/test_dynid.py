@@ -445,6 +445,30 @@ def test_identify_without_mocap_matches_pipeline(cli, db_lab, lab, tmp_path):
         db.identify(motions, subject_mass=58, model=str(s1 / "S1.urdf"))
 
 
+def test_identify_with_an_imu_grade_matches_pipeline(cli, db_lab, lab, tmp_path):
+    """Database.identify(imu_sensors=..., imu_grade="consumer") gives `dynid pipeline --imu-grade consumer`'s IMU
+    identification (its error model in the JSON), and a grade without sensors or of an unknown name is refused."""
+    s1 = db_lab / "s1"
+    cli.run("db", "build", "--manifest", s1 / "manifest.csv", "--model", s1 / "S1.urdf", "--out", tmp_path / "s1.db")
+    db = dynid.Database.open(tmp_path / "s1.db")
+    motions = sorted((lab / "s2" / "S2" / "warmup" / "rep01").iterdir())[:3]
+    (tmp_path / "session.csv").write_text("path\n" + "".join(f"{m}\n" for m in motions))
+    sensors = lab / "s2" / "imu_sensors.csv"
+    cli.run("pipeline", "--db", tmp_path / "s1.db", "--model", s1 / "S1.urdf", "--session", tmp_path / "session.csv",
+            "--subject-mass", "58", "--subject-height", "1.63", "--subject-sex", "female", "--imu-sensors", sensors,
+            "--imu-grade", "consumer", "--out", tmp_path / "out")
+    ref = __import__("json").loads((tmp_path / "out" / "identification_imu.json").read_text())
+    res = db.identify(motions, subject_mass=58, subject_height=1.63, subject_sex="female", model=str(s1 / "S1.urdf"),
+                      imu_sensors=sensors, imu_grade="consumer")
+    np.testing.assert_allclose(res.base_parameters, [p["value"] for p in ref["base_parameters"]], rtol=1e-9,
+                               atol=1e-12)
+    assert ref["session"]["kinematic_offsets"], "the consumer grade's mounting was not modelled"
+    with pytest.raises(ValueError, match="imu_grade goes with imu_sensors"):
+        db.identify(motions, subject_mass=58, subject_height=1.63, imu_grade="consumer")
+    with pytest.raises(ValueError, match="gold"):
+        db.identify(motions, subject_mass=58, subject_height=1.63, imu_sensors=sensors, imu_grade="gold")
+
+
 def test_length_unit_mm(lab, tmp_path):
     """Millimetre files (base positions and derivatives, moments in N·mm) with length_unit="mm" give the metre files'
     least-squares identification."""
