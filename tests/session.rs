@@ -70,6 +70,37 @@ fn rel_rms(a: &WrenchSeries, b: &WrenchSeries) -> f64 {
     (num / den).sqrt()
 }
 
+/// Every revolute joint of `model` as a kinematic term of a-priori σ `sd`.
+fn every_revolute(model: &Model, sd: f64) -> Vec<dynid::dynamics::session::KinematicOffset> {
+    model
+        .joints()
+        .iter()
+        .filter(|j| matches!(j.kind, dynid::model::JointKind::Revolute { .. }))
+        .map(|j| dynid::dynamics::session::KinematicOffset { joint: j.name.clone(), sd })
+        .collect()
+}
+
+/// The mean absolute segment-mass error (kg) of `r` against the true standard parameters `truth`.
+fn mass_error(r: &dynid::dynamics::session::SessionResult, truth: &[f64]) -> f64 {
+    let phi = r.identification.standard.as_ref().unwrap();
+    let n = phi.len() / 10;
+    (0..n).map(|b| (phi[10 * b] - truth[10 * b]).abs()).sum::<f64>() / n as f64
+}
+
+/// Four trials (named 1–4) of `files` with `wrenches`, identified as one session.
+fn four_trials(
+    model: &Model,
+    files: &[TrajectoryFile],
+    wrenches: &[WrenchSeries],
+    opts: &SessionOptions,
+) -> dynid::Result<dynid::dynamics::session::SessionResult> {
+    let names = ["1", "2", "3", "4"];
+    let trials: Vec<SessionTrial> = (0..4)
+        .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
+        .collect();
+    identify_session(model, &trials, opts)
+}
+
 #[test]
 fn exact_data_give_exact_predictions_and_offsets() {
     let tables = tables();
@@ -516,24 +547,10 @@ fn constant_joint_errors_shared_by_all_trials_are_estimated_and_marginalised() {
         exact.push(exact_file(traj));
         biased.push(exact_file(b));
     }
-    let names = ["1", "2", "3", "4"];
-    let session = |files: &[TrajectoryFile], opts: &SessionOptions| {
-        let trials: Vec<SessionTrial> = (0..4)
-            .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
-            .collect();
-        identify_session(&tables, &trials, opts)
-    };
-    let every_joint: Vec<KinematicOffset> = tables
-        .joints()
-        .iter()
-        .filter(|j| matches!(j.kind, dynid::model::JointKind::Revolute { .. }))
-        .map(|j| KinematicOffset { joint: j.name.clone(), sd: 5f64.to_radians() })
-        .collect();
+    let session = |files: &[TrajectoryFile], opts: &SessionOptions| four_trials(&tables, files, &wrenches, opts);
+    let every_joint = every_revolute(&tables, 5f64.to_radians());
     let with = SessionOptions { kinematic_offsets: every_joint.clone(), ..options(&tables) };
-    let mass_error = |r: &dynid::dynamics::session::SessionResult| {
-        let phi = r.identification.standard.as_ref().unwrap();
-        (0..15).map(|b| (phi[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0
-    };
+    let mass_error = |r: &dynid::dynamics::session::SessionResult| mass_error(r, &tl);
     let reference = session(&exact, &options(&tables)).unwrap();
     let plain = session(&biased, &options(&tables)).unwrap();
     let modelled = session(&biased, &with).unwrap();
@@ -608,24 +625,10 @@ fn proportional_joint_errors_shared_by_all_trials_are_estimated_and_marginalised
         biased.push(exact_file(dynid::sim::grade::with_proportional_errors(&traj, &coords)));
         exact.push(exact_file(traj));
     }
-    let names = ["1", "2", "3", "4"];
-    let session = |files: &[TrajectoryFile], opts: &SessionOptions| {
-        let trials: Vec<SessionTrial> = (0..4)
-            .map(|k| SessionTrial { name: names[k], trajectory: &files[k], wrench: &wrenches[k], weight: 1.0 })
-            .collect();
-        identify_session(&tables, &trials, opts)
-    };
-    let every_joint: Vec<KinematicOffset> = tables
-        .joints()
-        .iter()
-        .filter(|j| matches!(j.kind, dynid::model::JointKind::Revolute { .. }))
-        .map(|j| KinematicOffset { joint: j.name.clone(), sd: 0.1 })
-        .collect();
+    let session = |files: &[TrajectoryFile], opts: &SessionOptions| four_trials(&tables, files, &wrenches, opts);
+    let every_joint = every_revolute(&tables, 0.1);
     let with = SessionOptions { kinematic_gains: every_joint.clone(), ..options(&tables) };
-    let mass_error = |r: &dynid::dynamics::session::SessionResult| {
-        let phi = r.identification.standard.as_ref().unwrap();
-        (0..15).map(|b| (phi[10 * b] - tl[10 * b]).abs()).sum::<f64>() / 15.0
-    };
+    let mass_error = |r: &dynid::dynamics::session::SessionResult| mass_error(r, &tl);
     let reference = session(&exact, &options(&tables)).unwrap();
     let plain = session(&biased, &options(&tables)).unwrap();
     let modelled = session(&biased, &with).unwrap();

@@ -916,81 +916,74 @@ fn joint_coordinates(model: &Model, list: &[KinematicOffset], what: &str) -> Res
     Ok(out)
 }
 
-/// ∂F/∂δ_j of every sample of `seg`: the change of the wrench (the prior's body `phi0`) per unit constant offset
-/// of configuration coordinate `coords[j]`, velocities and accelerations held (an offset does not move them). By
-/// central differences; `out[j][6 i + c]`.
-#[allow(clippy::too_many_arguments)]
-fn offset_sensitivities(
-    model: &Model,
-    layout: &ParameterLayout,
-    ws: &mut DynamicsWorkspace,
-    seg: &Trajectory,
-    coords: &[usize],
-    phi0: &[f64],
-    gravity: &Vector3<f64>,
-) -> Result<Vec<Vec<f64>>> {
-    const STEP: f64 = 1e-5;
-    let m = seg.len();
-    let mut out = vec![vec![0.0; 6 * m]; coords.len()];
-    let mut q = vec![0.0; seg.nq];
-    for i in 0..m {
-        let (q0, v, a) = seg.sample(i);
-        for (j, &c) in coords.iter().enumerate() {
-            q.copy_from_slice(q0);
-            q[c] = q0[c] + STEP;
-            let up = wrench_of_parameters(model, layout, ws, &q, v, a, phi0, gravity)?;
-            q[c] = q0[c] - STEP;
-            let down = wrench_of_parameters(model, layout, ws, &q, v, a, phi0, gravity)?;
-            for ch in 0..6 {
-                out[j][6 * i + ch] = (up[ch] - down[ch]) / (2.0 * STEP);
-            }
-        }
-    }
-    Ok(out)
+/// A shared kinematic term's column: a constant offset of a configuration coordinate, or an error proportional to
+/// a joint's angle (its rates move with it) — `(q index, v index)`.
+#[derive(Clone, Copy, Debug)]
+enum SharedTerm {
+    Offset(usize),
+    Gain(usize, usize),
 }
 
-/// ∂F/∂c_j of every sample of `seg`: the change of the wrench (the prior's body `phi0`) per unit proportional
-/// error `c` of coordinate `coords[j]` = (q index, v index): the directional derivative along
-/// (q_j e_j, q̇_j e_j, q̈_j e_j). By central differences; `out[j][6 i + c]`.
+/// A change of one sample's kinematics: `(configuration index, dq)`, `(velocity index, dv)`, `(velocity index, da)`.
+type Direction = [(usize, f64); 3];
+
+/// The derivative of the prior body's wrench (`phi0`) along `dir` at `sample`, by central differences (a step of
+/// 1e-5 along the direction; exact in q̇ and q̈, where the wrench is quadratic and linear). `scratch`: three
+/// buffers of the sample's sizes.
 #[allow(clippy::too_many_arguments)]
-fn gain_sensitivities(
+fn directional_derivative(
+    model: &Model,
+    layout: &ParameterLayout,
+    ws: &mut DynamicsWorkspace,
+    sample: (&[f64], &[f64], &[f64]),
+    dir: Direction,
+    phi0: &[f64],
+    gravity: &Vector3<f64>,
+    scratch: &mut [Vec<f64>; 3],
+) -> Result<[f64; 6]> {
+    const STEP: f64 = 1e-5;
+    let mut at = |h: f64| {
+        for (k, x) in [sample.0, sample.1, sample.2].into_iter().enumerate() {
+            scratch[k].copy_from_slice(x);
+            scratch[k][dir[k].0] += h * dir[k].1;
+        }
+        wrench_of_parameters(model, layout, ws, &scratch[0], &scratch[1], &scratch[2], phi0, gravity)
+    };
+    let (up, down) = (at(STEP)?, at(-STEP)?);
+    Ok(std::array::from_fn(|ch| (up[ch] - down[ch]) / (2.0 * STEP)))
+}
+
+/// The columns of `terms` for every sample of `seg`: the change of the prior body's wrench per unit offset (q
+/// held at its rates: an offset does not move them) or per unit gain (along (q_j, q̇_j, q̈_j)); `out[j][6 i + c]`.
+#[allow(clippy::too_many_arguments)]
+fn shared_sensitivities(
     model: &Model,
     layout: &ParameterLayout,
     ws: &mut DynamicsWorkspace,
     seg: &Trajectory,
-    coords: &[(usize, usize)],
+    terms: &[SharedTerm],
     phi0: &[f64],
     gravity: &Vector3<f64>,
 ) -> Result<Vec<Vec<f64>>> {
-    const STEP: f64 = 1e-5;
     let m = seg.len();
-    let mut out = vec![vec![0.0; 6 * m]; coords.len()];
-    let (mut q, mut v, mut a) = (vec![0.0; seg.nq], vec![0.0; seg.nv], vec![0.0; seg.nv]);
+    let mut out = vec![vec![0.0; 6 * m]; terms.len()];
+    let mut scratch = [vec![0.0; seg.nq], vec![0.0; seg.nv], vec![0.0; seg.nv]];
     for i in 0..m {
-        let (q0, v0, a0) = seg.sample(i);
-        for (j, &(cq, cv)) in coords.iter().enumerate() {
-            let mut at = |h: f64| {
-                q.copy_from_slice(q0);
-                v.copy_from_slice(v0);
-                a.copy_from_slice(a0);
-                q[cq] += h * q0[cq];
-                v[cv] += h * v0[cv];
-                a[cv] += h * a0[cv];
-                wrench_of_parameters(model, layout, ws, &q, &v, &a, phi0, gravity)
+        let sample = seg.sample(i);
+        for (j, term) in terms.iter().enumerate() {
+            let dir = match *term {
+                SharedTerm::Offset(cq) => [(cq, 1.0), (0, 0.0), (0, 0.0)],
+                SharedTerm::Gain(cq, cv) => [(cq, sample.0[cq]), (cv, sample.1[cv]), (cv, sample.2[cv])],
             };
-            let up = at(STEP)?;
-            let down = at(-STEP)?;
-            for ch in 0..6 {
-                out[j][6 * i + ch] = (up[ch] - down[ch]) / (2.0 * STEP);
-            }
+            let d = directional_derivative(model, layout, ws, sample, dir, phi0, gravity, &mut scratch)?;
+            out[j][6 * i..6 * i + 6].copy_from_slice(&d);
         }
     }
     Ok(out)
 }
 
 /// The wrench variance (per channel) that independent errors of the listed coordinates' angles, rates and
-/// accelerations (σ per coordinate: `sds[j]`) give at one sample, through the prior body's sensitivities (central
-/// differences in q and q̇; the wrench is linear in q̈).
+/// accelerations (σ per coordinate: `sds[j]`) give at one sample, through the prior body's sensitivities.
 #[allow(clippy::too_many_arguments)]
 fn kinematic_variance_at(
     model: &Model,
@@ -1002,36 +995,16 @@ fn kinematic_variance_at(
     phi0: &[f64],
     gravity: &Vector3<f64>,
 ) -> Result<[f64; 6]> {
-    const STEP: f64 = 1e-5;
-    let (q0, v0, a0) = sample;
-    let (mut q, mut v, mut a) = (q0.to_vec(), v0.to_vec(), a0.to_vec());
-    let here = wrench_of_parameters(model, layout, ws, q0, v0, a0, phi0, gravity)?;
+    let mut scratch = [vec![0.0; sample.0.len()], vec![0.0; sample.1.len()], vec![0.0; sample.2.len()]];
     let mut u = [0.0; 6];
-    for (&(cq, cv), scales) in coords.iter().zip(sds) {
-        for (kind, scale) in scales.iter().enumerate() {
-            if *scale == 0.0 {
+    for (&(cq, cv), sd) in coords.iter().zip(sds) {
+        let dirs: [Direction; 3] =
+            [[(cq, 1.0), (0, 0.0), (0, 0.0)], [(0, 0.0), (cv, 1.0), (0, 0.0)], [(0, 0.0), (0, 0.0), (cv, 1.0)]];
+        for (dir, &scale) in dirs.into_iter().zip(sd) {
+            if scale == 0.0 {
                 continue;
             }
-            let d = match kind {
-                0 | 1 => {
-                    let x = if kind == 0 { &mut q } else { &mut v };
-                    let c = if kind == 0 { cq } else { cv };
-                    x[c] += STEP;
-                    let up = wrench_of_parameters(model, layout, ws, &q, &v, &a, phi0, gravity)?;
-                    let x = if kind == 0 { &mut q } else { &mut v };
-                    x[c] -= 2.0 * STEP;
-                    let down = wrench_of_parameters(model, layout, ws, &q, &v, &a, phi0, gravity)?;
-                    let x = if kind == 0 { &mut q } else { &mut v };
-                    x[c] += STEP;
-                    std::array::from_fn::<f64, 6, _>(|ch| (up[ch] - down[ch]) / (2.0 * STEP))
-                }
-                _ => {
-                    a[cv] += 1.0;
-                    let up = wrench_of_parameters(model, layout, ws, &q, &v, &a, phi0, gravity)?;
-                    a[cv] -= 1.0;
-                    std::array::from_fn::<f64, 6, _>(|ch| up[ch] - here[ch])
-                }
-            };
+            let d = directional_derivative(model, layout, ws, sample, dir, phi0, gravity, &mut scratch)?;
             for ch in 0..6 {
                 u[ch] += (d[ch] * scale).powi(2);
             }
@@ -1157,6 +1130,11 @@ fn identify_in_frame(
     }
     // The columns after the offsets: Φ, then the shared kinematic offsets δ and gains c; then the wrench.
     let pe = p + shared.len() + gains.len();
+    let terms: Vec<SharedTerm> = shared
+        .iter()
+        .map(|&c| SharedTerm::Offset(c))
+        .chain(gains.iter().map(|&(cq, cv)| SharedTerm::Gain(cq, cv)))
+        .collect();
     let mut kin_var: Vec<[f64; 6]> = Vec::with_capacity(trials.len());
     let ncols = k + pe + 1;
     let mut acc: Vec<ChannelAcc> =
@@ -1211,15 +1189,12 @@ fn identify_in_frame(
             let m = seg.len();
             let clock = std::time::Instant::now();
             let y = stack_base_regressor(model, &layout, &seg, &options.gravity, options.threads)?;
-            let mut g = match &options.prior {
-                Some(prior) if !shared.is_empty() => {
-                    offset_sensitivities(model, &layout, &mut dws, &seg, &shared, &prior.mean, &options.gravity)?
+            let g = match &options.prior {
+                Some(prior) if !terms.is_empty() => {
+                    shared_sensitivities(model, &layout, &mut dws, &seg, &terms, &prior.mean, &options.gravity)?
                 }
                 _ => Vec::new(),
             };
-            if let Some(prior) = options.prior.as_ref().filter(|_| !gains.is_empty()) {
-                g.extend(gain_sensitivities(model, &layout, &mut dws, &seg, &gains, &prior.mean, &options.gravity)?);
-            }
             timing[1] += clock.elapsed().as_secs_f64();
             let clock = std::time::Instant::now();
             let keep: Vec<usize> = (0..m).step_by(decimation).collect();
